@@ -1,0 +1,108 @@
+"""Lattice sums over the translations of a periodic cell.
+
+The one place that enumerates lattice translations, so that the nearest-
+neighbour distance, the shell tables and (later) the kernel lattice sums all
+see the same, complete set of images.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import NetError
+
+# Two particles closer than this fraction of the cell's length scale are taken
+# to sit on the same point, which no SPH net can hold.
+_COINCIDENCE = 1e-9
+
+
+def translations(cell: np.ndarray, radius: float) -> np.ndarray:
+    """Return every lattice translation needed to reach ``radius``.
+
+    Parameters
+    ----------
+    cell : (3, 3) float64
+        Cell vectors as rows, in any length unit.
+    radius : float
+        Largest separation of interest, in the unit of ``cell``.
+
+    Returns
+    -------
+    (m, 3) float64
+        Translations ``n @ cell`` for integer ``n``; together with basis
+        positions wrapped into the cell they reach every image within
+        ``radius`` of every basis particle.
+    """
+    # A vector of length <= radius has fractional coordinate k bounded by
+    # radius * |b_k|, b_k the k-th reciprocal vector (column k of inv(cell)).
+    # Wrapped basis differences add less than one cell in each direction.
+    reach = radius * np.linalg.norm(np.linalg.inv(cell), axis=0)
+    nmax = np.ceil(reach).astype(np.int64) + 1
+    axes = [np.arange(-n, n + 1) for n in nmax]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return grid.astype(np.float64) @ cell
+
+
+def wrapped_positions(cell: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """Return ``positions`` moved into the cell by whole lattice vectors."""
+    fractional = np.linalg.solve(cell.T, positions.T).T
+    return (fractional - np.floor(fractional)) @ cell
+
+
+def site_separations(
+    cell: np.ndarray, positions: np.ndarray, radius: float
+) -> list[np.ndarray]:
+    """Return, for each basis particle, its neighbours' separation vectors.
+
+    Parameters
+    ----------
+    cell : (3, 3) float64
+        Cell vectors as rows.
+    positions : (s, 3) float64
+        Basis particles, in the unit of ``cell``.
+    radius : float
+        Neighbours farther than this are left out.
+
+    Returns
+    -------
+    list of (k_i, 3) float64
+        Entry ``i`` holds ``r_j + T - r_i`` for every image within ``radius``
+        of basis particle ``i``, the particle itself excluded, sorted by
+        length.
+
+    Raises
+    ------
+    NetError
+        If two particles of the net coincide.
+    """
+    basis = wrapped_positions(cell, positions)
+    shifts = translations(cell, radius)
+    images = (basis[None, :, :] + shifts[:, None, :]).reshape(-1, 3)
+    scale = float(np.abs(cell).max())
+    result = []
+    for i, site in enumerate(basis):
+        vectors = images - site
+        lengths = np.linalg.norm(vectors, axis=1)
+        close = lengths <= radius
+        vectors, lengths = vectors[close], lengths[close]
+        coincident = lengths <= _COINCIDENCE * scale
+        if coincident.sum() > 1:
+            raise NetError(
+                f"particle {i} of the net coincides with another particle "
+                "(or an image of one); a net needs distinct points"
+            )
+        order = np.argsort(lengths[~coincident], kind="stable")
+        result.append(vectors[~coincident][order])
+    return result
+
+
+def site_distances(
+    cell: np.ndarray, positions: np.ndarray, radius: float
+) -> list[np.ndarray]:
+    """Return, for each basis particle, the sorted distances to its neighbours.
+
+    See :func:`site_separations`; this keeps only the lengths.
+    """
+    return [
+        np.linalg.norm(v, axis=1) for v in site_separations(cell, positions, radius)
+    ]

@@ -1,0 +1,77 @@
+"""The exception hierarchy of ase_sph.
+
+Every error caused by bad input is a :class:`ValueError` subclass, so that
+callers that already catch ``ValueError`` keep working, and the command line
+can turn any of them into a one-line message.
+"""
+
+from __future__ import annotations
+
+import math
+from numbers import Integral, Real
+
+__all__ = [
+    "AseSphError",
+    "InputError",
+    "NetError",
+    "ShellError",
+    "SymmetryError",
+]
+
+
+class AseSphError(ValueError):
+    """Base class of every error ase_sph raises for bad input."""
+
+
+class InputError(AseSphError):
+    """A parameter has a value that cannot describe anything physical."""
+
+
+class NetError(AseSphError):
+    """An ``ase.Atoms`` object cannot serve as a periodic net."""
+
+
+class ShellError(AseSphError):
+    """A neighbour-shell table cannot answer the question asked of it."""
+
+
+class SymmetryError(AseSphError):
+    """spglib failed, or a net does not have the expected space group."""
+
+
+def validate_positive(name: str, value: object) -> float:
+    """Return ``value`` as a float if it is a positive finite number.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, quoted in the error message.
+    value : object
+        The value to check.
+
+    Raises
+    ------
+    InputError
+        If ``value`` is not a real number, or is zero, negative, NaN or
+        infinite.
+    """
+    # bool is a Real; a spacing of True is a slip, not a length.
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise InputError(f"{name} must be a positive finite number, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number) or number <= 0.0:
+        raise InputError(f"{name} must be a positive finite number, got {value!r}")
+    return number
+
+
+def validate_positive_int(name: str, value: object) -> int:
+    """Return ``value`` if it is an integer of at least 1.
+
+    Raises
+    ------
+    InputError
+        If ``value`` is not an integer or is smaller than 1.
+    """
+    if isinstance(value, bool) or not isinstance(value, Integral) or value < 1:
+        raise InputError(f"{name} must be a whole number of at least 1, got {value!r}")
+    return int(value)

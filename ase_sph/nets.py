@@ -1,0 +1,327 @@
+"""Periodic nets of SPH particles, built with ASE's crystal builders.
+
+A *net* is any periodic :class:`ase.Atoms` unit cell: its lattice points are
+the particle positions. The named nets below are conveniences; every function
+of ase_sph that takes a net accepts any periodic ``Atoms`` as well.
+
+Lengths are in any consistent unit (SI metres in the examples).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from ase import Atoms
+from ase.build import bulk
+
+from ._lattice import site_distances
+from .errors import InputError, NetError, validate_positive
+
+__all__ = [
+    "NetSpec",
+    "bcc_net",
+    "cubic_net",
+    "fcc_net",
+    "hcp_net",
+    "net",
+    "net_name",
+    "net_names",
+    "net_spec",
+    "nearest_neighbour_distance",
+    "spacing_symbol",
+    "validate_net",
+    "volume_per_particle",
+]
+
+#: ``Atoms.info`` key holding the registry name of a named net.
+NET_KEY = "ase_sph_net"
+#: ``Atoms.info`` key holding the spacing a named net was built with.
+SPACING_KEY = "ase_sph_spacing"
+
+# ASE's placeholder element: a net is geometry, its particles carry no species.
+_ELEMENT = "X"
+
+
+def _label(atoms: Atoms, name: str, spacing: float) -> Atoms:
+    atoms.info[NET_KEY] = name
+    atoms.info[SPACING_KEY] = spacing
+    return atoms
+
+
+def fcc_net(*, h0: float) -> Atoms:
+    """Face-centred cubic net: the source's *hexagonal compact* net.
+
+    Parameters
+    ----------
+    h0 : float
+        Nearest-neighbour distance (length unit). The conventional cubic
+        cell has side ``a = sqrt(2) * h0`` and holds 4 particles, so each
+        particle owns ``h0**3 / sqrt(2)``.
+
+    Returns
+    -------
+    ase.Atoms
+        Periodic conventional cell, 4 particles.
+
+    Raises
+    ------
+    InputError
+        If ``h0`` is not a positive finite number.
+    """
+    h0 = validate_positive("h0", h0)
+    return _label(bulk(_ELEMENT, "fcc", a=math.sqrt(2.0) * h0, cubic=True), "fcc", h0)
+
+
+def hcp_net(*, h0: float) -> Atoms:
+    """Hexagonal close-packed net (ABAB stacking) with the ideal ``c/a``.
+
+    Parameters
+    ----------
+    h0 : float
+        Nearest-neighbour distance (length unit): ``a = h0`` and
+        ``c = sqrt(8/3) * h0``, so that every particle has 12 neighbours at
+        ``h0`` and owns ``h0**3 / sqrt(2)``, as in FCC.
+
+    Returns
+    -------
+    ase.Atoms
+        Periodic orthorhombic cell ``a x sqrt(3) a x c`` with 4 particles, so
+        that the net can fill boxes.
+
+    Raises
+    ------
+    InputError
+        If ``h0`` is not a positive finite number.
+    """
+    h0 = validate_positive("h0", h0)
+    atoms = bulk(_ELEMENT, "hcp", a=h0, c=math.sqrt(8.0 / 3.0) * h0, orthorhombic=True)
+    return _label(atoms, "hcp", h0)
+
+
+def cubic_net(*, c: float) -> Atoms:
+    """Simple cubic net of side ``c``.
+
+    Parameters
+    ----------
+    c : float
+        Side of the elementary cube, equal to the nearest-neighbour distance
+        (length unit); each particle owns ``c**3``.
+
+    Returns
+    -------
+    ase.Atoms
+        Periodic cubic cell with 1 particle.
+
+    Raises
+    ------
+    InputError
+        If ``c`` is not a positive finite number.
+    """
+    c = validate_positive("c", c)
+    return _label(bulk(_ELEMENT, "sc", a=c), "cubic", c)
+
+
+def bcc_net(*, h0: float) -> Atoms:
+    """Body-centred cubic net.
+
+    Parameters
+    ----------
+    h0 : float
+        Nearest-neighbour distance (length unit): the conventional cube has
+        side ``a = 2 * h0 / sqrt(3)`` and holds 2 particles.
+
+    Returns
+    -------
+    ase.Atoms
+        Periodic conventional cell, 2 particles.
+
+    Raises
+    ------
+    InputError
+        If ``h0`` is not a positive finite number.
+    """
+    h0 = validate_positive("h0", h0)
+    atoms = bulk(_ELEMENT, "bcc", a=2.0 * h0 / math.sqrt(3.0), cubic=True)
+    return _label(atoms, "bcc", h0)
+
+
+@dataclass(frozen=True)
+class NetSpec:
+    """What the registry knows about a named net.
+
+    Attributes
+    ----------
+    name : str
+        Registry name.
+    build : callable
+        ``build(spacing) -> Atoms``, spacing the nearest-neighbour distance.
+    symbol : str
+        The spacing's symbol in the source text (``"h0"`` or ``"c"``).
+    h_factor : float
+        Default smoothing length over the nearest-neighbour distance.
+    space_group : int
+        International space-group number of the ideal net.
+    description : str
+        One line for listings.
+    """
+
+    name: str
+    build: Callable[[float], Atoms]
+    symbol: str
+    h_factor: float
+    space_group: int
+    description: str
+
+
+_NETS: dict[str, NetSpec] = {
+    spec.name: spec
+    for spec in (
+        NetSpec("fcc", lambda s: fcc_net(h0=s), "h0", 1.0, 225,
+                "face-centred cubic, the source's hexagonal compact net"),
+        NetSpec("hcp", lambda s: hcp_net(h0=s), "h0", 1.0, 194,
+                "hexagonal close packing, ABAB, ideal c/a"),
+        NetSpec("cubic", lambda s: cubic_net(c=s), "c", 1.5, 221,
+                "simple cubic of side c"),
+        NetSpec("bcc", lambda s: bcc_net(h0=s), "h0", 1.2, 229,
+                "body-centred cubic"),
+    )
+}
+_ALIASES = {"hexagonal-compact": "fcc", "sc": "cubic"}
+
+#: Smoothing length over nearest-neighbour distance for a net not named here.
+CUSTOM_H_FACTOR = 1.2
+
+
+def net_names() -> tuple[str, ...]:
+    """Return the registry names and aliases accepted by :func:`net`."""
+    return tuple(_NETS) + tuple(_ALIASES)
+
+
+def net_spec(name: str) -> NetSpec:
+    """Return the registry entry of a named net (aliases accepted).
+
+    Raises
+    ------
+    InputError
+        If ``name`` is not a known net; the message lists the known names.
+    """
+    key = _ALIASES.get(name, name) if isinstance(name, str) else name
+    try:
+        return _NETS[key]
+    except (KeyError, TypeError):
+        known = ", ".join(repr(n) for n in net_names())
+        raise InputError(f"unknown net {name!r}; known nets: {known}") from None
+
+
+def net(name: str, *, spacing: float) -> Atoms:
+    """Build a named net.
+
+    Parameters
+    ----------
+    name : str
+        ``'fcc'`` (alias ``'hexagonal-compact'``), ``'hcp'``, ``'cubic'``
+        (alias ``'sc'``) or ``'bcc'``.
+    spacing : float
+        Nearest-neighbour distance (length unit), for every lattice.
+
+    Returns
+    -------
+    ase.Atoms
+        The periodic unit cell.
+
+    Raises
+    ------
+    InputError
+        If the name is unknown or the spacing is not positive and finite.
+    """
+    spec = net_spec(name)
+    return spec.build(validate_positive("spacing", spacing))
+
+
+def validate_net(atoms: object) -> Atoms:
+    """Check that ``atoms`` can serve as a periodic net and return it.
+
+    Raises
+    ------
+    NetError
+        If ``atoms`` is not an ``ase.Atoms``, holds no particle, is not
+        periodic in all three directions, has a degenerate cell or non-finite
+        positions.
+    """
+    if not isinstance(atoms, Atoms):
+        raise NetError(f"a net must be an ase.Atoms, got {type(atoms).__name__}")
+    if len(atoms) == 0:
+        raise NetError("a net must hold at least one particle, got an empty Atoms")
+    if not atoms.pbc.all():
+        raise NetError(
+            f"a net must be periodic in all three directions, got pbc={atoms.pbc.tolist()}"
+        )
+    cell = np.asarray(atoms.cell[:], dtype=np.float64)
+    if not np.isfinite(cell).all() or abs(np.linalg.det(cell)) <= 1e-12 * np.abs(cell).max() ** 3:
+        raise NetError(f"a net needs a cell of non-zero volume, got cell {cell.tolist()}")
+    if not np.isfinite(atoms.positions).all():
+        raise NetError("a net's positions must be finite numbers")
+    return atoms
+
+
+def net_name(atoms: Atoms) -> str:
+    """Return the registry name of a named net, or ``'custom'``."""
+    name = atoms.info.get(NET_KEY)
+    return name if isinstance(name, str) and name in _NETS else "custom"
+
+
+def spacing_symbol(atoms: Atoms) -> str:
+    """Return the source's symbol for the spacing (``'h0'``, ``'c'`` or ``'d_nn'``)."""
+    name = net_name(atoms)
+    return _NETS[name].symbol if name in _NETS else "d_nn"
+
+
+def nearest_neighbour_distance(atoms: Atoms) -> float:
+    """Return the smallest distance between two particles of the net.
+
+    Computed from the cell and basis by a lattice sum, not read from
+    metadata.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A periodic net.
+
+    Returns
+    -------
+    float
+        Nearest-neighbour distance (length unit of ``atoms``).
+
+    Raises
+    ------
+    NetError
+        If ``atoms`` is not a valid net.
+    """
+    validate_net(atoms)
+    cell = np.asarray(atoms.cell[:], dtype=np.float64)
+    # Each particle has images at every cell vector, so the shortest cell
+    # vector bounds the nearest-neighbour distance from above.
+    radius = float(np.linalg.norm(cell, axis=1).min()) * (1.0 + 1e-9)
+    distances = site_distances(cell, atoms.positions, radius)
+    return float(min(d[0] for d in distances))
+
+
+def volume_per_particle(atoms: Atoms) -> float:
+    """Return the volume each particle owns: cell volume over particle count.
+
+    Returns
+    -------
+    float
+        Volume (length unit cubed); ``h0**3 / sqrt(2)`` for fcc and hcp,
+        ``c**3`` for the cubic net.
+
+    Raises
+    ------
+    NetError
+        If ``atoms`` is not a valid net.
+    """
+    validate_net(atoms)
+    return float(abs(np.linalg.det(atoms.cell[:]))) / len(atoms)

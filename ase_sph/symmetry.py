@@ -1,0 +1,219 @@
+"""Symmetry of nets, found by spglib.
+
+This is the only module of ase_sph that imports spglib.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import spglib
+from ase import Atoms
+
+from .errors import SymmetryError, validate_positive
+from .nets import nearest_neighbour_distance, validate_net
+
+__all__ = ["SymmetryReport", "check_symmetry", "symmetry", "spglib_version"]
+
+# Upper space-group number of each crystal system (International Tables).
+_CRYSTAL_SYSTEMS = (
+    (2, "triclinic"),
+    (15, "monoclinic"),
+    (74, "orthorhombic"),
+    (142, "tetragonal"),
+    (167, "trigonal"),
+    (194, "hexagonal"),
+    (230, "cubic"),
+)
+
+
+def spglib_version() -> str:
+    """Return the version of the spglib in use."""
+    return str(spglib.__version__)
+
+
+def _crystal_system(number: int) -> str:
+    for upper, name in _CRYSTAL_SYSTEMS:
+        if number <= upper:
+            return name
+    raise SymmetryError(f"spglib returned space-group number {number}, outside 1..230")
+
+
+@dataclass(frozen=True)
+class SymmetryReport:
+    """Space group of a net, as spglib finds it.
+
+    Attributes
+    ----------
+    number : int
+        International space-group number, 1..230.
+    international : str
+        Hermann-Mauguin symbol, e.g. ``'Fm-3m'``.
+    hall_number : int
+        spglib's Hall number, 1..530.
+    crystal_system : str
+        ``'cubic'``, ``'hexagonal'``, ...
+    n_operations : int
+        Symmetry operations of the cell given (rotations with translations).
+    pointgroup : str
+        Point-group symbol.
+    symprec : float
+        Distance tolerance used, relative to the nearest-neighbour distance.
+    """
+
+    number: int
+    international: str
+    hall_number: int
+    crystal_system: str
+    n_operations: int
+    pointgroup: str
+    symprec: float
+
+    def __str__(self) -> str:
+        return (
+            f"{self.international} (No. {self.number}), {self.crystal_system}, "
+            f"point group {self.pointgroup}, Hall number {self.hall_number}, "
+            f"{self.n_operations} operations (symprec {self.symprec:g})"
+        )
+
+    def as_dict(self) -> dict:
+        """Return the report as plain Python types, ready for JSON."""
+        return {
+            "number": self.number,
+            "international": self.international,
+            "hall_number": self.hall_number,
+            "crystal_system": self.crystal_system,
+            "n_operations": self.n_operations,
+            "pointgroup": self.pointgroup,
+            "symprec": self.symprec,
+        }
+
+
+def _dataset(net: Atoms, symprec: float):
+    # spglib's internal tolerances are absolute: a millimetre net in metres
+    # fails its space-group search. Symmetry does not depend on scale, so the
+    # cell goes to spglib with a nearest-neighbour distance of 1.
+    scale = nearest_neighbour_distance(net)
+    cell = (
+        np.asarray(net.cell[:], dtype=np.float64) / scale,
+        net.get_scaled_positions(wrap=True),
+        np.asarray(net.numbers, dtype=np.intc),
+    )
+    errors = getattr(spglib, "error", None)
+    error_type = getattr(errors, "SpglibError", RuntimeError)
+    # spglib 2.7-2.x reports failures through exceptions only when asked to
+    # (OLD_ERROR_HANDLING = False); older ones return None. Ask, and restore
+    # the caller's setting afterwards.
+    old_handling = getattr(errors, "OLD_ERROR_HANDLING", None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        if old_handling is not None:
+            errors.OLD_ERROR_HANDLING = False
+        try:
+            dataset = spglib.get_symmetry_dataset(cell, symprec=symprec)
+        except error_type as exc:
+            raise SymmetryError(f"spglib failed: {exc}") from exc
+        finally:
+            if old_handling is not None:
+                errors.OLD_ERROR_HANDLING = old_handling
+        if dataset is None:
+            message = spglib.get_error_message() or "no space group found"
+            raise SymmetryError(f"spglib failed: {message}")
+    return dataset
+
+
+def symmetry(net: Atoms, *, symprec: float = 1e-5) -> SymmetryReport:
+    """Find the space group of a net with spglib.
+
+    Parameters
+    ----------
+    net : ase.Atoms
+        A periodic net. Species are taken from ``net.numbers``, so that a
+        two-species cell is analysed as such.
+    symprec : float
+        Distance tolerance *relative to the nearest-neighbour distance*
+        (spglib's ``symprec`` for the net scaled to a nearest-neighbour
+        distance of 1), so that a net gets the same answer in metres and in
+        millimetres.
+
+    Returns
+    -------
+    SymmetryReport
+
+    Raises
+    ------
+    InputError
+        If ``symprec`` is not positive and finite.
+    NetError
+        If ``net`` is not a valid periodic net.
+    SymmetryError
+        If spglib fails; the message carries spglib's.
+    """
+    validate_net(net)
+    symprec = validate_positive("symprec", symprec)
+    data = _dataset(net, symprec)
+    return SymmetryReport(
+        number=int(data.number),
+        international=str(data.international),
+        hall_number=int(data.hall_number),
+        crystal_system=_crystal_system(int(data.number)),
+        n_operations=int(len(data.rotations)),
+        pointgroup=str(data.pointgroup),
+        symprec=symprec,
+    )
+
+
+def check_symmetry(
+    net: Atoms, expected: int | str, *, symprec: float = 1e-5
+) -> SymmetryReport:
+    """Check that a net has the expected space group.
+
+    Parameters
+    ----------
+    net : ase.Atoms
+        A periodic net.
+    expected : int or str
+        Space-group number (``225``) or international symbol (``'Fm-3m'``;
+        spaces and underscores are ignored, so ``'P6_3/mmc'`` and
+        ``'P 63/m m c'`` are the same).
+    symprec : float
+        Distance tolerance *relative to the nearest-neighbour distance*
+        (spglib's ``symprec`` for the net scaled to a nearest-neighbour
+        distance of 1), so that a net gets the same answer in metres and in
+        millimetres.
+
+    Returns
+    -------
+    SymmetryReport
+        The report, when the check passes.
+
+    Raises
+    ------
+    SymmetryError
+        If the space group differs, saying what was expected and found.
+    InputError
+        If ``expected`` is neither a number in 1..230 nor a string.
+    """
+    report = symmetry(net, symprec=symprec)
+    if isinstance(expected, (int, np.integer)) and not isinstance(expected, bool):
+        if not 1 <= int(expected) <= 230:
+            raise SymmetryError(f"expected space-group number must be in 1..230, got {expected!r}")
+        matches = report.number == int(expected)
+    elif isinstance(expected, str) and expected.strip():
+        matches = _normalise(expected) == _normalise(report.international)
+    else:
+        raise SymmetryError(
+            f"expected must be a space-group number or symbol, got {expected!r}"
+        )
+    if not matches:
+        raise SymmetryError(
+            f"expected space group {expected!r}, found {report.international} "
+            f"(No. {report.number}) at symprec {report.symprec:g}"
+        )
+    return report
+
+
+def _normalise(symbol: str) -> str:
+    return symbol.replace(" ", "").replace("_", "").lower()

@@ -1,0 +1,53 @@
+"""Independent reference computations for the tests.
+
+Nothing here calls ase_sph's lattice sums: shells come from ASE's own
+``Atoms.repeat`` and plain distances, or from counting integer vectors.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+from ase import Atoms
+
+
+def brute_force_shells(atoms: Atoms, radius: float, rel: float = 1e-6):
+    """Return, per basis site, [(distance, count), ...] of shells within radius.
+
+    Builds a supercell with ``Atoms.repeat`` whose central copy of the cell
+    lies at least ``radius`` inside every face, measures every distance, and
+    splits the sorted distances where they jump by more than ``rel * radius``.
+    """
+    cell = np.asarray(atoms.cell[:])
+    recip = np.linalg.norm(np.linalg.inv(cell), axis=0)
+    reps = [2 * math.ceil(radius * r) + 3 for r in recip]
+    big = atoms.repeat(reps)
+    centre_shift = np.array([r // 2 for r in reps]) @ cell
+    result = []
+    for site in atoms.positions + centre_shift:
+        d = np.sort(np.linalg.norm(big.positions - site, axis=1))
+        d = d[(d > 1e-9 * radius) & (d <= radius * (1 + rel))]
+        shells: list[list[float]] = []
+        for value in d:
+            if shells and value - shells[-1][-1] <= rel * radius:
+                shells[-1].append(value)
+            else:
+                shells.append([value])
+        result.append([(float(np.mean(s)), len(s)) for s in shells])
+    return result
+
+
+def integer_shells(members, max_norm: int):
+    """Count integer vectors v != 0 with |v|^2 <= max_norm that satisfy members(v).
+
+    Returns a dict {|v|^2: count}.
+    """
+    bound = math.isqrt(max_norm)
+    counts: dict[int, int] = {}
+    for v in itertools.product(range(-bound, bound + 1), repeat=3):
+        norm = v[0] ** 2 + v[1] ** 2 + v[2] ** 2
+        if 0 < norm <= max_norm and members(v):
+            counts[norm] = counts.get(norm, 0) + 1
+    return counts
