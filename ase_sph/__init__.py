@@ -8,6 +8,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from .domains import Box, Cylinder, Domain, Sphere
 from .errors import AseSphError, InputError, NetError, ShellError, SymmetryError
 from .nets import (
     bcc_net,
@@ -19,11 +20,37 @@ from .nets import (
     net_names,
     volume_per_particle,
 )
+from .io.extxyz import write_extxyz
+from .neighbours import NeighbourStatistics, neighbour_counts, neighbour_statistics
+from .particles import (
+    SUPPORT_FACTOR,
+    EmptyDomainError,
+    MemoryLimitError,
+    ParticleSet,
+    Summary,
+    fill,
+    particles_from_atoms,
+)
 from .shells import ShellTable, neighbour_shells
 from .symmetry import SymmetryReport, check_symmetry, symmetry
 
 __all__ = [
+    "SUPPORT_FACTOR",
     "AseSphError",
+    "Box",
+    "Cylinder",
+    "Domain",
+    "EmptyDomainError",
+    "MemoryLimitError",
+    "NeighbourStatistics",
+    "ParticleSet",
+    "Sphere",
+    "Summary",
+    "fill",
+    "neighbour_counts",
+    "neighbour_statistics",
+    "particles_from_atoms",
+    "write_extxyz",
     "InputError",
     "NetError",
     "ShellError",

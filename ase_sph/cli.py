@@ -9,13 +9,19 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Callable, Sequence
 
 from ase import Atoms
 
 from . import __version__
+from .domains import Box, Cylinder, Sphere
 from .errors import InputError, validate_positive
+from .io.atomic import atomic_write
+from .io.extxyz import write_extxyz
 from .nets import net, net_names, validate_net
+from .neighbours import neighbour_statistics
+from .particles import DEFAULT_MAX_PARTICLES, ParticleSet, fill
 from .shells import neighbour_shells
 from .symmetry import symmetry
 
@@ -33,7 +39,7 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageError(message)
 
 
-def _add_net_arguments(parser: argparse.ArgumentParser) -> None:
+def _add_net_arguments(parser: argparse.ArgumentParser, *, spacing_default: float | None = 1.0) -> None:
     group = parser.add_argument_group("net")
     source = group.add_mutually_exclusive_group()
     source.add_argument(
@@ -50,13 +56,16 @@ def _add_net_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--spacing",
         type=float,
-        default=1.0,
-        help="nearest-neighbour distance of a named net, length unit (default: 1)",
+        default=spacing_default,
+        help="nearest-neighbour distance of a named net, length unit"
+        + (f" (default: {spacing_default:g})" if spacing_default is not None else " (required)"),
     )
 
 
 def _net_from_args(args: argparse.Namespace) -> Atoms:
     if args.structure is None:
+        if args.spacing is None:
+            raise _UsageError("--spacing is required with a named net (--lattice)")
         return net(args.lattice or "fcc", spacing=args.spacing)
     import ase.io
 
@@ -109,11 +118,103 @@ def _run_symmetry(args: argparse.Namespace) -> int:
     return 0
 
 
+def _domain_from_args(args: argparse.Namespace):
+    if args.box is not None:
+        return Box(args.box[:3], args.box[3:])
+    if args.sphere is not None:
+        return Sphere(args.sphere[:3], args.sphere[3])
+    return Cylinder(args.cylinder[:3], args.cylinder[3:6], args.cylinder[6], args.cylinder[7])
+
+
+def _writable_format(path: str, fmt: str | None) -> str:
+    """Resolve and check the output format before any work is done."""
+    from ase.io.formats import filetype, ioformats
+
+    if fmt is None:
+        try:
+            fmt = filetype(path, read=False)
+        except Exception:  # ASE's UnknownFileTypeError and friends
+            raise InputError(f"cannot tell the format of {path!r} from its name; pass --format") from None
+    if fmt not in ioformats or not ioformats[fmt].can_write:
+        raise InputError(f"ASE cannot write format {fmt!r} (output {path!r})")
+    return fmt
+
+
+def _write_set(output: Path, fmt: str, ps: ParticleSet, *, force: bool) -> None:
+    if fmt == "extxyz":
+        # ASE's writer keeps 8 decimals; ours keeps every bit.
+        write_extxyz(output, ps, force=force)
+        return
+    import ase.io
+
+    atoms = ps.to_atoms()
+    atomic_write(output, lambda tmp: ase.io.write(tmp, atoms, format=fmt), force=force)
+
+
+def _run_fill(args: argparse.Namespace) -> int:
+    output = fmt = None
+    if args.output is not None:
+        output = Path(args.output)
+        fmt = _writable_format(args.output, args.format)
+        if output.exists() and not args.force:
+            raise InputError(f"{args.output!r} exists; pass --force to replace it")
+    ps = fill(
+        _domain_from_args(args),
+        _net_from_args(args),
+        density=args.density,
+        mass=args.mass,
+        h=args.h,
+        h_factor=args.h_factor,
+        origin=args.origin,
+        periodic=args.periodic,
+        max_particles=args.max_particles,
+    )
+    if output is not None:
+        _write_set(output, fmt, ps, force=args.force)
+    summary = ps.summary()
+    if args.json:
+        _print_json({"summary": summary.as_dict(), "output": args.output})
+    else:
+        print(summary)
+        if output is not None:
+            print(f"written              {output} ({fmt})")
+    return 0
+
+
+def _read_set(path: str, fmt: str | None) -> ParticleSet:
+    import ase.io
+
+    try:
+        atoms = ase.io.read(path, format=fmt)
+    except Exception as exc:  # ASE raises many types for unreadable files
+        raise InputError(f"cannot read {path!r}: {exc}") from None
+    if isinstance(atoms, list):
+        atoms = atoms[-1]
+    try:
+        return ParticleSet.from_atoms(atoms)
+    except ValueError as exc:
+        raise InputError(f"{path!r}: {exc}") from None
+
+
+def _run_info(args: argparse.Namespace) -> int:
+    ps = _read_set(args.file, args.format)
+    summary = ps.summary()
+    stats = neighbour_statistics(ps) if args.neighbours else None
+    if args.json:
+        _print_json({"summary": summary.as_dict(),
+                     "neighbours": None if stats is None else stats.as_dict()})
+    else:
+        print(summary)
+        if stats is not None:
+            print(stats)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``ase-sph``."""
     parser = _Parser(
         prog="ase-sph",
-        description="Build SPH particle nets with ASE: neighbour shells and symmetry.",
+        description="SPH particle sets from crystal lattices built with ASE.",
     )
     parser.add_argument("--version", action="version", version=f"ase-sph {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -148,6 +249,55 @@ def build_parser() -> argparse.ArgumentParser:
                      help="tolerance relative to the nearest-neighbour distance (default: 1e-5)")
     sym.add_argument("--json", action="store_true", help="print JSON")
     sym.set_defaults(run=_run_symmetry)
+
+    fill_cmd = commands.add_parser(
+        "fill",
+        help="fill a domain with SPH particles",
+        description="Fill a box, sphere or cylinder with the particles of a net and "
+        "print the summary; with -o, write the set (atomically).",
+        epilog="example: ase-sph fill --lattice fcc --spacing 0.001 "
+        "--box 0 0 0 0.02 0.01 0.01 --density 7850 -o block.extxyz",
+    )
+    _add_net_arguments(fill_cmd, spacing_default=None)
+    shape = fill_cmd.add_argument_group("domain (one of)").add_mutually_exclusive_group(required=True)
+    shape.add_argument("--box", type=float, nargs=6, metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
+                       help="axis-aligned box between two corners")
+    shape.add_argument("--sphere", type=float, nargs=4, metavar=("CX", "CY", "CZ", "R"),
+                       help="sphere of centre C and radius R")
+    shape.add_argument("--cylinder", type=float, nargs=8,
+                       metavar=("CX", "CY", "CZ", "AX", "AY", "AZ", "R", "L"),
+                       help="cylinder of mid-axis point C, axis A, radius R, length L")
+    fill_cmd.add_argument("--density", type=float, required=True,
+                          help="material density, mass / length^3 (e.g. 7850 kg/m^3)")
+    fill_cmd.add_argument("--mass", choices=("consistent", "nominal"), default="consistent",
+                          help="consistent: rho V / n (default); nominal: rho V_p")
+    fill_cmd.add_argument("--h", type=float, help="smoothing length (wins over --h-factor)")
+    fill_cmd.add_argument("--h-factor", type=float,
+                          help="smoothing length over the nearest-neighbour distance")
+    fill_cmd.add_argument("--origin", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                          help="where the net's cell origin goes (default: centred placement)")
+    fill_cmd.add_argument("--periodic", action="store_true",
+                          help="make a periodic set (box spanning whole lattice vectors)")
+    fill_cmd.add_argument("--max-particles", type=int, default=DEFAULT_MAX_PARTICLES,
+                          help=f"refuse larger fills (default: {DEFAULT_MAX_PARTICLES})")
+    fill_cmd.add_argument("-o", "--output", metavar="FILE", help="write the set here")
+    fill_cmd.add_argument("--format", help="output format (default: from the extension)")
+    fill_cmd.add_argument("--force", action="store_true", help="replace an existing output")
+    fill_cmd.add_argument("--json", action="store_true", help="print JSON")
+    fill_cmd.set_defaults(run=_run_fill)
+
+    info = commands.add_parser(
+        "info",
+        help="summary of a written particle set",
+        description="Print the summary of a particle set written by ase-sph fill.",
+        epilog="example: ase-sph info block.extxyz --neighbours",
+    )
+    info.add_argument("file", help="a particle set file (extxyz keeps everything)")
+    info.add_argument("--format", help="input format (default: from the extension)")
+    info.add_argument("--neighbours", action="store_true",
+                      help="also count every particle's neighbours within 2h")
+    info.add_argument("--json", action="store_true", help="print JSON")
+    info.set_defaults(run=_run_info)
     return parser
 
 
@@ -161,7 +311,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help and --version
         return exc.code if isinstance(exc.code, int) else 0
     except (_UsageError, ValueError, OSError) as exc:
-        print(f"ase-sph: error: {exc}", file=sys.stderr)
+        # One line, whatever the message: some libraries' messages span several.
+        print(f"ase-sph: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("ase-sph: interrupted", file=sys.stderr)

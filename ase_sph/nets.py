@@ -268,9 +268,22 @@ def validate_net(atoms: object) -> Atoms:
 
 
 def net_name(atoms: Atoms) -> str:
-    """Return the registry name of a named net, or ``'custom'``."""
+    """Return the registry name of a named net, or ``'custom'``.
+
+    The label that a builder leaves in ``atoms.info`` counts only while the
+    geometry still fits it (nearest-neighbour distance and volume per
+    particle of that net at that spacing): a rotated or repeated fcc net is
+    still ``'fcc'``, a perturbed or rescaled one is ``'custom'``.
+    """
     name = atoms.info.get(NET_KEY)
-    return name if isinstance(name, str) and name in _NETS else "custom"
+    spacing = atoms.info.get(SPACING_KEY)
+    if not isinstance(name, str) or name not in _NETS or not isinstance(spacing, float):
+        return "custom"
+    reference = _NETS[name].build(spacing)
+    fits = math.isclose(
+        nearest_neighbour_distance(atoms), spacing, rel_tol=1e-9
+    ) and math.isclose(volume_per_particle(atoms), volume_per_particle(reference), rel_tol=1e-9)
+    return name if fits else "custom"
 
 
 def spacing_symbol(atoms: Atoms) -> str:

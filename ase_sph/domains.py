@@ -1,0 +1,270 @@
+"""Domains that particle sets fill: Box, Sphere, Cylinder, or your own.
+
+A domain is anything with ``contains(points)``, ``volume`` and ``bounds``
+(the :class:`Domain` protocol). Lengths in any consistent unit (SI in the
+examples); volumes in that unit cubed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from .errors import InputError, validate_positive
+
+__all__ = ["Box", "Cylinder", "Domain", "Sphere", "validate_domain"]
+
+
+@runtime_checkable
+class Domain(Protocol):
+    """What :func:`ase_sph.fill` needs of a domain.
+
+    A user-made domain states its own volume: the mass-consistent mass
+    ``rho * V / n`` is only as good as that volume.
+    """
+
+    @property
+    def volume(self) -> float:
+        """Exact volume of the domain (length unit cubed)."""
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Corners ``(lo, hi)`` of an axis-aligned box holding the domain, each (3,)."""
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Return a (n,) bool array: which of the (n, 3) points lie in the domain."""
+
+
+# A convex domain may also offer ``chord(points, direction) -> (t_lo, t_hi)``:
+# the line ``points + t * direction`` lies inside for t in [t_lo, t_hi]
+# (t_lo > t_hi when it misses). fill() then generates each lattice row's
+# inside stretch directly instead of filtering a bounding box of candidates.
+# It need only be right to within a lattice step: contains() has the last word.
+
+_EMPTY = (np.inf, -np.inf)
+
+
+def _slab(p: np.ndarray, d: float, lo: float, hi: float):
+    """Interval of t with lo <= p + t d <= hi, for arrays p and a scalar d."""
+    if d == 0.0:
+        inside = (p >= lo) & (p <= hi)
+        return np.where(inside, -np.inf, np.inf), np.where(inside, np.inf, -np.inf)
+    a, b = (lo - p) / d, (hi - p) / d
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+def _ball_chord(q: np.ndarray, d: np.ndarray, radius: float):
+    """Interval of t with |q + t d| <= radius, rows of q against one d."""
+    a = float(d @ d)
+    if a == 0.0:
+        inside = np.einsum("ij,ij->i", q, q) <= radius**2
+        return np.where(inside, -np.inf, np.inf), np.where(inside, np.inf, -np.inf)
+    b = q @ d
+    disc = b * b - a * (np.einsum("ij,ij->i", q, q) - radius**2)
+    root = np.sqrt(np.maximum(disc, 0.0))
+    missed = disc < 0
+    return (
+        np.where(missed, _EMPTY[0], (-b - root) / a),
+        np.where(missed, _EMPTY[1], (-b + root) / a),
+    )
+
+
+def _vector(name: str, value: object) -> np.ndarray:
+    try:
+        array = np.array(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be three finite numbers, got {value!r}") from None
+    if array.shape != (3,) or not np.isfinite(array).all():
+        raise InputError(f"{name} must be three finite numbers, got {value!r}")
+    array.flags.writeable = False
+    return array
+
+
+def _points(points: np.ndarray) -> np.ndarray:
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise InputError(f"points must be an (n, 3) array, got shape {points.shape}")
+    return points
+
+
+@dataclass(frozen=True, eq=False)
+class Box:
+    """Axis-aligned box ``lo <= x <= hi`` (closed: faces belong to the box).
+
+    Parameters
+    ----------
+    lo, hi : (3,) float
+        Opposite corners (length unit), ``hi > lo`` in every direction.
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def __post_init__(self) -> None:
+        lo, hi = _vector("lo", self.lo), _vector("hi", self.hi)
+        if not (hi > lo).all():
+            raise InputError(
+                f"a Box needs hi > lo in every direction, got lo={lo.tolist()}, hi={hi.tolist()}"
+            )
+        object.__setattr__(self, "lo", lo)
+        object.__setattr__(self, "hi", hi)
+
+    @property
+    def volume(self) -> float:
+        return float(np.prod(self.hi - self.lo))
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.lo, self.hi
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        points = _points(points)
+        return ((points >= self.lo) & (points <= self.hi)).all(axis=1)
+
+    def chord(self, points: np.ndarray, direction: np.ndarray):
+        """Interval of t for which ``points + t * direction`` lies in the box."""
+        t_lo, t_hi = np.full(len(points), -np.inf), np.full(len(points), np.inf)
+        for k in range(3):
+            a, b = _slab(points[:, k], float(direction[k]), self.lo[k], self.hi[k])
+            t_lo, t_hi = np.maximum(t_lo, a), np.minimum(t_hi, b)
+        return t_lo, t_hi
+
+    def __repr__(self) -> str:
+        return f"Box(lo={self.lo.tolist()}, hi={self.hi.tolist()})"
+
+
+@dataclass(frozen=True, eq=False)
+class Sphere:
+    """Closed ball ``|x - center| <= radius``.
+
+    Parameters
+    ----------
+    center : (3,) float
+        Centre (length unit).
+    radius : float
+        Radius (length unit).
+    """
+
+    center: np.ndarray
+    radius: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vector("center", self.center))
+        object.__setattr__(self, "radius", validate_positive("radius", self.radius))
+
+    @property
+    def volume(self) -> float:
+        return 4.0 / 3.0 * math.pi * self.radius**3
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.center - self.radius, self.center + self.radius
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        offset = _points(points) - self.center
+        return np.einsum("ij,ij->i", offset, offset) <= self.radius**2
+
+    def chord(self, points: np.ndarray, direction: np.ndarray):
+        """Interval of t for which ``points + t * direction`` lies in the ball."""
+        return _ball_chord(points - self.center, np.asarray(direction, float), self.radius)
+
+    def __repr__(self) -> str:
+        return f"Sphere(center={self.center.tolist()}, radius={self.radius!r})"
+
+
+@dataclass(frozen=True, eq=False)
+class Cylinder:
+    """Closed right circular cylinder of any orientation.
+
+    Parameters
+    ----------
+    center : (3,) float
+        Midpoint of the axis (length unit).
+    axis : (3,) float
+        Direction of the axis, any non-zero length (normalised here).
+    radius : float
+        Radius (length unit).
+    length : float
+        Length along the axis (length unit); the end faces lie at
+        ``center +- axis * length / 2``.
+    """
+
+    center: np.ndarray
+    axis: np.ndarray
+    radius: float
+    length: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vector("center", self.center))
+        axis = _vector("axis", self.axis)
+        norm = float(np.linalg.norm(axis))
+        if norm == 0.0:
+            raise InputError("axis must be a non-zero vector, got [0.0, 0.0, 0.0]")
+        unit = axis / norm
+        unit.flags.writeable = False
+        object.__setattr__(self, "axis", unit)
+        object.__setattr__(self, "radius", validate_positive("radius", self.radius))
+        object.__setattr__(self, "length", validate_positive("length", self.length))
+
+    @property
+    def volume(self) -> float:
+        return math.pi * self.radius**2 * self.length
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        # The end discs' extent along x_k is radius * sqrt(1 - axis_k^2).
+        half = 0.5 * self.length * np.abs(self.axis) + self.radius * np.sqrt(
+            np.clip(1.0 - self.axis**2, 0.0, None)
+        )
+        return self.center - half, self.center + half
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        offset = _points(points) - self.center
+        along = offset @ self.axis
+        radial = np.einsum("ij,ij->i", offset, offset) - along * along
+        return (np.abs(along) <= 0.5 * self.length) & (radial <= self.radius**2)
+
+    def chord(self, points: np.ndarray, direction: np.ndarray):
+        """Interval of t for which ``points + t * direction`` lies in the cylinder."""
+        direction = np.asarray(direction, dtype=np.float64)
+        offset = points - self.center
+        along = offset @ self.axis
+        d_along = float(direction @ self.axis)
+        a_lo, a_hi = _slab(along, d_along, -0.5 * self.length, 0.5 * self.length)
+        # Radial part: components perpendicular to the axis.
+        q = offset - along[:, None] * self.axis
+        d = direction - d_along * self.axis
+        r_lo, r_hi = _ball_chord(q, d, self.radius)
+        return np.maximum(a_lo, r_lo), np.minimum(a_hi, r_hi)
+
+    def __repr__(self) -> str:
+        return (
+            f"Cylinder(center={self.center.tolist()}, axis={self.axis.tolist()}, "
+            f"radius={self.radius!r}, length={self.length!r})"
+        )
+
+
+def validate_domain(domain: object) -> tuple[float, np.ndarray, np.ndarray]:
+    """Check a domain and return its volume and bounds.
+
+    Raises
+    ------
+    InputError
+        If ``domain`` lacks ``contains``, ``volume`` or ``bounds``, or they
+        are not finite and positive.
+    """
+    missing = [name for name in ("contains", "volume", "bounds") if not hasattr(domain, name)]
+    if missing:
+        raise InputError(
+            f"a domain needs contains(), volume and bounds; {type(domain).__name__} "
+            f"lacks {', '.join(missing)}"
+        )
+    volume = validate_positive("domain volume", domain.volume)
+    lo, hi = domain.bounds
+    lo, hi = _vector("domain bounds lo", lo), _vector("domain bounds hi", hi)
+    if not (hi >= lo).all():
+        raise InputError(f"domain bounds need hi >= lo, got lo={lo.tolist()}, hi={hi.tolist()}")
+    return volume, lo, hi

@@ -1,0 +1,1 @@
+"""Reading and writing particle sets (one module a format, plus atomic writes)."""

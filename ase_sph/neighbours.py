@@ -1,0 +1,204 @@
+"""Per-particle neighbour counts of a finite (or periodic) particle set.
+
+Particles near a frontier of the domain have fewer neighbours than the
+infinite net's shell table promises; these functions measure by how much.
+Lengths in the set's unit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ._lattice import translations
+from .errors import InputError, validate_positive
+from .particles import ParticleSet, _is_uniform
+from .shells import DEFAULT_TOL, neighbour_shells
+
+__all__ = ["NeighbourStatistics", "neighbour_counts", "neighbour_statistics"]
+
+
+def _radii(ps: ParticleSet, radius: float | None) -> np.ndarray | float:
+    if radius is not None:
+        return validate_positive("radius", radius)
+    support = np.asarray(ps.support_radius)
+    return float(support[0]) if _is_uniform(support) else support
+
+
+def _periodic_images(ps: ParticleSet, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """Positions of the set and its periodic images within ``reach`` of the cell."""
+    cell = np.asarray(ps.cell)
+    shifts = translations(cell, reach)
+    images = (ps.positions[None, :, :] + shifts[:, None, :]).reshape(-1, 3)
+    owner = np.tile(np.arange(len(ps)), shifts.shape[0])
+    # Keep images near the cell: within reach of the cell's bounding box.
+    lo = np.minimum(0, cell).sum(axis=0) - reach
+    hi = np.maximum(0, cell).sum(axis=0) + reach
+    near = ((images >= lo) & (images <= hi)).all(axis=1)
+    return images[near], owner[near]
+
+
+def neighbour_counts(
+    ps: ParticleSet,
+    *,
+    radius: float | None = None,
+    inclusive: bool = True,
+    tol: float = DEFAULT_TOL,
+    workers: int = -1,
+) -> np.ndarray:
+    """Count each particle's neighbours within a radius.
+
+    Parameters
+    ----------
+    ps : ParticleSet
+        The set; periodic sets count periodic images too.
+    radius : float, optional
+        Cut-off (length unit). Default: each particle's support ``2 h``.
+    inclusive : bool
+        Count neighbours at the cut-off (within ``tol`` of it, relative)
+        as well; ``False`` counts only those strictly inside.
+    tol : float
+        Relative tolerance on the cut-off, as in the shell tables.
+    workers : int
+        Threads for scipy's tree query (-1: all cores).
+
+    Returns
+    -------
+    (n,) int64
+        Neighbours of each particle, itself not counted.
+
+    Raises
+    ------
+    InputError
+        If ``radius`` or ``tol`` is out of range.
+    """
+    tol = validate_positive("tol", tol)
+    radii = _radii(ps, radius)
+    scale = (1.0 + tol) if inclusive else (1.0 - tol)
+    query_radii = np.asarray(radii) * scale
+    if ps.periodic:
+        points, _ = _periodic_images(ps, float(np.max(query_radii)))
+    else:
+        points = ps.positions
+    tree = cKDTree(points)
+    counts = tree.query_ball_point(
+        ps.positions, query_radii, return_length=True, workers=workers
+    )
+    # The particle itself is always within any positive radius.
+    return np.asarray(counts, dtype=np.int64) - 1
+
+
+@dataclass(frozen=True)
+class NeighbourStatistics:
+    """Neighbour counts of a set, against the infinite net's count.
+
+    Attributes
+    ----------
+    counts : (n,) int64
+        Neighbours of each particle.
+    expected : int or None
+        The infinite net's count within the same radius, where known.
+    values, frequencies : (k,) int64
+        Histogram: how many particles have each count.
+    radius : float or None
+        The cut-off, when one radius served every particle.
+    inclusive : bool
+        Whether neighbours at the cut-off were counted.
+    """
+
+    counts: np.ndarray
+    expected: int | None
+    values: np.ndarray
+    frequencies: np.ndarray
+    radius: float | None
+    inclusive: bool
+
+    @property
+    def min(self) -> int:
+        return int(self.counts.min())
+
+    @property
+    def max(self) -> int:
+        return int(self.counts.max())
+
+    @property
+    def mean(self) -> float:
+        return float(self.counts.mean())
+
+    @property
+    def interior(self) -> np.ndarray:
+        """(n,) bool: particles with the infinite net's count."""
+        if self.expected is None:
+            raise InputError("the set carries no net, so the infinite count is unknown")
+        return self.counts == self.expected
+
+    @property
+    def interior_fraction(self) -> float:
+        """Fraction of particles with the infinite net's count."""
+        return float(self.interior.mean())
+
+    @property
+    def frontier_fraction(self) -> float:
+        """Fraction of particles with fewer neighbours than the infinite net."""
+        return float((self.counts < self.expected).mean()) if self.expected is not None else float("nan")
+
+    def as_dict(self) -> dict:
+        return {
+            "n": int(self.counts.size),
+            "min": self.min,
+            "mean": self.mean,
+            "max": self.max,
+            "expected": self.expected,
+            "interior_fraction": self.interior_fraction if self.expected is not None else None,
+            "frontier_fraction": self.frontier_fraction if self.expected is not None else None,
+            "histogram": dict(zip(self.values.tolist(), self.frequencies.tolist())),
+            "radius": self.radius,
+            "inclusive": self.inclusive,
+        }
+
+    def __str__(self) -> str:
+        expected = "unknown" if self.expected is None else str(self.expected)
+        lines = [
+            f"neighbours per particle: min {self.min}, mean {self.mean:.3f}, max {self.max}; "
+            f"infinite net: {expected}"
+        ]
+        if self.expected is not None:
+            lines.append(
+                f"interior {self.interior_fraction:.2%}, frontier {self.frontier_fraction:.2%}"
+            )
+        lines += [f"  {v:4d}: {f}" for v, f in zip(self.values, self.frequencies)]
+        return "\n".join(lines)
+
+
+def neighbour_statistics(
+    ps: ParticleSet,
+    *,
+    radius: float | None = None,
+    inclusive: bool = True,
+    tol: float = DEFAULT_TOL,
+) -> NeighbourStatistics:
+    """Neighbour counts of a set with their histogram and the infinite net's count.
+
+    Parameters are those of :func:`neighbour_counts`.
+    """
+    counts = neighbour_counts(ps, radius=radius, inclusive=inclusive, tol=tol)
+    radii = _radii(ps, radius)
+    single = float(radii) if np.ndim(radii) == 0 else None
+    expected = None
+    net = ps.net()
+    if net is not None and single is not None:
+        table = neighbour_shells(net, r_max=single, tol=tol)
+        if table.uniform:
+            expected = table.count_within_radius(single, inclusive=inclusive)
+    values, frequencies = np.unique(counts, return_counts=True)
+    counts.flags.writeable = False
+    return NeighbourStatistics(
+        counts=counts,
+        expected=expected,
+        values=values,
+        frequencies=frequencies,
+        radius=single,
+        inclusive=inclusive,
+    )
