@@ -31,7 +31,9 @@ from .particles import (
     fill,
     particles_from_atoms,
 )
+from .kernels import Kernel, get_kernel, kernel_names
 from .shells import ShellTable, neighbour_shells
+from .sums import ConsistencyReport, HScan, consistency, scan_h, summation_density
 from .symmetry import SymmetryReport, check_symmetry, symmetry
 
 __all__ = [
@@ -46,7 +48,15 @@ __all__ = [
     "ParticleSet",
     "Sphere",
     "Summary",
+    "ConsistencyReport",
+    "HScan",
+    "Kernel",
+    "consistency",
     "fill",
+    "get_kernel",
+    "kernel_names",
+    "scan_h",
+    "summation_density",
     "neighbour_counts",
     "neighbour_statistics",
     "particles_from_atoms",

@@ -1,0 +1,427 @@
+"""Kernel sums over particle pairs: summation density, consistency, h scans.
+
+For a finite (or periodic) particle set the pairs come from a k-d tree; for
+an infinite net the sums are exact lattice sums over the periodic cell.
+Units: any consistent system; densities in mass / length**3.
+
+Conventions
+-----------
+- Separations: ``dx_ij = x_j - x_i``; ``grad_i W_ij = dW/dr (x_i - x_j) / r``.
+- Zeroth moment ``M0_i = sum_j V_j W_ij`` (self term included): ideal 1.
+- First moment ``M1_i = sum_j V_j (x_j - x_i) W_ij``: ideal 0.
+- Gradient matrix ``B_i = sum_j V_j (x_j - x_i) (x) grad_i W_ij``: ideal the
+  identity (``+I`` with the signs above).
+- A pair with different smoothing lengths uses ``h_ij = (h_i + h_j) / 2``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+from ase import Atoms
+from scipy.spatial import cKDTree
+
+from ._lattice import site_separations, translations
+from .errors import InputError, validate_positive
+from .kernels import Kernel, get_kernel
+from .nets import CUSTOM_H_FACTOR, nearest_neighbour_distance, net_name, net_spec, validate_net
+from .nets import volume_per_particle
+from .particles import ParticleSet, _is_uniform
+from .shells import neighbour_shells
+
+__all__ = ["ConsistencyReport", "HScan", "consistency", "scan_h", "summation_density"]
+
+# Directed pairs handled at once: bounds the (m, 3) temporaries.
+_PAIR_CHUNK = 4_000_000
+
+
+@dataclass(frozen=True)
+class _PairChunk:
+    """Pairs ``(i, j)`` with separations ``dx = x_j - x_i`` as three columns.
+
+    ``symmetric``: each pair stands for both (i, j) and (j, i), so that a
+    sum gets the pair's term once for i and once, mirrored, for j.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    dx: tuple[np.ndarray, np.ndarray, np.ndarray]
+    symmetric: bool
+
+    @property
+    def r(self) -> np.ndarray:
+        x, y, z = self.dx
+        return np.sqrt(x * x + y * y + z * z)
+
+
+def _pairs(ps: ParticleSet, radius: float, periodic: bool) -> Iterator[_PairChunk]:
+    """Yield the pairs of particles closer than ``radius``, in chunks.
+
+    A finite set yields each unordered pair once (``symmetric``); a periodic
+    set yields ordered pairs of a particle and an image (of another particle
+    or of itself), ``j`` naming the image's particle.
+    """
+    positions = np.asarray(ps.positions)
+    n = len(positions)
+    # Columns, so that gathers and differences run over long 1-d arrays.
+    columns = [np.ascontiguousarray(positions[:, k]) for k in range(3)]
+    if not periodic:
+        pairs = cKDTree(positions).query_pairs(radius, output_type="ndarray")
+        for start in range(0, len(pairs), _PAIR_CHUNK):
+            i = pairs[start : start + _PAIR_CHUNK, 0]
+            j = pairs[start : start + _PAIR_CHUNK, 1]
+            dx = tuple(c[j] - c[i] for c in columns)
+            yield _PairChunk(i, j, dx, symmetric=True)  # type: ignore[arg-type]
+        return
+    cell = np.asarray(ps.cell)
+    shifts = translations(cell, radius)
+    # Home images first, so that image index k < n is particle k itself.
+    shifts = shifts[np.argsort(np.linalg.norm(shifts, axis=1), kind="stable")]
+    images = (positions[None, :, :] + shifts[:, None, :]).reshape(-1, 3)
+    lo = positions.min(axis=0) - radius
+    hi = positions.max(axis=0) + radius
+    keep = np.flatnonzero(((images >= lo) & (images <= hi)).all(axis=1))
+    matrix = cKDTree(positions).sparse_distance_matrix(
+        cKDTree(images[keep]), radius, output_type="ndarray"
+    )
+    i, k = matrix["i"], keep[matrix["j"]]
+    not_self = k != i
+    i, k = i[not_self], k[not_self]
+    for start in range(0, len(i), _PAIR_CHUNK):
+        ii, kk = i[start : start + _PAIR_CHUNK], k[start : start + _PAIR_CHUNK]
+        dx = tuple(images[kk, a] - columns[a][ii] for a in range(3))
+        yield _PairChunk(ii, kk % n, dx, symmetric=False)  # type: ignore[arg-type]
+
+
+def _accumulate(chunk: _PairChunk, for_i: np.ndarray, for_j: np.ndarray | None, n: int) -> np.ndarray:
+    """Sum pair terms onto particles: ``for_i`` onto i and, if symmetric, ``for_j`` onto j."""
+    total = np.bincount(chunk.i, weights=for_i, minlength=n)
+    if chunk.symmetric:
+        total += np.bincount(chunk.j, weights=for_j, minlength=n)
+    return total
+
+
+def _resolve_periodic(ps: ParticleSet, periodic: bool | None) -> bool:
+    if periodic is None:
+        return ps.periodic
+    if periodic and not ps.periodic:
+        raise InputError("periodic=True needs a periodic set (one with a cell)")
+    return bool(periodic)
+
+
+def summation_density(
+    ps: ParticleSet,
+    *,
+    kernel: str | Kernel = "cubic_spline",
+    periodic: bool | None = None,
+) -> np.ndarray:
+    """SPH summation density ``rho_i = sum_j m_j W(r_ij, h_ij)``, self term included.
+
+    Parameters
+    ----------
+    ps : ParticleSet
+        The set; its ``h`` is the kernel's h (support ``kernel.support * h``).
+    kernel : str or Kernel
+        Kernel name (see :func:`ase_sph.kernels.kernel_names`).
+    periodic : bool, optional
+        Sum over periodic images (all within the support; the minimum image
+        when the cell is wider than twice the support). Default: whether
+        the set is periodic.
+
+    Returns
+    -------
+    (n,) float64
+        Densities (mass / length**3).
+    """
+    kern = get_kernel(kernel)
+    periodic = _resolve_periodic(ps, periodic)
+    masses, h = np.asarray(ps.masses), np.asarray(ps.h)
+    n = len(ps)
+    rho = masses * kern.W(0.0, h)
+    uniform_h = _is_uniform(h)
+    for chunk in _pairs(ps, kern.support * float(h.max()), periodic):
+        h_ij = h[0] if uniform_h else 0.5 * (h[chunk.i] + h[chunk.j])
+        w = kern.W(chunk.r, h_ij)
+        rho += _accumulate(chunk, masses[chunk.j] * w, masses[chunk.i] * w, n)
+    return rho
+
+
+@dataclass(frozen=True)
+class ConsistencyReport:
+    """Kernel moments per particle (or per basis site of an infinite net).
+
+    Attributes
+    ----------
+    zeroth : (n,) float64
+        ``sum_j V_j W_ij``; ideal 1.
+    first : (n, 3) float64
+        ``sum_j V_j (x_j - x_i) W_ij`` (length unit); ideal 0.
+    gradient : (n, 3, 3) float64
+        ``sum_j V_j (x_j - x_i) (x) grad_i W_ij``; ideal the identity.
+    h : float
+        Smoothing length (the largest, where it varies).
+    kernel : str
+        Kernel name.
+    source : str
+        ``'net'`` (exact lattice sum) or ``'set'`` (finite set).
+    """
+
+    zeroth: np.ndarray
+    first: np.ndarray
+    gradient: np.ndarray
+    h: float
+    kernel: str
+    source: str
+
+    @property
+    def zeroth_error(self) -> np.ndarray:
+        """``|M0 - 1|`` per particle."""
+        return np.abs(self.zeroth - 1.0)
+
+    @property
+    def first_error(self) -> np.ndarray:
+        """``|M1| / h`` per particle (dimensionless)."""
+        return np.linalg.norm(self.first, axis=1) / self.h
+
+    @property
+    def gradient_error(self) -> np.ndarray:
+        """Largest entry of ``|B - I|`` per particle."""
+        return np.abs(self.gradient - np.eye(3)).max(axis=(1, 2))
+
+    def summary(self) -> dict:
+        """Worst and mean errors, as plain Python types."""
+        return {
+            "kernel": self.kernel,
+            "h": self.h,
+            "source": self.source,
+            "n": int(self.zeroth.size),
+            "zeroth_min": float(self.zeroth.min()),
+            "zeroth_max": float(self.zeroth.max()),
+            "zeroth_error_max": float(self.zeroth_error.max()),
+            "first_error_max": float(self.first_error.max()),
+            "gradient_error_max": float(self.gradient_error.max()),
+            "gradient_error_mean": float(self.gradient_error.mean()),
+        }
+
+    def __str__(self) -> str:
+        s = self.summary()
+        return (
+            f"{s['kernel']} at h = {s['h']:.6g} ({s['source']}, {s['n']} particles): "
+            f"sum V W in [{s['zeroth_min']:.6f}, {s['zeroth_max']:.6f}], "
+            f"max |sum V dx W| / h = {s['first_error_max']:.2e}, "
+            f"max |B - I| = {s['gradient_error_max']:.4f}"
+        )
+
+
+def _moments_from_separations(
+    separations: list[np.ndarray], volume: float, h: float, kern: Kernel
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Moments of each basis site of an infinite net from its neighbour vectors."""
+    zeroth, first, gradient = [], [], []
+    for dx in separations:  # dx = x_j - x_i, one (k, 3) array per basis site
+        r = np.linalg.norm(dx, axis=1)
+        w = kern.W(r, h)
+        zeroth.append(volume * (kern.W(0.0, h) + w.sum()))
+        first.append(volume * (w[:, None] * dx).sum(axis=0))
+        grad_i = kern.gradient(-dx, h)  # x_i - x_j = -dx
+        gradient.append(volume * np.einsum("ka,kb->ab", dx, grad_i))
+    return np.array(zeroth), np.array(first), np.array(gradient)
+
+
+def _net_h(net: Atoms, h: float | None) -> float:
+    if h is not None:
+        return validate_positive("h", h)
+    name = net_name(net)
+    factor = net_spec(name).h_factor if name != "custom" else CUSTOM_H_FACTOR
+    return factor * nearest_neighbour_distance(net)
+
+
+def consistency(
+    ps_or_net: ParticleSet | Atoms,
+    *,
+    kernel: str | Kernel = "cubic_spline",
+    h: float | None = None,
+    periodic: bool | None = None,
+) -> ConsistencyReport:
+    """Kernel consistency (moments) of a particle set or an infinite net.
+
+    Parameters
+    ----------
+    ps_or_net : ParticleSet or ase.Atoms
+        A set (finite or periodic; volumes ``V_j`` from the set) or a
+        periodic net (an exact lattice sum with ``V_j = V_p``).
+    kernel : str or Kernel
+        Kernel name.
+    h : float, optional
+        Smoothing length (length unit). For a set, the set's own ``h`` when
+        omitted; for a net, the net's default (h0 for fcc and hcp, 1.5 c for
+        cubic, 1.2 x the nearest-neighbour distance otherwise).
+    periodic : bool, optional
+        For a set: sum over periodic images (default: whether it is periodic).
+
+    Returns
+    -------
+    ConsistencyReport
+    """
+    kern = get_kernel(kernel)
+    if isinstance(ps_or_net, Atoms):
+        net = validate_net(ps_or_net)
+        h_value = _net_h(net, h)
+        cell = np.asarray(net.cell[:], dtype=np.float64)
+        separations = site_separations(cell, net.positions, kern.support * h_value)
+        moments = _moments_from_separations(
+            separations, volume_per_particle(net), h_value, kern
+        )
+        return ConsistencyReport(*moments, h=h_value, kernel=kern.name, source="net")
+    if not isinstance(ps_or_net, ParticleSet):
+        raise InputError(
+            f"consistency needs a ParticleSet or a periodic ase.Atoms, got {type(ps_or_net).__name__}"
+        )
+    ps = ps_or_net
+    periodic = _resolve_periodic(ps, periodic)
+    n = len(ps)
+    hs = np.full(n, validate_positive("h", h)) if h is not None else np.asarray(ps.h)
+    volumes = np.asarray(ps.volumes)
+    zeroth = volumes * kern.W(0.0, hs)
+    first = np.zeros((n, 3))
+    gradient = np.zeros((n, 3, 3))
+    uniform_h = _is_uniform(hs)
+    for chunk in _pairs(ps, kern.support * float(hs.max()), periodic):
+        i, j, dx, r = chunk.i, chunk.j, chunk.dx, chunk.r
+        h_ij = hs[0] if uniform_h else 0.5 * (hs[i] + hs[j])
+        w = kern.W(r, h_ij)
+        v_i, v_j = volumes[i], volumes[j]
+        zeroth += _accumulate(chunk, v_j * w, v_i * w, n)
+        # dx = x_j - x_i points the other way seen from j: the first moment flips.
+        for a in range(3):
+            first[:, a] += _accumulate(chunk, v_j * w * dx[a], -v_i * w * dx[a], n)
+        # (x_j - x_i) (x) grad_i W = -(dW/dr / r) dx (x) dx, the same seen from j.
+        with np.errstate(invalid="ignore", divide="ignore"):
+            g = np.where(r > 0, -kern.dW_dr(r, h_ij) / r, 0.0)
+        for a in range(3):
+            for b in range(a, 3):
+                term = g * dx[a] * dx[b]
+                value = _accumulate(chunk, v_j * term, v_i * term, n)
+                gradient[:, a, b] += value
+                if b != a:
+                    gradient[:, b, a] += value
+    return ConsistencyReport(
+        zeroth=zeroth, first=first, gradient=gradient,
+        h=float(hs.max()) if n else float("nan"), kernel=kern.name, source="set",
+    )
+
+
+@dataclass(frozen=True)
+class HScan:
+    """Neighbour counts and consistency errors of an infinite net against h.
+
+    Attributes
+    ----------
+    lattice, kernel : str
+        Net and kernel names.
+    spacing : float
+        Nearest-neighbour distance (length unit).
+    h_over_spacing : (k,) float64
+        The h values scanned, over the spacing.
+    inclusive, strict : (k,) int64
+        Neighbours within the support, counting those on it or not.
+    zeroth_error, first_error, gradient_error : (k,) float64
+        Worst ``|M0 - 1|``, ``|M1| / h`` and ``|B - I|`` over the basis.
+    """
+
+    lattice: str
+    kernel: str
+    spacing: float
+    support: float
+    h_over_spacing: np.ndarray
+    inclusive: np.ndarray
+    strict: np.ndarray
+    zeroth: np.ndarray
+    zeroth_error: np.ndarray
+    first_error: np.ndarray
+    gradient_error: np.ndarray
+
+    def _rows(self) -> tuple[list[str], list[list[str]]]:
+        header = ["h / spacing", f"support ({self.support:g}h) / spacing", "neighbours (inclusive)",
+                  "neighbours (strict)", "sum V W", "max |sum V dx W| / h", "max |B - I|"]
+        rows = [
+            [f"{x:.3f}", f"{self.support * x:.3f}", str(a), str(b), f"{z:.6f}", f"{f:.1e}",
+             f"{g:.4f}"]
+            for x, a, b, z, f, g in zip(self.h_over_spacing, self.inclusive, self.strict,
+                                        self.zeroth, self.first_error, self.gradient_error)
+        ]
+        return header, rows
+
+    def to_markdown(self) -> str:
+        """Render the scan as a markdown table."""
+        header, rows = self._rows()
+        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines += ["| " + " | ".join(r) + " |" for r in rows]
+        return "\n".join(lines)
+
+    def to_text(self) -> str:
+        """Render the scan as aligned text."""
+        header, rows = self._rows()
+        widths = [max(len(x) for x in col) for col in zip(header, *rows)]
+        lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths)).rstrip()]
+        lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
+        return "\n".join(lines)
+
+    _repr_markdown_ = to_markdown
+
+    def __repr__(self) -> str:
+        return f"HScan(lattice={self.lattice!r}, kernel={self.kernel!r})\n" + self.to_text()
+
+    def as_dict(self) -> dict:
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()}
+
+
+def scan_h(
+    net: Atoms,
+    *,
+    kernel: str | Kernel = "cubic_spline",
+    h_over_spacing: np.ndarray | list[float],
+) -> HScan:
+    """Scan h for an infinite net: neighbours in the support and consistency errors.
+
+    Parameters
+    ----------
+    net : ase.Atoms
+        A periodic net.
+    kernel : str or Kernel
+        Kernel name.
+    h_over_spacing : sequence of float
+        Smoothing lengths over the nearest-neighbour distance.
+
+    Returns
+    -------
+    HScan
+    """
+    validate_net(net)
+    kern = get_kernel(kernel)
+    ratios = np.asarray(h_over_spacing, dtype=np.float64).reshape(-1)
+    if ratios.size == 0 or not np.isfinite(ratios).all() or (ratios <= 0).any():
+        raise InputError(f"h_over_spacing must be positive finite numbers, got {h_over_spacing!r}")
+    spacing = nearest_neighbour_distance(net)
+    table = neighbour_shells(net, r_max=kern.support * spacing * float(ratios.max()))
+    rows = []
+    for ratio in ratios:
+        report = consistency(net, kernel=kern, h=ratio * spacing)
+        support = kern.support * ratio * spacing
+        env = None if table.uniform else 0
+        rows.append((
+            table.count_within_radius(support, environment=env),
+            table.count_within_radius(support, inclusive=False, environment=env),
+            float(report.zeroth[np.argmax(report.zeroth_error)]),
+            float(report.zeroth_error.max()),
+            float(report.first_error.max()),
+            float(report.gradient_error.max()),
+        ))
+    inclusive, strict, zeroth, z_err, f_err, g_err = (np.array(c) for c in zip(*rows))
+    return HScan(
+        lattice=net_name(net), kernel=kern.name, spacing=spacing, support=kern.support,
+        h_over_spacing=ratios, inclusive=inclusive, strict=strict, zeroth=zeroth,
+        zeroth_error=z_err, first_error=f_err, gradient_error=g_err,
+    )
