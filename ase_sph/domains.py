@@ -52,7 +52,9 @@ def _slab(p: np.ndarray, d: float, lo: float, hi: float):
     if d == 0.0:
         inside = (p >= lo) & (p <= hi)
         return np.where(inside, -np.inf, np.inf), np.where(inside, np.inf, -np.inf)
-    a, b = (lo - p) / d, (hi - p) / d
+    # A direction nearly parallel to the slab overflows to +-inf: still right.
+    with np.errstate(over="ignore"):
+        a, b = (lo - p) / d, (hi - p) / d
     return np.minimum(a, b), np.maximum(a, b)
 
 
@@ -88,6 +90,18 @@ def _points(points: np.ndarray) -> np.ndarray:
     if points.ndim != 2 or points.shape[1] != 3:
         raise InputError(f"points must be an (n, 3) array, got shape {points.shape}")
     return points
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot product of (n, 3) arrays (or one (3,) vector), summed in a fixed order.
+
+    einsum and matmul may sum in another order for another memory layout;
+    a point on the boundary must get the same answer whatever the layout.
+    """
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    if b.ndim == 1:
+        return a0 * b[0] + a1 * b[1] + a2 * b[2]
+    return a0 * b[:, 0] + a1 * b[:, 1] + a2 * b[:, 2]
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,7 +179,7 @@ class Sphere:
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         offset = _points(points) - self.center
-        return np.einsum("ij,ij->i", offset, offset) <= self.radius**2
+        return _dot(offset, offset) <= self.radius**2
 
     def chord(self, points: np.ndarray, direction: np.ndarray):
         """Interval of t for which ``points + t * direction`` lies in the ball."""
@@ -223,8 +237,8 @@ class Cylinder:
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         offset = _points(points) - self.center
-        along = offset @ self.axis
-        radial = np.einsum("ij,ij->i", offset, offset) - along * along
+        along = _dot(offset, self.axis)
+        radial = _dot(offset, offset) - along * along
         return (np.abs(along) <= 0.5 * self.length) & (radial <= self.radius**2)
 
     def chord(self, points: np.ndarray, direction: np.ndarray):

@@ -3,3 +3,14 @@ from pathlib import Path
 
 # The reference computations in brute.py are a helper module, not a test.
 sys.path.insert(0, str(Path(__file__).parent))
+
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+# HYPOTHESIS_PROFILE=thorough for a long hunt; the default keeps CI quick.
+settings.register_profile(
+    "default", max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.register_profile(
+    "thorough", max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.load_profile(__import__("os").environ.get("HYPOTHESIS_PROFILE", "default"))

@@ -3,7 +3,7 @@
 import math
 
 import numpy as np
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
@@ -15,7 +15,7 @@ from ase_sph.particles import fill
 NAMES = st.sampled_from(["fcc", "hcp", "cubic", "bcc"])
 SPACING = st.floats(1e-4, 1e3)
 DENSITY = st.floats(1e-3, 1e5)
-SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings()
 
 
 @st.composite
