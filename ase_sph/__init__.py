@@ -2,81 +2,76 @@
 
 Lengths, masses and densities are in any consistent system of units (SI in
 the examples).
+
+The public names below load on first use, so that ``import ase_sph`` (which
+ASE does for its I/O plugin on every ``import ase.io``) stays light.
 """
 
 from __future__ import annotations
 
+import importlib
+from typing import Any
+
 __version__ = "0.1.0"
 
-from .domains import Box, Cylinder, Domain, Sphere
-from .errors import AseSphError, InputError, NetError, ShellError, SymmetryError
-from .nets import (
-    bcc_net,
-    cubic_net,
-    fcc_net,
-    hcp_net,
-    nearest_neighbour_distance,
-    net,
-    net_names,
-    volume_per_particle,
-)
-from .io.extxyz import write_extxyz
-from .neighbours import NeighbourStatistics, neighbour_counts, neighbour_statistics
-from .particles import (
-    SUPPORT_FACTOR,
-    EmptyDomainError,
-    MemoryLimitError,
-    ParticleSet,
-    Summary,
-    fill,
-    particles_from_atoms,
-)
-from .kernels import Kernel, get_kernel, kernel_names
-from .shells import ShellTable, neighbour_shells
-from .sums import ConsistencyReport, HScan, consistency, scan_h, summation_density
-from .symmetry import SymmetryReport, check_symmetry, symmetry
+_EXPORTS = {
+    "AseSphError": "errors",
+    "InputError": "errors",
+    "NetError": "errors",
+    "ShellError": "errors",
+    "SymmetryError": "errors",
+    "bcc_net": "nets",
+    "cubic_net": "nets",
+    "fcc_net": "nets",
+    "hcp_net": "nets",
+    "nearest_neighbour_distance": "nets",
+    "net": "nets",
+    "net_names": "nets",
+    "volume_per_particle": "nets",
+    "ShellTable": "shells",
+    "neighbour_shells": "shells",
+    "SymmetryReport": "spacegroup",
+    "check_symmetry": "spacegroup",
+    "symmetry": "spacegroup",
+    "Box": "domains",
+    "Cylinder": "domains",
+    "Domain": "domains",
+    "Sphere": "domains",
+    "SUPPORT_FACTOR": "particles",
+    "EmptyDomainError": "particles",
+    "MemoryLimitError": "particles",
+    "ParticleSet": "particles",
+    "Summary": "particles",
+    "fill": "particles",
+    "particles_from_atoms": "particles",
+    "NeighbourStatistics": "neighbours",
+    "neighbour_counts": "neighbours",
+    "neighbour_statistics": "neighbours",
+    "Kernel": "kernels",
+    "get_kernel": "kernels",
+    "kernel_names": "kernels",
+    "ConsistencyReport": "sums",
+    "HScan": "sums",
+    "consistency": "sums",
+    "scan_h": "sums",
+    "summation_density": "sums",
+    "write_extxyz": "io.extxyz",
+    "FormatError": "io._text",
+    "read": "io.formats",
+    "write": "io.formats",
+}
 
-__all__ = [
-    "SUPPORT_FACTOR",
-    "AseSphError",
-    "Box",
-    "Cylinder",
-    "Domain",
-    "EmptyDomainError",
-    "MemoryLimitError",
-    "NeighbourStatistics",
-    "ParticleSet",
-    "Sphere",
-    "Summary",
-    "ConsistencyReport",
-    "HScan",
-    "Kernel",
-    "consistency",
-    "fill",
-    "get_kernel",
-    "kernel_names",
-    "scan_h",
-    "summation_density",
-    "neighbour_counts",
-    "neighbour_statistics",
-    "particles_from_atoms",
-    "write_extxyz",
-    "InputError",
-    "NetError",
-    "ShellError",
-    "ShellTable",
-    "SymmetryError",
-    "SymmetryReport",
-    "__version__",
-    "bcc_net",
-    "check_symmetry",
-    "cubic_net",
-    "fcc_net",
-    "hcp_net",
-    "nearest_neighbour_distance",
-    "neighbour_shells",
-    "net",
-    "net_names",
-    "symmetry",
-    "volume_per_particle",
-]
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ase_sph' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -18,12 +18,14 @@ from . import __version__
 from .domains import Box, Cylinder, Sphere
 from .errors import InputError, validate_positive
 from .io.atomic import atomic_write
-from .io.extxyz import write_extxyz
+from .io.formats import format_names, resolve_format
+from .io.formats import read as read_set
+from .io.formats import write as write_set
 from .nets import net, net_names, validate_net
 from .neighbours import neighbour_statistics
 from .particles import DEFAULT_MAX_PARTICLES, ParticleSet, fill
 from .shells import neighbour_shells
-from .symmetry import symmetry
+from .spacegroup import symmetry
 
 __all__ = ["main"]
 
@@ -126,8 +128,14 @@ def _domain_from_args(args: argparse.Namespace):
     return Cylinder(args.cylinder[:3], args.cylinder[3:6], args.cylinder[6], args.cylinder[7])
 
 
-def _writable_format(path: str, fmt: str | None) -> str:
-    """Resolve and check the output format before any work is done."""
+def _output_writer(path: str, fmt: str | None) -> tuple[str, Callable[[ParticleSet, bool], None]]:
+    """Resolve the output format before any work is done: ours, else ASE's."""
+    try:
+        ours = resolve_format(path, fmt)
+    except InputError:
+        ours = None
+    if ours is not None:
+        return ours.name, lambda ps, force: write_set(ps, path, format=ours.name, force=force)
     from ase.io.formats import filetype, ioformats
 
     if fmt is None:
@@ -136,26 +144,25 @@ def _writable_format(path: str, fmt: str | None) -> str:
         except Exception:  # ASE's UnknownFileTypeError and friends
             raise InputError(f"cannot tell the format of {path!r} from its name; pass --format") from None
     if fmt not in ioformats or not ioformats[fmt].can_write:
-        raise InputError(f"ASE cannot write format {fmt!r} (output {path!r})")
-    return fmt
+        raise InputError(
+            f"cannot write format {fmt!r} (output {path!r}); ase_sph's formats: "
+            f"{', '.join(format_names())}, or any format ASE writes"
+        )
 
+    def write_with_ase(ps: ParticleSet, force: bool) -> None:
+        import ase.io
 
-def _write_set(output: Path, fmt: str, ps: ParticleSet, *, force: bool) -> None:
-    if fmt == "extxyz":
-        # ASE's writer keeps 8 decimals; ours keeps every bit.
-        write_extxyz(output, ps, force=force)
-        return
-    import ase.io
+        atoms = ps.to_atoms()
+        atomic_write(path, lambda tmp: ase.io.write(tmp, atoms, format=fmt), force=force)
 
-    atoms = ps.to_atoms()
-    atomic_write(output, lambda tmp: ase.io.write(tmp, atoms, format=fmt), force=force)
+    return fmt, write_with_ase
 
 
 def _run_fill(args: argparse.Namespace) -> int:
-    output = fmt = None
+    output = fmt = writer = None
     if args.output is not None:
         output = Path(args.output)
-        fmt = _writable_format(args.output, args.format)
+        fmt, writer = _output_writer(args.output, args.format)
         if output.exists() and not args.force:
             raise InputError(f"{args.output!r} exists; pass --force to replace it")
     ps = fill(
@@ -169,8 +176,8 @@ def _run_fill(args: argparse.Namespace) -> int:
         periodic=args.periodic,
         max_particles=args.max_particles,
     )
-    if output is not None:
-        _write_set(output, fmt, ps, force=args.force)
+    if writer is not None:
+        writer(ps, args.force)
     summary = ps.summary()
     if args.json:
         _print_json({"summary": summary.as_dict(), "output": args.output})
@@ -182,18 +189,23 @@ def _run_fill(args: argparse.Namespace) -> int:
 
 
 def _read_set(path: str, fmt: str | None) -> ParticleSet:
-    import ase.io
+    """Read with ase_sph's formats, else with ASE (an Atoms from to_atoms())."""
+    try:
+        resolve_format(path, fmt)
+    except InputError:
+        import ase.io
 
-    try:
-        atoms = ase.io.read(path, format=fmt)
-    except Exception as exc:  # ASE raises many types for unreadable files
-        raise InputError(f"cannot read {path!r}: {exc}") from None
-    if isinstance(atoms, list):
-        atoms = atoms[-1]
-    try:
-        return ParticleSet.from_atoms(atoms)
-    except ValueError as exc:
-        raise InputError(f"{path!r}: {exc}") from None
+        try:
+            atoms = ase.io.read(path, format=fmt)
+        except Exception as exc:  # ASE raises many types for unreadable files
+            raise InputError(f"cannot read {path!r}: {exc}") from None
+        if isinstance(atoms, list):
+            atoms = atoms[-1]
+        try:
+            return ParticleSet.from_atoms(atoms)
+        except ValueError as exc:
+            raise InputError(f"{path!r}: {exc}") from None
+    return read_set(path, format=fmt)
 
 
 def _run_info(args: argparse.Namespace) -> int:
@@ -281,7 +293,8 @@ def build_parser() -> argparse.ArgumentParser:
     fill_cmd.add_argument("--max-particles", type=int, default=DEFAULT_MAX_PARTICLES,
                           help=f"refuse larger fills (default: {DEFAULT_MAX_PARTICLES})")
     fill_cmd.add_argument("-o", "--output", metavar="FILE", help="write the set here")
-    fill_cmd.add_argument("--format", help="output format (default: from the extension)")
+    fill_cmd.add_argument("--format", help="output format: " + ", ".join(format_names())
+                          + " or any format ASE writes (default: from the extension)")
     fill_cmd.add_argument("--force", action="store_true", help="replace an existing output")
     fill_cmd.add_argument("--json", action="store_true", help="print JSON")
     fill_cmd.set_defaults(run=_run_fill)
@@ -292,7 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the summary of a particle set written by ase-sph fill.",
         epilog="example: ase-sph info block.extxyz --neighbours",
     )
-    info.add_argument("file", help="a particle set file (extxyz keeps everything)")
+    info.add_argument("file", help="a particle set file in any of ase_sph's formats")
     info.add_argument("--format", help="input format (default: from the extension)")
     info.add_argument("--neighbours", action="store_true",
                       help="also count every particle's neighbours within 2h")

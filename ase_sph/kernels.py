@@ -17,6 +17,10 @@ wendland_c6     2h        constants there are divided by 2**d here
 lucy            2h        Lucy (1977) quartic; LAMMPS's SPH package
                           calls the support radius itself "h":
                           h_lammps = 2 h (see :meth:`Kernel.to_lammps_h`)
+lammps_quadric  2h        (1 - (r/H)^2)^4, H = 2h: the kernel LAMMPS's
+                          ``pair_style sph/rhosum`` actually sums in 2d
+                          and 3d (its Lucy lines are commented out in
+                          src/SPH/pair_sph_rhosum.cpp)
 ============== ========= ==========================================
 
 The Wendland shapes are the 3-dimensional ones (positive definite in 1, 2
@@ -187,6 +191,17 @@ _wc6 = _wendland(
 _lucy = _wendland(lambda s: 1.0 + 3.0 * s, lambda s: 3.0 + 0.0 * s, 3)
 
 
+def _quadric(q):
+    s2 = np.clip(q / 2.0, 0.0, 1.0) ** 2
+    return (1.0 - s2) ** 4
+
+
+def _quadric_d(q):
+    s = np.clip(q / 2.0, 0.0, 1.0)
+    # d/dq (1 - s^2)^4 with s = q / 2.
+    return 0.5 * -8.0 * s * (1.0 - s * s) ** 3
+
+
 def _support_form(sigma_h: tuple[float, float, float]) -> tuple[float, float, float]:
     """Constants given for W = sigma / H**d f(r / H), H = 2h, rewritten for h."""
     return tuple(s / 2.0**d for d, s in zip((1, 2, 3), sigma_h))  # type: ignore[return-value]
@@ -211,7 +226,12 @@ KERNELS: dict[str, Kernel] = {
                *_wc6, "Wendland (1995); Dehnen & Aly (2012), MNRAS 425, 1068, table 1"),
         Kernel("lucy", 2.0,
                _support_form((5.0 / 4.0, 5.0 / math.pi, 105.0 / (16.0 * math.pi))),
-               *_lucy, "Lucy (1977), AJ 82, 1013; LAMMPS pair_style sph/rhosum"),
+               *_lucy, "Lucy (1977), AJ 82, 1013; the LAMMPS SPH package's force kernel"),
+        # 3d: 1 / (4 pi * 128/3465) = 3465 / (512 pi) = 2.1541870227...,
+        # LAMMPS's own constant; 2d: 5 / pi; 1d: 315 / 256.
+        Kernel("lammps_quadric", 2.0,
+               _support_form((315.0 / 256.0, 5.0 / math.pi, 3465.0 / (512.0 * math.pi))),
+               _quadric, _quadric_d, "LAMMPS src/SPH/pair_sph_rhosum.cpp (quadric kernel)"),
     )
 }
 

@@ -14,6 +14,7 @@ with another support (issue on kernels) convert to this ``h`` explicitly.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 import numpy as np
 from ase import Atoms
@@ -280,12 +281,87 @@ class ParticleSet:
 
     # --- the ASE adapter -------------------------------------------------
 
+    def metadata(self) -> dict:
+        """The set's metadata as ``sph_*`` keys: numbers, strings and flat arrays.
+
+        Every uniform per-particle quantity is included at full precision
+        (``sph_mass``, ``sph_h_value``, ``sph_rho_value``, ``sph_volume_value``),
+        so that a format that rounds the columns loses nothing. Unknown
+        values are left out.
+        """
+        info = {
+            "sph_lattice": self.lattice,
+            "sph_spacing": self.spacing,
+            "sph_domain": self.domain,
+            "sph_mass_rule": self.mass_rule,
+            "sph_support_factor": self.support_factor,
+            "sph_domain_volume": self.domain_volume,
+            "sph_nominal_mass": self.nominal_mass,
+            "sph_consistent_mass": self.consistent_mass,
+            "sph_net_cell": None if self.net_cell is None else self.net_cell.reshape(-1),
+            "sph_net_basis": None if self.net_basis is None else self.net_basis.reshape(-1),
+            "sph_cell": None if self.cell is None else self.cell.reshape(-1),
+        }
+        for key, name in _UNIFORM_KEYS.items():
+            array = getattr(self, name)
+            if len(self) and _is_uniform(array):
+                info[key] = float(array[0])
+        return {k: v for k, v in info.items() if v is not None}
+
+    @classmethod
+    def from_columns(
+        cls,
+        *,
+        positions: np.ndarray,
+        masses: np.ndarray,
+        h: np.ndarray,
+        density: np.ndarray,
+        volumes: np.ndarray | None = None,
+        metadata: dict | None = None,
+    ) -> "ParticleSet":
+        """Build a set from per-particle columns and :meth:`metadata`.
+
+        Uniform quantities in ``metadata`` replace their column where the
+        column agrees with them to the precision of an 8-decimal text
+        format, so that rounding in a file is undone.
+
+        Raises
+        ------
+        InputError
+            If a column is not finite or the shapes disagree.
+        """
+        info = dict(metadata or {})
+        values = {"masses": masses, "h": h, "density": density}
+        values["volumes"] = volumes if volumes is not None else np.asarray(masses) / np.asarray(density)
+        values = {name: np.asarray(v, dtype=np.float64) for name, v in values.items()}
+        for key, name in _UNIFORM_KEYS.items():
+            if key in info:
+                values[name] = _restore_uniform(values[name], float(info[key]))
+        for name, array in {"positions": positions, **values}.items():
+            if not np.isfinite(np.asarray(array, dtype=np.float64)).all():
+                raise InputError(f"particle {name} must be finite numbers")
+        net_cell, net_basis, cell = (info.get(k) for k in ("sph_net_cell", "sph_net_basis", "sph_cell"))
+        return cls(
+            positions=positions,
+            lattice=str(info.get("sph_lattice", "atoms")),
+            spacing=float(info.get("sph_spacing", float("nan"))),
+            domain=str(info.get("sph_domain", "unknown")),
+            domain_volume=_optional_float(info.get("sph_domain_volume")),
+            nominal_mass=_optional_float(info.get("sph_nominal_mass")),
+            consistent_mass=_optional_float(info.get("sph_consistent_mass")),
+            mass_rule=str(info.get("sph_mass_rule", "given")),
+            support_factor=float(info.get("sph_support_factor", SUPPORT_FACTOR)),
+            net_cell=None if net_cell is None else np.reshape(net_cell, (3, 3)),
+            net_basis=None if net_basis is None else np.reshape(net_basis, (-1, 3)),
+            cell=None if cell is None else np.reshape(cell, (3, 3)),
+            **values,
+        )
+
     def to_atoms(self) -> Atoms:
         """Return an ``ase.Atoms`` holding the set.
 
         Masses go to ``Atoms.masses``; ``sph_h``, ``sph_rho`` and
-        ``sph_volume`` to ``Atoms.arrays``; the metadata, with every uniform
-        quantity at full precision, to ``Atoms.info`` (keys ``sph_*``).
+        ``sph_volume`` to ``Atoms.arrays``; :meth:`metadata` to ``Atoms.info``.
         ASE's extxyz writer keeps 8 decimal places of each per-particle
         value; :meth:`from_atoms` restores uniform quantities from ``info``.
         """
@@ -298,23 +374,9 @@ class ParticleSet:
         atoms.set_masses(np.array(self.masses))
         for key, array in _ARRAY_KEYS.items():
             atoms.set_array(key, np.array(getattr(self, array)))
-        info = {
-            "sph_lattice": self.lattice,
-            "sph_spacing": self.spacing,
-            "sph_domain": self.domain,
-            "sph_mass_rule": self.mass_rule,
-            "sph_support_factor": self.support_factor,
-            "sph_domain_volume": self.domain_volume,
-            "sph_nominal_mass": self.nominal_mass,
-            "sph_consistent_mass": self.consistent_mass,
-            "sph_net_cell": None if self.net_cell is None else self.net_cell.reshape(-1),
-            "sph_net_basis": None if self.net_basis is None else self.net_basis.reshape(-1),
-        }
-        for key, name in _UNIFORM_KEYS.items():
-            array = getattr(self, name)
-            if len(self) and _is_uniform(array):
-                info[key] = float(array[0])
-        atoms.info.update({k: v for k, v in info.items() if v is not None})
+        info = self.metadata()
+        info.pop("sph_cell", None)  # the Atoms' own cell and pbc carry it
+        atoms.info.update(info)
         return atoms
 
     @classmethod
@@ -333,32 +395,30 @@ class ParticleSet:
             raise InputError(
                 f"these Atoms are not an ase_sph particle set: missing arrays {missing}"
             )
-        info = atoms.info
-        values = {"masses": atoms.get_masses()}
-        values.update({name: atoms.arrays[key] for key, name in _ARRAY_KEYS.items()})
-        for key, name in _UNIFORM_KEYS.items():
-            if key in info:
-                values[name] = _restore_uniform(values[name], float(info[key]))
-        for name, array in values.items():
-            if not np.isfinite(array).all():
-                raise InputError(f"particle {name} must be finite numbers")
-        net_cell = info.get("sph_net_cell")
-        net_basis = info.get("sph_net_basis")
-        return cls(
+        info = {k: v for k, v in atoms.info.items() if k != "sph_cell"}
+        if atoms.pbc.all():
+            info["sph_cell"] = np.array(atoms.cell[:]).reshape(-1)
+        return cls.from_columns(
             positions=atoms.positions,
-            lattice=str(info.get("sph_lattice", "atoms")),
-            spacing=float(info.get("sph_spacing", float("nan"))),
-            domain=str(info.get("sph_domain", "unknown")),
-            domain_volume=_optional_float(info.get("sph_domain_volume")),
-            nominal_mass=_optional_float(info.get("sph_nominal_mass")),
-            consistent_mass=_optional_float(info.get("sph_consistent_mass")),
-            mass_rule=str(info.get("sph_mass_rule", "given")),
-            support_factor=float(info.get("sph_support_factor", SUPPORT_FACTOR)),
-            net_cell=None if net_cell is None else np.reshape(net_cell, (3, 3)),
-            net_basis=None if net_basis is None else np.reshape(net_basis, (-1, 3)),
-            cell=np.array(atoms.cell[:]) if atoms.pbc.all() else None,
-            **values,
+            masses=atoms.get_masses(),
+            h=atoms.arrays["sph_h"],
+            density=atoms.arrays["sph_rho"],
+            volumes=atoms.arrays["sph_volume"],
+            metadata=info,
         )
+
+    def write(self, path: str | os.PathLike, format: str | None = None, *, force: bool = False) -> list:
+        """Write the set atomically; return the files written (see :func:`ase_sph.io.formats.write`)."""
+        from .io.formats import write
+
+        return write(self, path, format=format, force=force)
+
+    @classmethod
+    def read(cls, path: str | os.PathLike, format: str | None = None) -> "ParticleSet":
+        """Read a set; see :func:`ase_sph.io.formats.read`."""
+        from .io.formats import read
+
+        return read(path, format=format)
 
 
 _ARRAY_KEYS = {"sph_h": "h", "sph_rho": "density", "sph_volume": "volumes"}

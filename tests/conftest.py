@@ -14,3 +14,14 @@ settings.register_profile(
     "thorough", max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow]
 )
 settings.load_profile(__import__("os").environ.get("HYPOTHESIS_PROFILE", "default"))
+
+
+def optional(module: str):
+    """Import an optional dependency, or skip; CI sets ASE_SPH_REQUIRE_OPTIONAL=1 to fail instead."""
+    import importlib
+
+    import pytest
+
+    if __import__("os").environ.get("ASE_SPH_REQUIRE_OPTIONAL") == "1":
+        return importlib.import_module(module)
+    return pytest.importorskip(module)

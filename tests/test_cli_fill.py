@@ -122,3 +122,31 @@ def test_info_on_a_file_that_is_not_a_set(capsys, tmp_path):
     broken.write_text("12\nProperties=species:S:1:pos:R:3\nX 0 0\n")
     code, _, err = run(capsys, "info", str(broken))
     assert code == 2 and "cannot read" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("suffix, fmt, module", [
+    ("lmp", None, None), ("csv", None, None), ("vtu", None, "meshio"),
+    ("h5part", None, "h5py"), ("txt", "sph-csv", None),
+])
+def test_fill_and_info_in_every_format(capsys, tmp_path, suffix, fmt, module):
+    from conftest import optional
+
+    if module:
+        optional(module)
+    path = tmp_path / f"s.{suffix}"
+    extra = ["--format", fmt] if fmt else []
+    code, out, err = run(capsys, "fill", "--lattice", "cubic", "--spacing", "1", "--box", "0", "0", "0",
+                         "4", "4", "4", "--density", "2", "-o", str(path), *extra, "--json")
+    assert code == 0, err
+    code, out, err = run(capsys, "info", str(path), *extra, "--json")
+    assert code == 0, err
+    assert json.loads(out)["summary"]["n"] == 64
+
+
+def test_info_on_a_truncated_file(capsys, tmp_path):
+    path = tmp_path / "s.lmp"
+    run(capsys, "fill", "--lattice", "cubic", "--spacing", "1", "--box", "0", "0", "0", "4", "4", "4",
+        "--density", "2", "-o", str(path))
+    path.write_text(path.read_text()[:600])
+    code, _, err = run(capsys, "info", str(path))
+    assert code == 2 and "s.lmp" in err and len(err.strip().splitlines()) == 1

@@ -124,6 +124,19 @@ class TestLucy(KernelContract):
         np.testing.assert_allclose(kernel.W(r, 0.5), lammps, rtol=1e-13, atol=1e-15)
 
 
+class TestLammpsQuadric(KernelContract):
+    name, support, w0 = "lammps_quadric", 2.0, 1.0
+
+    def test_lammps_constants(self, kernel):
+        # The constants in LAMMPS's pair_sph_rhosum.cpp, for its cutoff H = 2h.
+        big_h = 1.0
+        assert kernel.W(0.0, 0.5, 3) == pytest.approx(2.1541870227086614782 / big_h**3, rel=1e-15)
+        assert kernel.W(0.0, 0.5, 2) == pytest.approx(1.5915494309189533576 / big_h**2, rel=1e-15)
+        r = np.linspace(0, 1, 11)
+        np.testing.assert_allclose(kernel.W(r, 0.5), 2.1541870227086614782 * (1 - r**2) ** 4,
+                                   rtol=1e-13)
+
+
 def test_every_registered_kernel_has_a_contract_test():
     tested = {cls.name for cls in KernelContract.__subclasses__()}
     assert tested == set(kernel_names()) == set(KERNELS)

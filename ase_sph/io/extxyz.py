@@ -10,56 +10,60 @@ produces the same format with 17 significant digits, so that
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
-from ase.io.extxyz import key_val_dict_to_str
 
 from ..particles import ParticleSet
-from .atomic import atomic_write
+from ._text import FLOAT, FormatError, write_rows
 
-__all__ = ["write_extxyz"]
+__all__ = ["files", "read", "write_extxyz", "write_extxyz_stream"]
 
-_COLUMNS = (
-    ("pos", 3),
-    ("masses", 1),
-    ("sph_h", 1),
-    ("sph_rho", 1),
-    ("sph_volume", 1),
-)
-_ROWS_PER_CHUNK = 100_000
-_FLOAT = "%.17g"
+_COLUMNS = (("pos", 3), ("masses", 1), ("sph_h", 1), ("sph_rho", 1), ("sph_volume", 1))
 
 
 def _header(ps: ParticleSet) -> str:
-    atoms = ps.to_atoms()
-    info = dict(atoms.info)
-    properties = "species:S:1:" + ":".join(f"{name}:R:{width}" for name, width in _COLUMNS)
+    from ase.io.extxyz import key_val_dict_to_str
+
+    info = ps.to_atoms().info
     if ps.periodic:
-        cell = np.asarray(ps.cell)
-        info["Lattice"] = " ".join(_FLOAT % x for x in cell.reshape(-1))
-    info["Properties"] = properties
+        info["Lattice"] = " ".join(FLOAT % x for x in np.asarray(ps.cell).reshape(-1))
+    info["Properties"] = "species:S:1:" + ":".join(f"{n}:R:{w}" for n, w in _COLUMNS)
     info["pbc"] = np.array([ps.periodic] * 3)
     return key_val_dict_to_str(info)
-
-
-def _table(ps: ParticleSet) -> np.ndarray:
-    columns = [ps.positions, ps.masses, ps.h, ps.density, ps.volumes]
-    return np.column_stack([np.asarray(c, dtype=np.float64).reshape(len(ps), -1) for c in columns])
 
 
 def write_extxyz_stream(handle, ps: ParticleSet) -> None:
     """Write ``ps`` to an open text file in extended XYZ."""
     handle.write(f"{len(ps)}\n{_header(ps)}\n")
-    table = _table(ps)
-    row = "X " + " ".join([_FLOAT] * table.shape[1]) + "\n"
-    # One %-format per chunk of rows: the loop runs over chunks, not particles.
-    for start in range(0, len(table), _ROWS_PER_CHUNK):
-        block = table[start : start + _ROWS_PER_CHUNK]
-        handle.write((row * len(block)) % tuple(block.ravel().tolist()))
+    columns = [ps.positions, ps.masses, ps.h, ps.density, ps.volumes]
+    table = np.column_stack([np.asarray(c, dtype=np.float64).reshape(len(ps), -1) for c in columns])
+    write_rows(handle, table, "X " + " ".join([FLOAT] * table.shape[1]) + "\n")
 
 
-def write_extxyz(path: str | os.PathLike, ps: ParticleSet, *, force: bool = False) -> None:
+def files(ps: ParticleSet, target):
+    """The one file this format writes: ``{target: write}``."""
+
+    def write(temporary: str) -> None:
+        with open(temporary, "w", encoding="ascii") as handle:
+            write_extxyz_stream(handle, ps)
+
+    return {target: write}
+
+
+def read(path) -> ParticleSet:
+    """Read an extxyz particle set (ours or ASE's)."""
+    import ase.io
+
+    try:
+        atoms = ase.io.read(path, format="extxyz")
+    except Exception as exc:  # ASE raises many types for malformed files
+        raise FormatError(f"cannot read {str(path)!r} as extxyz: {exc}") from None
+    try:
+        return ParticleSet.from_atoms(atoms)
+    except ValueError as exc:
+        raise FormatError(f"{str(path)!r}: {exc}") from None
+
+
+def write_extxyz(path, ps: ParticleSet, *, force: bool = False) -> None:
     """Write ``ps`` atomically to ``path`` as full-precision extended XYZ.
 
     Raises
@@ -67,9 +71,6 @@ def write_extxyz(path: str | os.PathLike, ps: ParticleSet, *, force: bool = Fals
     FileExistsInputError
         If ``path`` exists and ``force`` is false.
     """
+    from .atomic import atomic_write_files
 
-    def write(temporary: str) -> None:
-        with open(temporary, "w", encoding="ascii") as handle:
-            write_extxyz_stream(handle, ps)
-
-    atomic_write(path, write, force=force)
+    atomic_write_files(files(ps, path), force=force)

@@ -1,0 +1,47 @@
+"""Shared pieces of the text formats: fast row formatting, metadata as JSON."""
+
+from __future__ import annotations
+
+import json
+from typing import TextIO
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["FormatError", "write_rows", "metadata_to_json", "metadata_from_json", "FLOAT"]
+
+#: Enough digits for every float64 to read back bit for bit.
+FLOAT = "%.17g"
+_ROWS_PER_CHUNK = 100_000
+
+
+class FormatError(InputError):
+    """A file is malformed, truncated or not an ase_sph particle set."""
+
+
+def write_rows(handle: TextIO, table: np.ndarray, row: str) -> None:
+    """Write ``table`` (n, k) with one ``%``-format per chunk of rows.
+
+    The loop runs over chunks of 100 000 rows, not over particles.
+    """
+    for start in range(0, len(table), _ROWS_PER_CHUNK):
+        block = table[start : start + _ROWS_PER_CHUNK]
+        handle.write((row * len(block)) % tuple(block.ravel().tolist()))
+
+
+def metadata_to_json(metadata: dict) -> str:
+    """One line of JSON; arrays become lists."""
+    plain = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in metadata.items()}
+    return json.dumps(plain, separators=(",", ":"))
+
+
+def metadata_from_json(text: str, path: str) -> dict:
+    """Parse metadata written by :func:`metadata_to_json`."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise FormatError(f"{path!r}: its metadata line is not valid JSON ({exc.msg})") from None
+    if not isinstance(data, dict):
+        raise FormatError(f"{path!r}: its metadata line is not a JSON object")
+    return data

@@ -1,0 +1,19 @@
+"""ase_sph's formats for ASE's ``ase.ioformats`` entry point.
+
+ASE imports this module on every ``import ase.io``: it imports nothing but
+ASE's tiny plugin type. The work is in :mod:`ase_sph.io.ase_plugin`.
+"""
+
+from ase.utils.plugins import ExternalIOFormat
+
+_MODULE = "ase_sph.io.ase_plugin"
+
+# No extension ASE already owns (.vtu, .data): those need format= explicitly.
+lammps_sph = ExternalIOFormat(desc="LAMMPS data file, atom_style sph (ase_sph)", code="1S",
+                              module=_MODULE, ext="lmp")
+sph_vtu = ExternalIOFormat(desc="SPH particles as VTK XML points (ase_sph)", code="1S",
+                           module=_MODULE)
+sph_h5part = ExternalIOFormat(desc="SPH particles as H5Part / HDF5 (ase_sph)", code="1S",
+                              module=_MODULE, ext="h5part")
+sph_csv = ExternalIOFormat(desc="SPH particles as comma-separated columns (ase_sph)", code="1S",
+                           module=_MODULE)
