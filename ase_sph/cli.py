@@ -25,6 +25,8 @@ from .nets import net, net_names, validate_net
 from .neighbours import neighbour_statistics
 from .particles import DEFAULT_MAX_PARTICLES, ParticleSet, fill
 from .shells import neighbour_shells
+from .case import load_case
+from .progress import progress_bar
 from .spacegroup import symmetry
 
 __all__ = ["main"]
@@ -158,29 +160,57 @@ def _output_writer(path: str, fmt: str | None) -> tuple[str, Callable[[ParticleS
     return fmt, write_with_ase
 
 
+_CASE_EXCLUSIVE = ("lattice", "structure", "spacing", "box", "sphere", "cylinder", "density",
+                   "mass", "h", "h_factor", "origin", "max_particles")
+
+
+def _fill_from_args(args: argparse.Namespace) -> tuple[ParticleSet, str | None, str | None, bool]:
+    """The set, output path, format and force of a fill, from a case file or options."""
+    if args.case is not None:
+        given = [f"--{k.replace('_', '-')}" for k in _CASE_EXCLUSIVE if getattr(args, k) is not None]
+        given += ["--periodic"] if args.periodic else []
+        if given:
+            raise _UsageError(f"--case describes the whole fill; drop {', '.join(given)}")
+        case = load_case(args.case)
+        output = args.output or (None if case.output is None else str(case.output))
+        fmt = args.format or case.get("output", "format")
+        force = args.force or case.get("output", "force", False)
+        return case, output, fmt, force
+    if args.box is None and args.sphere is None and args.cylinder is None:
+        raise _UsageError("one of the arguments --box --sphere --cylinder is required (or --case)")
+    if args.density is None:
+        raise _UsageError("the following arguments are required: --density (or --case)")
+    return None, args.output, args.format, args.force
+
+
 def _run_fill(args: argparse.Namespace) -> int:
-    output = fmt = writer = None
-    if args.output is not None:
-        output = Path(args.output)
-        fmt, writer = _output_writer(args.output, args.format)
-        if output.exists() and not args.force:
-            raise InputError(f"{args.output!r} exists; pass --force to replace it")
-    ps = fill(
-        _domain_from_args(args),
-        _net_from_args(args),
-        density=args.density,
-        mass=args.mass,
-        h=args.h,
-        h_factor=args.h_factor,
-        origin=args.origin,
-        periodic=args.periodic,
-        max_particles=args.max_particles,
-    )
-    if writer is not None:
-        writer(ps, args.force)
+    case, output, fmt, force = _fill_from_args(args)
+    writer = None
+    if output is not None:
+        fmt, writer = _output_writer(output, fmt)
+        if Path(output).exists() and not force:
+            raise InputError(f"{output!r} exists; pass --force to replace it")
+    with progress_bar():
+        if case is not None:
+            ps = case.fill()
+        else:
+            ps = fill(
+                _domain_from_args(args),
+                _net_from_args(args),
+                density=args.density,
+                mass=args.mass or "consistent",
+                h=args.h,
+                h_factor=args.h_factor,
+                origin=args.origin,
+                periodic=args.periodic,
+                max_particles=(DEFAULT_MAX_PARTICLES if args.max_particles is None
+                               else args.max_particles),
+            )
+        if writer is not None:
+            writer(ps, force)
     summary = ps.summary()
     if args.json:
-        _print_json({"summary": summary.as_dict(), "output": args.output})
+        _print_json({"summary": summary.as_dict(), "output": output})
     else:
         print(summary)
         if output is not None:
@@ -220,6 +250,112 @@ def _run_info(args: argparse.Namespace) -> int:
         if stats is not None:
             print(stats)
     return 0
+
+
+def _figure_format(path: str) -> str:
+    """The image format of ``path``, checked before any work is done."""
+    from .io._optional import require
+
+    require("matplotlib", "plotting")
+    import matplotlib
+
+    matplotlib.use("Agg")  # a file, never a window
+    from matplotlib.figure import Figure
+
+    suffix = Path(path).suffix.lower().lstrip(".")
+    supported = Figure().canvas.get_supported_filetypes()
+    if suffix not in supported:
+        raise InputError(f"cannot save a figure as {path!r}; use one of .{', .'.join(sorted(supported))}")
+    return suffix
+
+
+def _run_plot(args: argparse.Namespace) -> int:
+    from . import plot
+
+    image_format = _figure_format(args.output)
+    if Path(args.output).exists() and not args.force:
+        raise InputError(f"{args.output!r} exists; pass --force to replace it")
+    if args.plot == "shells":
+        table = neighbour_shells(_net_from_args(args), r_max=args.r_max, n_shells=args.n_shells)
+        fig, _ = plot.plot_shells(table)
+    elif args.plot == "h-scan":
+        from .sums import scan_h
+
+        if not (args.h_min > 0 and args.h_max >= args.h_min and args.steps >= 1):
+            raise InputError(
+                f"need 0 < --h-min <= --h-max and --steps >= 1, got {args.h_min}, {args.h_max}, {args.steps}"
+            )
+        import numpy as np
+
+        scan = scan_h(_net_from_args(args), kernel=args.kernel,
+                      h_over_spacing=np.linspace(args.h_min, args.h_max, args.steps))
+        fig, _ = plot.plot_h_scan(scan)
+    else:
+        ps = _read_set(args.file, args.format)
+        if args.plot == "histogram":
+            fig, _ = plot.plot_neighbour_histogram(neighbour_statistics(ps))
+        else:
+            fig, _ = plot.plot_slice(ps, axis=args.axis, at=args.at, thickness=args.thickness,
+                                     color_by=args.color_by)
+    atomic_write(args.output, lambda tmp: fig.savefig(tmp, format=image_format, dpi=args.dpi),
+                 force=args.force)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    print(f"written {args.output}")
+    return 0
+
+
+def _add_plot_parsers(commands) -> None:
+    from .kernels import kernel_names
+
+    plot_cmd = commands.add_parser(
+        "plot", help="draw shells, neighbour histograms, slices or h scans (needs matplotlib)",
+        description="Draw a figure to a file (png, pdf, svg, ...); needs the plot extra.",
+        epilog="example: ase-sph plot shells --lattice fcc --n-shells 8 -o shells.png",
+    )
+    plots = plot_cmd.add_subparsers(dest="plot", metavar="FIGURE", required=True)
+
+    def figure(name, help_, example):
+        sub = plots.add_parser(name, help=help_, description=help_ + ".", epilog=f"example: {example}",
+                               formatter_class=argparse.RawDescriptionHelpFormatter)
+        sub.add_argument("-o", "--output", required=True, metavar="FILE", help="image file to write")
+        sub.add_argument("--dpi", type=float, default=120, help="resolution (default: 120)")
+        sub.add_argument("--force", action="store_true", help="replace an existing image")
+        sub.set_defaults(run=_run_plot)
+        return sub
+
+    shells = figure("shells", "bar chart of the neighbour shells of a net",
+                    "ase-sph plot shells --lattice cubic --r-max 3 -o cubic_shells.png")
+    _add_net_arguments(shells)
+    limit = shells.add_mutually_exclusive_group()
+    limit.add_argument("--r-max", type=float, metavar="R", help="shells up to distance R")
+    limit.add_argument("--n-shells", type=int, metavar="K", help="the first K shells (default: 5)")
+
+    scan = figure("h-scan", "consistency errors and neighbour counts against h",
+                  "ase-sph plot h-scan --lattice fcc --kernel wendland_c2 -o scan.png")
+    _add_net_arguments(scan)
+    scan.add_argument("--kernel", default="cubic_spline",
+                      help=f"one of {', '.join(kernel_names())} (default: cubic_spline)")
+    scan.add_argument("--h-min", type=float, default=1.0, help="smallest h / spacing (default: 1)")
+    scan.add_argument("--h-max", type=float, default=1.6, help="largest h / spacing (default: 1.6)")
+    scan.add_argument("--steps", type=int, default=13, help="number of h values (default: 13)")
+
+    for name, help_, example in (
+        ("histogram", "histogram of the neighbour counts of a written set",
+         "ase-sph plot histogram block.extxyz -o histogram.png"),
+        ("slice", "a slab of a written set, coloured by a quantity",
+         "ase-sph plot slice block.extxyz --axis z --color-by neighbours -o slice.png"),
+    ):
+        sub = figure(name, help_, example)
+        sub.add_argument("file", help="a particle set file")
+        sub.add_argument("--format", help="input format (default: from the extension)")
+        if name == "slice":
+            sub.add_argument("--axis", choices=("x", "y", "z"), default="z", help="slab normal")
+            sub.add_argument("--at", type=float, help="slab centre (default: the middle layer)")
+            sub.add_argument("--thickness", type=float, help="slab thickness (default: spacing / 2)")
+            sub.add_argument("--color-by", default="neighbours",
+                             choices=("neighbours", "mass", "h", "density", "summation_density"))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -267,11 +403,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="fill a domain with SPH particles",
         description="Fill a box, sphere or cylinder with the particles of a net and "
         "print the summary; with -o, write the set (atomically).",
-        epilog="example: ase-sph fill --lattice fcc --spacing 0.001 "
-        "--box 0 0 0 0.02 0.01 0.01 --density 7850 -o block.extxyz",
+        epilog="examples:\n  ase-sph fill --lattice fcc --spacing 0.001 "
+        "--box 0 0 0 0.02 0.01 0.01 --density 7850 -o block.extxyz\n"
+        "  ase-sph fill --case case.toml",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_net_arguments(fill_cmd, spacing_default=None)
-    shape = fill_cmd.add_argument_group("domain (one of)").add_mutually_exclusive_group(required=True)
+    fill_cmd.add_argument("--case", metavar="FILE",
+                          help="a TOML case file describing net, domain, density, h and output")
+    shape = fill_cmd.add_argument_group("domain (one of)").add_mutually_exclusive_group()
     shape.add_argument("--box", type=float, nargs=6, metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
                        help="axis-aligned box between two corners")
     shape.add_argument("--sphere", type=float, nargs=4, metavar=("CX", "CY", "CZ", "R"),
@@ -279,9 +419,9 @@ def build_parser() -> argparse.ArgumentParser:
     shape.add_argument("--cylinder", type=float, nargs=8,
                        metavar=("CX", "CY", "CZ", "AX", "AY", "AZ", "R", "L"),
                        help="cylinder of mid-axis point C, axis A, radius R, length L")
-    fill_cmd.add_argument("--density", type=float, required=True,
+    fill_cmd.add_argument("--density", type=float,
                           help="material density, mass / length^3 (e.g. 7850 kg/m^3)")
-    fill_cmd.add_argument("--mass", choices=("consistent", "nominal"), default="consistent",
+    fill_cmd.add_argument("--mass", choices=("consistent", "nominal"), default=None,
                           help="consistent: rho V / n (default); nominal: rho V_p")
     fill_cmd.add_argument("--h", type=float, help="smoothing length (wins over --h-factor)")
     fill_cmd.add_argument("--h-factor", type=float,
@@ -290,7 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
                           help="where the net's cell origin goes (default: centred placement)")
     fill_cmd.add_argument("--periodic", action="store_true",
                           help="make a periodic set (box spanning whole lattice vectors)")
-    fill_cmd.add_argument("--max-particles", type=int, default=DEFAULT_MAX_PARTICLES,
+    fill_cmd.add_argument("--max-particles", type=int, default=None,
                           help=f"refuse larger fills (default: {DEFAULT_MAX_PARTICLES})")
     fill_cmd.add_argument("-o", "--output", metavar="FILE", help="write the set here")
     fill_cmd.add_argument("--format", help="output format: " + ", ".join(format_names())
@@ -311,6 +451,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="also count every particle's neighbours within 2h")
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(run=_run_info)
+    _add_plot_parsers(commands)
     return parser
 
 

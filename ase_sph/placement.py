@@ -13,6 +13,7 @@ from ase import Atoms
 
 from .domains import Box
 from .errors import InputError
+from .progress import report
 
 __all__ = ["BYTES_PER_PARTICLE", "default_origin", "estimate_count", "lattice_points"]
 
@@ -134,6 +135,7 @@ def _filtered_points(cell, fractions, origin, domain, lo, hi) -> np.ndarray:
         near = ((candidates >= lo) & (candidates <= hi)).all(axis=1)
         candidates = candidates[near]
         kept.append(candidates[np.asarray(domain.contains(candidates), dtype=bool)])
+        report("filling", int(n0[-1] - start[0]) + 1, int(stop[0] - start[0]) + 1)
     return np.concatenate(kept) if kept else np.empty((0, 3))
 
 
@@ -184,6 +186,7 @@ def _chord_points(cell, fractions, origin, domain, lo, hi) -> np.ndarray:
         out[filled : filled + kept] = np.compress(inside, columns, axis=1).T
         filled += kept
         row = stop_row
+        report("filling", row, rows.size)
     # A few slack candidates per row were left out: copy only if that wasted much.
     return out[:filled] if filled > 0.9 * out.shape[0] else out[:filled].copy()
 

@@ -46,7 +46,8 @@ def test_extensions_ase_owns_are_not_claimed():
     from ase.io.formats import extension2format
 
     assert extension2format["vtu"].name == "vtu"
-    assert extension2format["data"].name != "lammps-sph"
+    # .data is runnerdata's in newer ASE; we never claim it either way.
+    assert "data" not in extension2format or extension2format["data"].name != "lammps-sph"
     assert extension2format["h5part"].name == "sph-h5part"
 
 

@@ -8,6 +8,7 @@ from typing import TextIO
 import numpy as np
 
 from ..errors import InputError
+from ..progress import report
 
 __all__ = ["FormatError", "write_rows", "metadata_to_json", "metadata_from_json", "FLOAT"]
 
@@ -28,6 +29,7 @@ def write_rows(handle: TextIO, table: np.ndarray, row: str) -> None:
     for start in range(0, len(table), _ROWS_PER_CHUNK):
         block = table[start : start + _ROWS_PER_CHUNK]
         handle.write((row * len(block)) % tuple(block.ravel().tolist()))
+        report("writing", start + len(block), len(table))
 
 
 def metadata_to_json(metadata: dict) -> str:

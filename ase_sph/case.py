@@ -1,0 +1,197 @@
+"""Case files: a particle set described in one TOML file kept with the simulation.
+
+Example (lengths in m, density in kg/m^3)::
+
+    [net]
+    lattice = "fcc"          # or structure = "cell.cif"
+    spacing = 0.001
+
+    [domain]
+    box = [0, 0, 0, 0.02, 0.01, 0.01]   # or sphere = [cx, cy, cz, r]
+                                        # or cylinder = [cx, cy, cz, ax, ay, az, r, l]
+    [material]
+    density = 7850
+
+    [particles]              # all optional
+    mass = "consistent"      # or "nominal"
+    h_factor = 1.0           # or h = 0.001
+    origin = [0, 0, 0]
+    periodic = false
+    max_particles = 50000000
+
+    [output]                 # optional
+    path = "block.extxyz"    # relative to the case file
+    format = "extxyz"
+    force = false
+
+Read with the standard library's ``tomllib``; every error names the key.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from ase import Atoms
+
+from .domains import Box, Cylinder, Sphere
+from .errors import InputError
+from .particles import DEFAULT_MAX_PARTICLES, ParticleSet, fill
+
+__all__ = ["Case", "CaseError", "load_case"]
+
+
+class CaseError(InputError):
+    """A case file is unreadable or holds a bad key."""
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise CaseError(f"{key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _numbers(count: int) -> Callable[[str, Any], list[float]]:
+    def check(key: str, value: Any) -> list[float]:
+        if not isinstance(value, list) or len(value) != count:
+            raise CaseError(f"{key} must be a list of {count} numbers, got {value!r}")
+        return [_number(f"{key}[{i}]", v) for i, v in enumerate(value)]
+
+    return check
+
+
+def _string(key: str, value: Any) -> str:
+    if not isinstance(value, str) or not value:
+        raise CaseError(f"{key} must be a non-empty string, got {value!r}")
+    return value
+
+
+def _boolean(key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise CaseError(f"{key} must be true or false, got {value!r}")
+    return value
+
+
+def _integer(key: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise CaseError(f"{key} must be a whole number, got {value!r}")
+    return value
+
+
+# Every key a case file may hold: section -> key -> check.
+SCHEMA: dict[str, dict[str, Callable[[str, Any], Any]]] = {
+    "net": {"lattice": _string, "structure": _string, "spacing": _number},
+    "domain": {"box": _numbers(6), "sphere": _numbers(4), "cylinder": _numbers(8)},
+    "material": {"density": _number},
+    "particles": {"mass": _string, "h": _number, "h_factor": _number, "origin": _numbers(3),
+                  "periodic": _boolean, "max_particles": _integer},
+    "output": {"path": _string, "format": _string, "force": _boolean},
+}
+_REQUIRED = {"net": (), "domain": (), "material": ("density",)}
+_DOMAINS = {
+    "box": lambda v: Box(v[:3], v[3:]),
+    "sphere": lambda v: Sphere(v[:3], v[3]),
+    "cylinder": lambda v: Cylinder(v[:3], v[3:6], v[6], v[7]),
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    """A validated case file."""
+
+    path: Path
+    values: dict[str, dict[str, Any]] = field(repr=False)
+
+    def get(self, section: str, key: str, default: Any = None) -> Any:
+        return self.values.get(section, {}).get(key, default)
+
+    def net(self) -> Atoms:
+        """Build the net the case names."""
+        from .nets import net, validate_net
+
+        structure = self.get("net", "structure")
+        if structure is not None:
+            import ase.io
+
+            path = self.path.parent / structure
+            try:
+                atoms = ase.io.read(path)
+            except Exception as exc:  # ASE raises many types for unreadable files
+                raise CaseError(f"[net] structure: cannot read {str(path)!r}: {exc}") from None
+            return validate_net(atoms[-1] if isinstance(atoms, list) else atoms)
+        return net(self.get("net", "lattice", "fcc"), spacing=self.get("net", "spacing"))
+
+    def domain(self):
+        """Build the domain the case names."""
+        (kind, value), = self.values["domain"].items()
+        return _DOMAINS[kind](value)
+
+    @property
+    def output(self) -> Path | None:
+        path = self.get("output", "path")
+        return None if path is None else self.path.parent / path
+
+    def fill(self) -> ParticleSet:
+        """Fill the case's domain with its net."""
+        return fill(
+            self.domain(),
+            self.net(),
+            density=self.get("material", "density"),
+            mass=self.get("particles", "mass", "consistent"),
+            h=self.get("particles", "h"),
+            h_factor=self.get("particles", "h_factor"),
+            origin=self.get("particles", "origin"),
+            periodic=self.get("particles", "periodic", False),
+            max_particles=self.get("particles", "max_particles", DEFAULT_MAX_PARTICLES),
+        )
+
+
+def load_case(path: str | Path) -> Case:
+    """Read and validate a case file.
+
+    Raises
+    ------
+    CaseError
+        If the file cannot be read or parsed, or a section or key is unknown,
+        missing or of the wrong type; the message names it.
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as handle:
+            raw = tomllib.load(handle)
+    except OSError as exc:
+        raise CaseError(f"cannot read case file {str(path)!r}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"case file {str(path)!r} is not valid TOML: {exc}") from None
+    unknown = sorted(set(raw) - set(SCHEMA))
+    if unknown:
+        raise CaseError(f"{str(path)!r}: unknown sections {unknown}; known: {sorted(SCHEMA)}")
+    values: dict[str, dict[str, Any]] = {}
+    for section, table in raw.items():
+        if not isinstance(table, dict):
+            raise CaseError(f"{str(path)!r}: [{section}] must be a table")
+        keys = SCHEMA[section]
+        bad = sorted(set(table) - set(keys))
+        if bad:
+            raise CaseError(f"{str(path)!r}: unknown keys in [{section}]: {bad}; known: {sorted(keys)}")
+        values[section] = {k: keys[k](f"[{section}] {k}", v) for k, v in table.items()}
+    for section, keys in _REQUIRED.items():
+        if section not in values:
+            raise CaseError(f"{str(path)!r}: missing section [{section}]")
+        for key in keys:
+            if key not in values[section]:
+                raise CaseError(f"{str(path)!r}: missing key [{section}] {key}")
+    net = values["net"]
+    if ("lattice" in net or "spacing" in net) and "structure" in net:
+        raise CaseError(f"{str(path)!r}: [net] takes lattice and spacing, or structure, not both")
+    if "structure" not in net and "spacing" not in net:
+        raise CaseError(f"{str(path)!r}: missing key [net] spacing")
+    if len(values["domain"]) != 1:
+        raise CaseError(
+            f"{str(path)!r}: [domain] needs exactly one of box, sphere, cylinder, "
+            f"got {sorted(values['domain']) or 'none'}"
+        )
+    return Case(path=path, values=values)

@@ -1,0 +1,41 @@
+"""Every notebook runs top to bottom at small sizes, and is committed without bulky outputs."""
+
+import os
+from pathlib import Path
+
+import pytest
+
+from conftest import optional
+
+NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
+
+
+def test_the_four_notebooks_are_there():
+    assert [p.stem for p in NOTEBOOKS] == [
+        "01_nets_and_shells", "02_fill_and_mass_consistency", "03_kernels_and_h", "04_export",
+    ]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_committed_without_bulky_outputs(path):
+    nbformat = optional("nbformat")
+    notebook = nbformat.read(path, as_version=4)
+    size = sum(len(str(cell.get("outputs", ""))) for cell in notebook.cells)
+    assert size < 50_000, f"{path.name} carries {size} characters of outputs"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_runs(path, tmp_path, monkeypatch):
+    nbformat = optional("nbformat")
+    nbclient = optional("nbclient")
+    optional("ipykernel")
+    optional("matplotlib")
+    monkeypatch.setenv("ASE_SPH_NOTEBOOK_SMALL", "1")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    notebook = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(notebook, timeout=300, kernel_name="python3",
+                                     resources={"metadata": {"path": str(tmp_path)}})
+    client.execute()  # raises CellExecutionError, naming the cell, if one fails
+    errors = [o for c in notebook.cells for o in c.get("outputs", []) if o.get("output_type") == "error"]
+    assert not errors
