@@ -1,10 +1,8 @@
 """Every notebook runs top to bottom at small sizes, and is committed without bulky outputs."""
 
-import os
 from pathlib import Path
 
 import pytest
-
 from conftest import optional
 
 NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
