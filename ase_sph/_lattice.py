@@ -106,3 +106,36 @@ def site_distances(
     return [
         np.linalg.norm(v, axis=1) for v in site_separations(cell, positions, radius)
     ]
+
+
+def periodic_images(
+    positions: np.ndarray, cell: np.ndarray, reach: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Periodic images of a set's particles within ``reach`` of the set.
+
+    Parameters
+    ----------
+    positions : (n, 3) float64
+        The particles of one periodic cell (anywhere in space).
+    cell : (3, 3) float64
+        The periodic cell, vectors as rows.
+    reach : float
+        Images farther than this outside the particles' bounding box are
+        left out.
+
+    Returns
+    -------
+    images : (m, 3) float64
+        Image positions; the first n are the particles themselves, unshifted.
+    owner : (m,) int64
+        The particle each image is a copy of.
+    """
+    shifts = translations(cell, reach)
+    # The zero shift first, so that image k < n is particle k itself.
+    shifts = shifts[np.argsort(np.linalg.norm(shifts, axis=1), kind="stable")]
+    images = (positions[None, :, :] + shifts[:, None, :]).reshape(-1, 3)
+    owner = np.tile(np.arange(len(positions)), shifts.shape[0])
+    lo = positions.min(axis=0) - reach
+    hi = positions.max(axis=0) + reach
+    near = ((images >= lo) & (images <= hi)).all(axis=1)
+    return images[near], owner[near]

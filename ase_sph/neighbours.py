@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._lattice import translations
+from ._lattice import periodic_images
 from .errors import InputError, validate_positive
 from .particles import ParticleSet, _is_uniform
 from .shells import DEFAULT_TOL, neighbour_shells
@@ -25,19 +25,6 @@ def _radii(ps: ParticleSet, radius: float | None) -> np.ndarray | float:
         return validate_positive("radius", radius)
     support = np.asarray(ps.support_radius)
     return float(support[0]) if _is_uniform(support) else support
-
-
-def _periodic_images(ps: ParticleSet, reach: float) -> tuple[np.ndarray, np.ndarray]:
-    """Positions of the set and its periodic images within ``reach`` of the cell."""
-    cell = np.asarray(ps.cell)
-    shifts = translations(cell, reach)
-    images = (ps.positions[None, :, :] + shifts[:, None, :]).reshape(-1, 3)
-    owner = np.tile(np.arange(len(ps)), shifts.shape[0])
-    # Keep images near the cell: within reach of the cell's bounding box.
-    lo = np.minimum(0, cell).sum(axis=0) - reach
-    hi = np.maximum(0, cell).sum(axis=0) + reach
-    near = ((images >= lo) & (images <= hi)).all(axis=1)
-    return images[near], owner[near]
 
 
 def neighbour_counts(
@@ -79,7 +66,8 @@ def neighbour_counts(
     scale = (1.0 + tol) if inclusive else (1.0 - tol)
     query_radii = np.asarray(radii) * scale
     if ps.periodic:
-        points, _ = _periodic_images(ps, float(np.max(query_radii)))
+        points, _ = periodic_images(np.asarray(ps.positions), np.asarray(ps.cell),
+                                    float(np.max(query_radii)))
     else:
         points = ps.positions
     tree = cKDTree(points)

@@ -179,10 +179,8 @@ def check_symmetry(
         spaces and underscores are ignored, so ``'P6_3/mmc'`` and
         ``'P 63/m m c'`` are the same).
     symprec : float
-        Distance tolerance *relative to the nearest-neighbour distance*
-        (spglib's ``symprec`` for the net scaled to a nearest-neighbour
-        distance of 1), so that a net gets the same answer in metres and in
-        millimetres.
+        Distance tolerance relative to the nearest-neighbour distance, as in
+        :func:`symmetry`.
 
     Returns
     -------

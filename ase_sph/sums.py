@@ -23,12 +23,12 @@ import numpy as np
 from ase import Atoms
 from scipy.spatial import cKDTree
 
-from ._lattice import site_separations, translations
+from ._lattice import periodic_images, site_separations
 from .errors import InputError, validate_positive
 from .kernels import Kernel, get_kernel
-from .nets import CUSTOM_H_FACTOR, nearest_neighbour_distance, net_name, net_spec, validate_net
+from .nets import nearest_neighbour_distance, net_name, validate_net
 from .nets import volume_per_particle
-from .particles import ParticleSet, _is_uniform
+from .particles import ParticleSet, _default_h_factor, _is_uniform
 from .shells import neighbour_shells
 
 __all__ = ["ConsistencyReport", "HScan", "consistency", "scan_h", "summation_density"]
@@ -64,7 +64,6 @@ def _pairs(ps: ParticleSet, radius: float, periodic: bool) -> Iterator[_PairChun
     or of itself), ``j`` naming the image's particle.
     """
     positions = np.asarray(ps.positions)
-    n = len(positions)
     # Columns, so that gathers and differences run over long 1-d arrays.
     columns = [np.ascontiguousarray(positions[:, k]) for k in range(3)]
     if not periodic:
@@ -75,24 +74,17 @@ def _pairs(ps: ParticleSet, radius: float, periodic: bool) -> Iterator[_PairChun
             dx = tuple(c[j] - c[i] for c in columns)
             yield _PairChunk(i, j, dx, symmetric=True)  # type: ignore[arg-type]
         return
-    cell = np.asarray(ps.cell)
-    shifts = translations(cell, radius)
-    # Home images first, so that image index k < n is particle k itself.
-    shifts = shifts[np.argsort(np.linalg.norm(shifts, axis=1), kind="stable")]
-    images = (positions[None, :, :] + shifts[:, None, :]).reshape(-1, 3)
-    lo = positions.min(axis=0) - radius
-    hi = positions.max(axis=0) + radius
-    keep = np.flatnonzero(((images >= lo) & (images <= hi)).all(axis=1))
+    images, owner = periodic_images(positions, np.asarray(ps.cell), radius)
     matrix = cKDTree(positions).sparse_distance_matrix(
-        cKDTree(images[keep]), radius, output_type="ndarray"
+        cKDTree(images), radius, output_type="ndarray"
     )
-    i, k = matrix["i"], keep[matrix["j"]]
-    not_self = k != i
+    i, k = matrix["i"], matrix["j"]
+    not_self = k != i  # image k < n is particle k itself
     i, k = i[not_self], k[not_self]
     for start in range(0, len(i), _PAIR_CHUNK):
         ii, kk = i[start : start + _PAIR_CHUNK], k[start : start + _PAIR_CHUNK]
         dx = tuple(images[kk, a] - columns[a][ii] for a in range(3))
-        yield _PairChunk(ii, kk % n, dx, symmetric=False)  # type: ignore[arg-type]
+        yield _PairChunk(ii, owner[kk], dx, symmetric=False)  # type: ignore[arg-type]
 
 
 def _accumulate(chunk: _PairChunk, for_i: np.ndarray, for_j: np.ndarray | None, n: int) -> np.ndarray:
@@ -233,9 +225,7 @@ def _moments_from_separations(
 def _net_h(net: Atoms, h: float | None) -> float:
     if h is not None:
         return validate_positive("h", h)
-    name = net_name(net)
-    factor = net_spec(name).h_factor if name != "custom" else CUSTOM_H_FACTOR
-    return factor * nearest_neighbour_distance(net)
+    return _default_h_factor(net) * nearest_neighbour_distance(net)
 
 
 def consistency(

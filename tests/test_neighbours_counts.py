@@ -84,3 +84,14 @@ def test_bad_radius():
         neighbour_counts(ps, radius=0.0)
     with pytest.raises(InputError, match="tol"):
         neighbour_counts(ps, tol=-1.0)
+
+
+def test_periodic_set_anywhere_in_space():
+    # A periodic box away from the origin: its images must still be found.
+    a = math.sqrt(2)
+    lo = np.array([5.0, -7.0, 11.0])
+    ps = fill(Box(lo, lo + 3 * a), net("fcc", spacing=1.0), density=1.0, periodic=True)
+    assert (neighbour_counts(ps) == 54).all()
+    from ase_sph.sums import consistency
+
+    np.testing.assert_allclose(consistency(ps).zeroth, consistency(net("fcc", spacing=1.0)).zeroth[0])
