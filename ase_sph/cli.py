@@ -464,7 +464,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run(args)
     except SystemExit as exc:  # --help and --version
         return exc.code if isinstance(exc.code, int) else 0
-    except (_UsageError, ValueError, OSError) as exc:
+    except (_UsageError, ValueError, OSError, ImportError) as exc:
         # One line, whatever the message: some libraries' messages span several.
         print(f"ase-sph: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_USAGE

@@ -68,3 +68,15 @@ def test_every_subcommand_help_ends_with_an_example():
         assert sub.epilog.strip().splitlines()[-1].strip().startswith("ase-sph") or \
             sub.epilog.strip().startswith("example: ase-sph"), name
     assert {"shells", "symmetry", "fill", "info", "plot", "plot shells", "plot slice"} <= set(names)
+
+
+def test_missing_matplotlib_is_one_line(capsys, monkeypatch, tmp_path):
+    import importlib.util
+
+    from ase_sph.io import _optional
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(_optional.importlib.util, "find_spec",
+                        lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    code, _, err = run(capsys, "plot", "shells", "-o", str(tmp_path / "x.png"))
+    assert code == 2 and 'pip install "ase_sph[plot]"' in err and len(err.strip().splitlines()) == 1
