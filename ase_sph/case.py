@@ -110,18 +110,14 @@ class Case:
 
     def net(self) -> Atoms:
         """Build the net the case names."""
-        from .nets import net, validate_net
+        from .nets import net, read_net
 
         structure = self.get("net", "structure")
         if structure is not None:
-            import ase.io
-
-            path = self.path.parent / structure
             try:
-                atoms = ase.io.read(path)
-            except Exception as exc:  # ASE raises many types for unreadable files
-                raise CaseError(f"[net] structure: cannot read {str(path)!r}: {exc}") from None
-            return validate_net(atoms[-1] if isinstance(atoms, list) else atoms)
+                return read_net(self.path.parent / structure)
+            except InputError as exc:
+                raise CaseError(f"[net] structure: {exc}") from None
         return net(self.get("net", "lattice", "fcc"), spacing=self.get("net", "spacing"))
 
     def domain(self):

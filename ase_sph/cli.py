@@ -19,9 +19,10 @@ from .domains import Box, Cylinder, Sphere
 from .errors import InputError, validate_positive
 from .io.atomic import atomic_write
 from .io.formats import format_names, resolve_format
+from .io.extxyz import read_with_ase
 from .io.formats import read as read_set
 from .io.formats import write as write_set
-from .nets import net, net_names, validate_net
+from .nets import net, net_names, read_net
 from .neighbours import neighbour_statistics
 from .particles import DEFAULT_MAX_PARTICLES, ParticleSet, fill
 from .shells import neighbour_shells
@@ -71,15 +72,7 @@ def _net_from_args(args: argparse.Namespace) -> Atoms:
         if args.spacing is None:
             raise _UsageError("--spacing is required with a named net (--lattice)")
         return net(args.lattice or "fcc", spacing=args.spacing)
-    import ase.io
-
-    try:
-        atoms = ase.io.read(args.structure)
-    except Exception as exc:  # ASE raises many types for unreadable files
-        raise InputError(f"cannot read structure file {args.structure!r}: {exc}") from None
-    if isinstance(atoms, list):
-        atoms = atoms[-1]
-    return validate_net(atoms)
+    return read_net(args.structure)
 
 
 def _print_json(payload: dict) -> None:
@@ -223,18 +216,7 @@ def _read_set(path: str, fmt: str | None) -> ParticleSet:
     try:
         resolve_format(path, fmt)
     except InputError:
-        import ase.io
-
-        try:
-            atoms = ase.io.read(path, format=fmt)
-        except Exception as exc:  # ASE raises many types for unreadable files
-            raise InputError(f"cannot read {path!r}: {exc}") from None
-        if isinstance(atoms, list):
-            atoms = atoms[-1]
-        try:
-            return ParticleSet.from_atoms(atoms)
-        except ValueError as exc:
-            raise InputError(f"{path!r}: {exc}") from None
+        return read_with_ase(path, fmt)
     return read_set(path, format=fmt)
 
 

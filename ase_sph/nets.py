@@ -10,6 +10,7 @@ Lengths are in any consistent unit (SI metres in the examples).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Callable
 
@@ -30,6 +31,7 @@ __all__ = [
     "net_name",
     "net_names",
     "net_spec",
+    "read_net",
     "nearest_neighbour_distance",
     "spacing_symbol",
     "validate_net",
@@ -265,6 +267,25 @@ def validate_net(atoms: object) -> Atoms:
     if not np.isfinite(atoms.positions).all():
         raise NetError("a net's positions must be finite numbers")
     return atoms
+
+
+def read_net(path: str | os.PathLike) -> Atoms:
+    """Read a periodic structure file (any format ASE reads) to use as a net.
+
+    Raises
+    ------
+    InputError
+        If ASE cannot read the file; the message names it.
+    NetError
+        If the structure is not a valid periodic net.
+    """
+    import ase.io
+
+    try:
+        atoms = ase.io.read(path)
+    except Exception as exc:  # ASE raises many types for unreadable files
+        raise InputError(f"cannot read structure file {str(path)!r}: {exc}") from None
+    return validate_net(atoms[-1] if isinstance(atoms, list) else atoms)
 
 
 def net_name(atoms: Atoms) -> str:

@@ -15,7 +15,7 @@ import numpy as np
 from ..particles import ParticleSet
 from ._text import FLOAT, FormatError, write_rows
 
-__all__ = ["files", "read", "write_extxyz", "write_extxyz_stream"]
+__all__ = ["files", "read", "read_with_ase", "write_extxyz", "write_extxyz_stream"]
 
 _COLUMNS = (("pos", 3), ("masses", 1), ("sph_h", 1), ("sph_rho", 1), ("sph_volume", 1))
 
@@ -23,7 +23,9 @@ _COLUMNS = (("pos", 3), ("masses", 1), ("sph_h", 1), ("sph_rho", 1), ("sph_volum
 def _header(ps: ParticleSet) -> str:
     from ase.io.extxyz import key_val_dict_to_str
 
-    info = ps.to_atoms().info
+    # metadata(), not to_atoms().info: that would copy every array to read a dict.
+    info = ps.metadata()
+    info.pop("sph_cell", None)  # Lattice and pbc carry it
     if ps.periodic:
         info["Lattice"] = " ".join(FLOAT % x for x in np.asarray(ps.cell).reshape(-1))
     info["Properties"] = "species:S:1:" + ":".join(f"{n}:R:{w}" for n, w in _COLUMNS)
@@ -49,18 +51,32 @@ def files(ps: ParticleSet, target):
     return {target: write}
 
 
-def read(path) -> ParticleSet:
-    """Read an extxyz particle set (ours or ASE's)."""
+def read_with_ase(path, format: str | None = None) -> ParticleSet:
+    """Read a set that ``ase.io.read`` can read (an Atoms made by ``to_atoms()``).
+
+    Raises
+    ------
+    FormatError
+        If ASE cannot read the file or it holds no particle set; names the file.
+    """
     import ase.io
 
     try:
-        atoms = ase.io.read(path, format="extxyz")
+        atoms = ase.io.read(path, format=format)
     except Exception as exc:  # ASE raises many types for malformed files
-        raise FormatError(f"cannot read {str(path)!r} as extxyz: {exc}") from None
+        as_format = "" if format is None else f" as {format}"
+        raise FormatError(f"cannot read {str(path)!r}{as_format}: {exc}") from None
+    if isinstance(atoms, list):
+        atoms = atoms[-1]
     try:
         return ParticleSet.from_atoms(atoms)
     except ValueError as exc:
         raise FormatError(f"{str(path)!r}: {exc}") from None
+
+
+def read(path) -> ParticleSet:
+    """Read an extxyz particle set (ours or ASE's)."""
+    return read_with_ase(path, "extxyz")
 
 
 def write_extxyz(path, ps: ParticleSet, *, force: bool = False) -> None:
