@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import InputError, validate_positive
 
@@ -77,27 +78,27 @@ class Kernel:
     shape_derivative: Shape
     reference: str
 
-    def w(self, q: np.ndarray) -> np.ndarray:
+    def w(self, q: ArrayLike) -> np.ndarray:
         """Dimensionless shape w(q), q = r / h >= 0."""
         return self.shape(np.asarray(q, dtype=np.float64))
 
-    def dw(self, q: np.ndarray) -> np.ndarray:
+    def dw(self, q: ArrayLike) -> np.ndarray:
         """Derivative dw/dq of the shape."""
         return self.shape_derivative(np.asarray(q, dtype=np.float64))
 
-    def W(self, r: np.ndarray, h: float | np.ndarray, dim: int = 3) -> np.ndarray:
+    def W(self, r: ArrayLike, h: float | np.ndarray, dim: int = 3) -> np.ndarray:
         """Kernel value ``sigma_d / h**d * w(r / h)`` (1 / length**d)."""
         dim = _validate_dim(dim)
         h = np.asarray(h, dtype=np.float64)
         return self.sigma[dim - 1] / h**dim * self.w(np.asarray(r) / h)
 
-    def dW_dr(self, r: np.ndarray, h: float | np.ndarray, dim: int = 3) -> np.ndarray:
+    def dW_dr(self, r: ArrayLike, h: float | np.ndarray, dim: int = 3) -> np.ndarray:
         """Radial derivative ``sigma_d / h**(d+1) * w'(r / h)`` (1 / length**(d+1))."""
         dim = _validate_dim(dim)
         h = np.asarray(h, dtype=np.float64)
         return self.sigma[dim - 1] / h ** (dim + 1) * self.dw(np.asarray(r) / h)
 
-    def gradient(self, dx: np.ndarray, h: float | np.ndarray, dim: int = 3) -> np.ndarray:
+    def gradient(self, dx: ArrayLike, h: float | np.ndarray, dim: int = 3) -> np.ndarray:
         """Gradient of W with respect to x_i, for separations ``dx = x_i - x_j``.
 
         Parameters
@@ -167,12 +168,17 @@ def _m6_d(q):
 
 
 # --- Wendland, written with s = q / 2 in [0, 1] ------------------------------
-def _wendland(poly, dpoly, power):
-    def shape(q):
+# The return type is spelled out as a pair: KERNELS unpacks it into Kernel's
+# shape and shape_derivative, and only a fixed-length tuple lets mypy match
+# the arguments that follow it.
+def _wendland(poly: Shape, dpoly: Shape, power: int) -> tuple[Shape, Shape]:
+    """Shape ``(1 - s)**power * poly(s)`` and its derivative in q, s = q / 2."""
+
+    def shape(q: np.ndarray) -> np.ndarray:
         s = np.clip(q / 2.0, 0.0, 1.0)
         return (1.0 - s) ** power * poly(s)
 
-    def derivative(q):
+    def derivative(q: np.ndarray) -> np.ndarray:
         s = np.clip(q / 2.0, 0.0, 1.0)
         ds = -power * (1.0 - s) ** (power - 1) * poly(s) + (1.0 - s) ** power * dpoly(s)
         return 0.5 * ds

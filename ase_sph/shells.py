@@ -32,7 +32,7 @@ def _readonly(array: np.ndarray) -> np.ndarray:
     return array
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ShellTable:
     """Neighbour shells of every particle of an infinite periodic net.
 
@@ -254,8 +254,10 @@ def _group(distances: list[np.ndarray], gap: float) -> tuple[np.ndarray, np.ndar
     values, sites = values[order], sites[order]
     shell = np.concatenate(([0], np.cumsum(np.diff(values) > gap)))
     n_shells = int(shell[-1]) + 1 if values.size else 0
-    shell_distances = np.bincount(shell, weights=values, minlength=n_shells)
-    shell_distances /= np.maximum(np.bincount(shell, minlength=n_shells), 1)
+    # Mean distance of each shell. Not divided in place: numpy's stubs type
+    # every bincount as integer, even the weighted (float64) sum.
+    shell_sums = np.bincount(shell, weights=values, minlength=n_shells)
+    shell_distances = shell_sums / np.maximum(np.bincount(shell, minlength=n_shells), 1)
     counts = np.zeros((len(distances), n_shells), dtype=np.int64)
     np.add.at(counts, (sites, shell), 1)
     return shell_distances, counts
@@ -328,6 +330,8 @@ def neighbour_shells(
         radius = r_max + gap
         distances, counts = _group(site_distances(cell, positions, radius), gap)
     else:
+        # Without r_max, n_shells was given or defaulted to 5 above.
+        assert n_shells is not None
         radius = 2.0 * nn
         while True:
             distances, counts = _group(site_distances(cell, positions, radius), gap)

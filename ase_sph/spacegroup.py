@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import spglib
@@ -14,6 +15,9 @@ from ase import Atoms
 
 from .errors import SymmetryError, validate_positive
 from .nets import nearest_neighbour_distance, validate_net
+
+if TYPE_CHECKING:
+    from spglib.spg import SpgCell, SpglibDataset
 
 __all__ = ["SymmetryReport", "check_symmetry", "symmetry", "spglib_version"]
 
@@ -91,7 +95,7 @@ class SymmetryReport:
         }
 
 
-def _dataset(net: Atoms, symprec: float):
+def _dataset(net: Atoms, symprec: float) -> SpglibDataset:
     # spglib's internal tolerances are absolute: a millimetre net in metres
     # fails its space-group search. Symmetry does not depend on scale, so the
     # cell goes to spglib with a nearest-neighbour distance of 1.
@@ -101,6 +105,10 @@ def _dataset(net: Atoms, symprec: float):
         net.get_scaled_positions(wrap=True),
         np.asarray(net.numbers, dtype=np.intc),
     )
+    # spglib annotates the cell as nested Sequences, but documents and
+    # accepts numpy arrays (it converts them itself); an ndarray is not a
+    # Sequence to mypy, hence the cast.
+    spg_cell = cast("SpgCell", cell)
     errors = getattr(spglib, "error", None)
     error_type = getattr(errors, "SpglibError", RuntimeError)
     # spglib 2.7-2.x reports failures through exceptions only when asked to
@@ -109,14 +117,15 @@ def _dataset(net: Atoms, symprec: float):
     old_handling = getattr(errors, "OLD_ERROR_HANDLING", None)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
-        if old_handling is not None:
+        # old_handling is None whenever errors is; testing both narrows errors.
+        if errors is not None and old_handling is not None:
             errors.OLD_ERROR_HANDLING = False
         try:
-            dataset = spglib.get_symmetry_dataset(cell, symprec=symprec)
+            dataset = spglib.get_symmetry_dataset(spg_cell, symprec=symprec)
         except error_type as exc:
             raise SymmetryError(f"spglib failed: {exc}") from exc
         finally:
-            if old_handling is not None:
+            if errors is not None and old_handling is not None:
                 errors.OLD_ERROR_HANDLING = old_handling
         if dataset is None:
             message = spglib.get_error_message() or "no space group found"
