@@ -4,19 +4,182 @@ Lengths, masses and densities are in any consistent system of units (SI in
 the examples).
 
 The public names below load on first use, so that ``import ase_sph`` (which
-ASE does for its I/O plugin on every ``import ase.io``) stays light.
+ASE does for its I/O plugin on every ``import ase.io``) stays light; type
+checkers and IDEs see them through the ``TYPE_CHECKING`` imports.
 """
 
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
+
+if TYPE_CHECKING:
+    from .errors import (
+        AseSphError,
+        CaseError,
+        ColumnError,
+        DomainError,
+        EmptyDomainError,
+        FileExistsInputError,
+        FormatError,
+        InputError,
+        LammpsExportError,
+        MemoryLimitError,
+        NetError,
+        ShellError,
+        SymmetryError,
+    )
+    from .nets import (
+        bcc_net,
+        cubic_net,
+        fcc_net,
+        hcp_net,
+        nearest_neighbour_distance,
+        net,
+        net_names,
+        read_net,
+        volume_per_particle,
+    )
+    from .shells import (
+        ShellTable,
+        neighbour_shells,
+    )
+    from .spacegroup import (
+        SymmetryReport,
+        check_symmetry,
+        symmetry,
+    )
+    from .domains import (
+        AxisBoxDomain,
+        Box,
+        CentredDomain,
+        Cylinder,
+        DescribedDomain,
+        DistanceDomain,
+        Domain,
+        RowDomain,
+        Sphere,
+    )
+    from .schema import (
+        Column,
+    )
+    from .provenance import (
+        Body,
+        Net,
+        Provenance,
+    )
+    from .particles import (
+        ParticleSet,
+        Summary,
+        concat,
+    )
+    from .generate.fill import (
+        DEFAULT_MAX_PARTICLES,
+        fill,
+        particles_from_atoms,
+    )
+    from .neighbours import (
+        NeighbourStatistics,
+        neighbour_counts,
+        neighbour_statistics,
+    )
+    from .kernels import (
+        Kernel,
+        get_kernel,
+        kernel_names,
+    )
+    from .sums import (
+        ConsistencyReport,
+        HScan,
+        consistency,
+        scan_h,
+        summation_density,
+    )
+    from .io.registry import (
+        read,
+        write,
+    )
+    from .io.extxyz import (
+        write_extxyz,
+    )
+
+__all__ = [
+    "AseSphError",
+    "AxisBoxDomain",
+    "Body",
+    "Box",
+    "CaseError",
+    "CentredDomain",
+    "Column",
+    "ColumnError",
+    "ConsistencyReport",
+    "Cylinder",
+    "DEFAULT_MAX_PARTICLES",
+    "DescribedDomain",
+    "DistanceDomain",
+    "Domain",
+    "DomainError",
+    "EmptyDomainError",
+    "FileExistsInputError",
+    "FormatError",
+    "HScan",
+    "InputError",
+    "Kernel",
+    "LammpsExportError",
+    "MemoryLimitError",
+    "NeighbourStatistics",
+    "Net",
+    "NetError",
+    "ParticleSet",
+    "Provenance",
+    "RowDomain",
+    "ShellError",
+    "ShellTable",
+    "Sphere",
+    "Summary",
+    "SymmetryError",
+    "SymmetryReport",
+    "bcc_net",
+    "check_symmetry",
+    "concat",
+    "consistency",
+    "cubic_net",
+    "fcc_net",
+    "fill",
+    "get_kernel",
+    "hcp_net",
+    "kernel_names",
+    "nearest_neighbour_distance",
+    "neighbour_counts",
+    "neighbour_shells",
+    "neighbour_statistics",
+    "net",
+    "net_names",
+    "particles_from_atoms",
+    "read",
+    "read_net",
+    "scan_h",
+    "summation_density",
+    "symmetry",
+    "volume_per_particle",
+    "write",
+    "write_extxyz",
+    "__version__",
+]
 
 _EXPORTS = {
     "AseSphError": "errors",
+    "CaseError": "errors",
+    "ColumnError": "errors",
+    "DomainError": "errors",
+    "EmptyDomainError": "errors",
+    "FileExistsInputError": "errors",
+    "FormatError": "errors",
     "InputError": "errors",
+    "LammpsExportError": "errors",
+    "MemoryLimitError": "errors",
     "NetError": "errors",
     "ShellError": "errors",
     "SymmetryError": "errors",
@@ -27,23 +190,32 @@ _EXPORTS = {
     "nearest_neighbour_distance": "nets",
     "net": "nets",
     "net_names": "nets",
+    "read_net": "nets",
     "volume_per_particle": "nets",
     "ShellTable": "shells",
     "neighbour_shells": "shells",
     "SymmetryReport": "spacegroup",
     "check_symmetry": "spacegroup",
     "symmetry": "spacegroup",
+    "AxisBoxDomain": "domains",
     "Box": "domains",
+    "CentredDomain": "domains",
     "Cylinder": "domains",
+    "DescribedDomain": "domains",
+    "DistanceDomain": "domains",
     "Domain": "domains",
+    "RowDomain": "domains",
     "Sphere": "domains",
-    "SUPPORT_FACTOR": "particles",
-    "EmptyDomainError": "particles",
-    "MemoryLimitError": "particles",
+    "Column": "schema",
+    "Body": "provenance",
+    "Net": "provenance",
+    "Provenance": "provenance",
     "ParticleSet": "particles",
     "Summary": "particles",
-    "fill": "particles",
-    "particles_from_atoms": "particles",
+    "concat": "particles",
+    "DEFAULT_MAX_PARTICLES": "generate.fill",
+    "fill": "generate.fill",
+    "particles_from_atoms": "generate.fill",
     "NeighbourStatistics": "neighbours",
     "neighbour_counts": "neighbours",
     "neighbour_statistics": "neighbours",
@@ -55,13 +227,10 @@ _EXPORTS = {
     "consistency": "sums",
     "scan_h": "sums",
     "summation_density": "sums",
+    "read": "io.registry",
+    "write": "io.registry",
     "write_extxyz": "io.extxyz",
-    "FormatError": "io._text",
-    "read": "io.formats",
-    "write": "io.formats",
 }
-
-__all__ = sorted(_EXPORTS) + ["__version__"]
 
 
 def __getattr__(name: str) -> Any:
@@ -74,4 +243,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return __all__
+    return list(__all__)

@@ -3,8 +3,8 @@
 Example (lengths in m, density in kg/m^3)::
 
     [net]
-    lattice = "fcc"          # or structure = "cell.cif"
-    spacing = 0.001
+    lattice = "fcc"          # or structure = "cell.cif" (scaled to the
+    spacing = 0.001          # spacing; without one it keeps its own size)
 
     [domain]
     box = [0, 0, 0, 0.02, 0.01, 0.01]   # or sphere = [cx, cy, cz, r]
@@ -37,15 +37,12 @@ from typing import Any, Callable
 
 from ase import Atoms
 
-from .domains import Box, Cylinder, Sphere
-from .errors import InputError
-from .particles import DEFAULT_MAX_PARTICLES, ParticleSet, fill
+from .domains import from_flat
+from .errors import CaseError, InputError
+from .generate.fill import DEFAULT_MAX_PARTICLES, fill
+from .particles import ParticleSet
 
 __all__ = ["Case", "CaseError", "load_case"]
-
-
-class CaseError(InputError):
-    """A case file is unreadable or holds a bad key."""
 
 
 def _number(key: str, value: Any) -> float:
@@ -91,11 +88,6 @@ SCHEMA: dict[str, dict[str, Callable[[str, Any], Any]]] = {
     "output": {"path": _string, "format": _string, "force": _boolean},
 }
 _REQUIRED = {"net": (), "domain": (), "material": ("density",)}
-_DOMAINS = {
-    "box": lambda v: Box(v[:3], v[3:]),
-    "sphere": lambda v: Sphere(v[:3], v[3]),
-    "cylinder": lambda v: Cylinder(v[:3], v[3:6], v[6], v[7]),
-}
 
 
 @dataclass(frozen=True)
@@ -115,7 +107,8 @@ class Case:
         structure = self.get("net", "structure")
         if structure is not None:
             try:
-                return read_net(self.path.parent / structure)
+                return net(read_net(self.path.parent / structure),
+                           spacing=self.get("net", "spacing"))
             except InputError as exc:
                 raise CaseError(f"[net] structure: {exc}") from None
         return net(self.get("net", "lattice", "fcc"), spacing=self.get("net", "spacing"))
@@ -123,7 +116,10 @@ class Case:
     def domain(self):
         """Build the domain the case names."""
         (kind, value), = self.values["domain"].items()
-        return _DOMAINS[kind](value)
+        try:
+            return from_flat(kind, value)
+        except InputError as exc:
+            raise CaseError(f"[domain] {kind}: {exc}") from None
 
     @property
     def output(self) -> Path | None:
@@ -181,8 +177,8 @@ def load_case(path: str | Path) -> Case:
             if key not in values[section]:
                 raise CaseError(f"{str(path)!r}: missing key [{section}] {key}")
     net = values["net"]
-    if ("lattice" in net or "spacing" in net) and "structure" in net:
-        raise CaseError(f"{str(path)!r}: [net] takes lattice and spacing, or structure, not both")
+    if "lattice" in net and "structure" in net:
+        raise CaseError(f"{str(path)!r}: [net] takes lattice or structure, not both")
     if "structure" not in net and "spacing" not in net:
         raise CaseError(f"{str(path)!r}: missing key [net] spacing")
     if len(values["domain"]) != 1:

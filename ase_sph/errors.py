@@ -12,7 +12,15 @@ from numbers import Integral, Real
 
 __all__ = [
     "AseSphError",
+    "CaseError",
+    "ColumnError",
+    "DomainError",
+    "EmptyDomainError",
+    "FileExistsInputError",
+    "FormatError",
     "InputError",
+    "LammpsExportError",
+    "MemoryLimitError",
     "NetError",
     "ShellError",
     "SymmetryError",
@@ -37,6 +45,38 @@ class ShellError(AseSphError):
 
 class SymmetryError(AseSphError):
     """spglib failed, or a net does not have the expected space group."""
+
+
+class DomainError(InputError):
+    """An object cannot serve as a domain, or a domain's description is bad."""
+
+
+class EmptyDomainError(InputError):
+    """The domain holds no lattice point of the net."""
+
+
+class MemoryLimitError(InputError):
+    """The request would make more particles (or a larger table) than allowed."""
+
+
+class ColumnError(InputError):
+    """A particle column has the wrong name, shape, dtype or values."""
+
+
+class CaseError(InputError):
+    """A case file is unreadable or holds a bad key."""
+
+
+class FormatError(InputError):
+    """A file is malformed, truncated or not an ase_sph particle set."""
+
+
+class FileExistsInputError(InputError, FileExistsError):
+    """The target exists and overwriting was not allowed."""
+
+
+class LammpsExportError(InputError):
+    """The set holds something a LAMMPS SPH data file cannot express."""
 
 
 def validate_positive(name: str, value: object) -> float:

@@ -14,40 +14,61 @@ from scipy.spatial import cKDTree
 
 from ._lattice import periodic_images
 from .errors import InputError, validate_positive
-from .particles import ParticleSet, _is_uniform
+from .kernels import Kernel, get_kernel
+from .particles import ParticleSet, is_uniform
 from .shells import DEFAULT_TOL, neighbour_shells
 
 __all__ = ["NeighbourStatistics", "neighbour_counts", "neighbour_statistics"]
 
 
-def _radii(ps: ParticleSet, radius: float | None) -> np.ndarray | float:
+def _radii(ps: ParticleSet, radius: float | None, kernel: str | Kernel) -> np.ndarray | float:
     if radius is not None:
         return validate_positive("radius", radius)
-    support = np.asarray(ps.support_radius)
-    return float(support[0]) if _is_uniform(support) else support
+    support = np.asarray(ps.support_radius(kernel))
+    return float(support[0]) if is_uniform(support) else support
+
+
+def _length_scale(ps: ParticleSet, tree: cKDTree) -> float:
+    """The nearest-neighbour distance that ``tol`` is relative to.
+
+    The net's spacing where the set has one net; else the set's smallest
+    pair distance.
+    """
+    if np.isfinite(ps.spacing):
+        return float(ps.spacing)
+    if len(ps) < 2:
+        return 1.0
+    distances, _ = tree.query(np.asarray(ps.positions), k=2)
+    return float(distances[:, 1].min())
 
 
 def neighbour_counts(
     ps: ParticleSet,
     *,
+    kernel: str | Kernel = "cubic_spline",
     radius: float | None = None,
     inclusive: bool = True,
     tol: float = DEFAULT_TOL,
     workers: int = -1,
 ) -> np.ndarray:
-    """Count each particle's neighbours within a radius.
+    """Count each particle's neighbours within the kernel's support, or a radius.
 
     Parameters
     ----------
     ps : ParticleSet
         The set; periodic sets count periodic images too.
+    kernel : str or Kernel
+        Its support ``kernel.support * h`` is each particle's cut-off
+        (``2 h`` for the default cubic spline, ``3 h`` for the quintic).
     radius : float, optional
-        Cut-off (length unit). Default: each particle's support ``2 h``.
+        One cut-off for every particle (length unit), instead of the support.
     inclusive : bool
-        Count neighbours at the cut-off (within ``tol`` of it, relative)
-        as well; ``False`` counts only those strictly inside.
+        Count neighbours at the cut-off (within ``tol`` of it) as well;
+        ``False`` counts only those strictly inside.
     tol : float
-        Relative tolerance on the cut-off, as in the shell tables.
+        Tolerance relative to the nearest-neighbour distance (the net's
+        spacing), as in the shell tables: a neighbour within
+        ``tol * spacing`` of the cut-off is *at* it.
     workers : int
         Threads for scipy's tree query (-1: all cores).
 
@@ -62,15 +83,16 @@ def neighbour_counts(
         If ``radius`` or ``tol`` is out of range.
     """
     tol = validate_positive("tol", tol)
-    radii = _radii(ps, radius)
-    scale = (1.0 + tol) if inclusive else (1.0 - tol)
-    query_radii = np.asarray(radii) * scale
+    radii = _radii(ps, radius, kernel)
+    own_tree = cKDTree(ps.positions)
+    margin = tol * _length_scale(ps, own_tree)
+    query_radii = np.asarray(radii) + (margin if inclusive else -margin)
     if ps.periodic:
         points, _ = periodic_images(np.asarray(ps.positions), np.asarray(ps.cell),
                                     float(np.max(query_radii)))
+        tree = cKDTree(points)
     else:
-        points = ps.positions
-    tree = cKDTree(points)
+        tree = own_tree
     counts = tree.query_ball_point(
         ps.positions, query_radii, return_length=True, workers=workers
     )
@@ -78,7 +100,7 @@ def neighbour_counts(
     return np.asarray(counts, dtype=np.int64) - 1
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class NeighbourStatistics:
     """Neighbour counts of a set, against the infinite net's count.
 
@@ -163,6 +185,7 @@ class NeighbourStatistics:
 def neighbour_statistics(
     ps: ParticleSet,
     *,
+    kernel: str | Kernel = "cubic_spline",
     radius: float | None = None,
     inclusive: bool = True,
     tol: float = DEFAULT_TOL,
@@ -171,8 +194,9 @@ def neighbour_statistics(
 
     Parameters are those of :func:`neighbour_counts`.
     """
-    counts = neighbour_counts(ps, radius=radius, inclusive=inclusive, tol=tol)
-    radii = _radii(ps, radius)
+    get_kernel(kernel)
+    counts = neighbour_counts(ps, kernel=kernel, radius=radius, inclusive=inclusive, tol=tol)
+    radii = _radii(ps, radius, kernel)
     single = float(radii) if np.ndim(radii) == 0 else None
     expected = None
     net = ps.net()

@@ -32,6 +32,7 @@ __all__ = [
     "net_names",
     "net_spec",
     "read_net",
+    "as_atoms",
     "nearest_neighbour_distance",
     "spacing_symbol",
     "validate_net",
@@ -42,6 +43,8 @@ __all__ = [
 NET_KEY = "ase_sph_net"
 #: ``Atoms.info`` key holding the spacing a named net was built with.
 SPACING_KEY = "ase_sph_spacing"
+#: ``Atoms.info`` key saying how a user's structure was sized.
+NOTE_KEY = "ase_sph_note"
 
 # ASE's placeholder element: a net is geometry, its particles carry no species.
 _ELEMENT = "X"
@@ -218,29 +221,59 @@ def net_spec(name: str) -> NetSpec:
         raise InputError(f"unknown net {name!r}; known nets: {known}") from None
 
 
-def net(name: str, *, spacing: float) -> Atoms:
-    """Build a named net.
+def net(name: str | Atoms, *, spacing: float | None = None) -> Atoms:
+    """Build a named net, or size a user's structure.
 
     Parameters
     ----------
-    name : str
+    name : str or ase.Atoms
         ``'fcc'`` (alias ``'hexagonal-compact'``), ``'hcp'``, ``'cubic'``
-        (alias ``'sc'``) or ``'bcc'``.
+        (alias ``'sc'``) or ``'bcc'``; or any periodic ``Atoms`` (a CIF read
+        with ASE, say), used as the net.
     spacing : float
-        Nearest-neighbour distance (length unit), for every lattice.
+        Nearest-neighbour distance (length unit). Required for a named net.
+        A structure is scaled uniformly (cell and positions) so that its
+        nearest-neighbour distance is ``spacing``; without it the structure
+        keeps its own size (Angstrom for most structure files) and says so
+        in ``info`` and in every summary made from it.
 
     Returns
     -------
     ase.Atoms
-        The periodic unit cell.
+        The periodic unit cell (a new object; the input is not changed).
 
     Raises
     ------
     InputError
-        If the name is unknown or the spacing is not positive and finite.
+        If the name is unknown, a named net has no spacing, or the spacing
+        is not positive and finite.
+    NetError
+        If a structure is not a valid periodic net.
     """
+    if isinstance(name, Atoms):
+        return _sized_structure(name, spacing)
     spec = net_spec(name)
     return spec.build(validate_positive("spacing", spacing))
+
+
+def _sized_structure(atoms: Atoms, spacing: float | None) -> Atoms:
+    structure = validate_net(atoms).copy()
+    own = nearest_neighbour_distance(structure)
+    if spacing is None:
+        structure.info[NOTE_KEY] = f"structure at its own size (spacing {own:.6g})"
+        return structure
+    spacing = validate_positive("spacing", spacing)
+    structure.set_cell(np.asarray(structure.cell[:]) * (spacing / own), scale_atoms=True)
+    structure.info[NOTE_KEY] = f"structure scaled by {spacing / own:.6g} to spacing {spacing:.6g}"
+    return structure
+
+
+def as_atoms(value: object) -> Atoms:
+    """A net given as ``Atoms`` or as a :class:`~ase_sph.provenance.Net` value, as ``Atoms``."""
+    to_atoms = getattr(value, "to_atoms", None)
+    if not isinstance(value, Atoms) and callable(to_atoms) and hasattr(value, "basis"):
+        value = to_atoms()
+    return validate_net(value)
 
 
 def validate_net(atoms: object) -> Atoms:
@@ -304,7 +337,27 @@ def net_name(atoms: Atoms) -> str:
     fits = math.isclose(
         nearest_neighbour_distance(atoms), spacing, rel_tol=1e-9
     ) and math.isclose(volume_per_particle(atoms), volume_per_particle(reference), rel_tol=1e-9)
-    return name if fits else "custom"
+    return name if fits and _same_environments(atoms, reference, spacing) else "custom"
+
+
+# Far enough to tell the named nets apart (fcc and hcp first differ at
+# sqrt(8/3) h0), clear of every one of their shells.
+_FINGERPRINT_REACH = 2.2
+
+
+def _same_environments(atoms: Atoms, reference: Atoms, spacing: float) -> bool:
+    """Whether every particle of ``atoms`` sees the reference net's neighbours.
+
+    Two scalars (spacing and volume per particle) cannot tell fcc from hcp;
+    the sorted neighbour distances of every site can. The named nets have
+    one environment, so each site is compared with the reference's first.
+    """
+    radius = _FINGERPRINT_REACH * spacing
+    wanted = site_distances(np.asarray(reference.cell[:]), reference.positions, radius)[0]
+    for found in site_distances(np.asarray(atoms.cell[:]), atoms.positions, radius):
+        if found.shape != wanted.shape or not np.allclose(found, wanted, rtol=1e-9, atol=0):
+            return False
+    return True
 
 
 def spacing_symbol(atoms: Atoms) -> str:

@@ -1,82 +1,50 @@
-"""SPH particle sets: fill a domain with a net, or adapt any ``ase.Atoms``.
+"""SPH particle sets: named columns, a periodic cell, and how they were made.
 
 Units: any consistent system (SI in the examples): lengths in m, densities
 in kg/m^3, masses in kg, volumes in m^3.
 
-Kernel support convention
--------------------------
-Throughout ase_sph the kernel support radius is ``SUPPORT_FACTOR * h`` with
-``SUPPORT_FACTOR = 2``, as in the source text ("weight functions vanish at
-distance 2h") and in Monaghan's convention for the cubic spline. Kernels
-with another support (issue on kernels) convert to this ``h`` explicitly.
+The kernel owns its support: every count "within the support" takes a
+``kernel=`` (default ``'cubic_spline'``, support ``2 h``) and uses
+``kernel.support * h``.
 """
 
 from __future__ import annotations
 
-import math
 import os
+import warnings
 from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, Mapping
+
 import numpy as np
 from ase import Atoms
 
-from .domains import Box, _vector, validate_domain
-from .errors import InputError, validate_positive, validate_positive_int
-from .nets import (
-    CUSTOM_H_FACTOR,
-    nearest_neighbour_distance,
-    net_name,
-    net_spec,
-    validate_net,
-    volume_per_particle,
-)
-from .placement import (
-    BYTES_PER_PARTICLE,
-    basis_fractions,
-    check_commensurate,
-    default_origin,
-    estimate_count,
-    lattice_points,
-)
+from .errors import ColumnError, InputError
+from .provenance import Body, Net, Provenance, decode_json, encode_json
+from .schema import COLUMNS, REQUIRED, dtypes, ordered, validate_column
 
-__all__ = [
-    "DEFAULT_MAX_PARTICLES",
-    "EmptyDomainError",
-    "MemoryLimitError",
-    "ParticleSet",
-    "SUPPORT_FACTOR",
-    "Summary",
-    "fill",
-    "particles_from_atoms",
-]
+if TYPE_CHECKING:
+    from .kernels import Kernel
 
-#: Kernel support radius over smoothing length: W(r, h) = 0 for r >= 2h.
-SUPPORT_FACTOR = 2.0
+__all__ = ["ParticleSet", "Summary", "concat", "is_uniform", "uniform"]
 
-#: fill() refuses to make more particles than this unless told otherwise.
-DEFAULT_MAX_PARTICLES = 50_000_000
+#: Version of the metadata layout that files carry (``sph_format``).
+METADATA_VERSION = 2
 
 
-class EmptyDomainError(InputError):
-    """The domain holds no lattice point of the net."""
-
-
-class MemoryLimitError(InputError):
-    """The request would make more particles than the caller allowed."""
-
-
-def _frozen(array: np.ndarray, dtype=np.float64) -> np.ndarray:
-    array = np.array(array, dtype=dtype)
-    array.flags.writeable = False
-    return array
-
-
-def _uniform(value: float, n: int) -> np.ndarray:
+def uniform(value: float, n: int) -> np.ndarray:
     """A read-only (n,) array of one value that takes 8 bytes, not 8 n."""
     return np.broadcast_to(np.float64(value), (n,))
 
 
-def _is_uniform(array: np.ndarray) -> bool:
-    return array.size > 0 and bool((array == array.flat[0]).all())
+def is_uniform(array: np.ndarray) -> bool:
+    """True for a non-empty array whose entries are all equal."""
+    array = np.asarray(array)
+    if array.size == 0:
+        return False
+    if array.ndim and array.strides[0] == 0:
+        return True
+    return bool((array == array.flat[0]).all())
 
 
 @dataclass(frozen=True)
@@ -96,13 +64,19 @@ class Summary:
     total_mass: float
     h_min: float
     h_max: float
+    kernel: str
+    kernel_support: float
     support_radius: float | None
     net_neighbours_inclusive: int | None
     net_neighbours_strict: int | None
+    net_note: str = ""
+    bodies: tuple[tuple[str, int, int], ...] = ()
 
     def as_dict(self) -> dict:
         """Return the summary as plain Python types."""
-        return dict(self.__dict__)
+        data = dict(self.__dict__)
+        data["bodies"] = [{"name": b, "type": t, "count": c} for b, t, c in self.bodies]
+        return data
 
     def __str__(self) -> str:
         def num(value, fmt=".6g"):
@@ -112,6 +86,10 @@ class Summary:
         lines = [
             f"particles            {self.n}",
             f"net                  {self.lattice}, spacing {self.spacing:.6g}",
+        ]
+        if self.net_note:
+            lines.append(f"                     {self.net_note}")
+        lines += [
             f"domain               {self.domain}, volume {num(self.domain_volume)}",
             f"density              {num(self.density)}",
             f"nominal mass         {num(self.nominal_mass)}  (rho * V_p)",
@@ -124,88 +102,166 @@ class Summary:
         if self.support_radius is not None:
             lines.append(
                 f"net neighbours       {num(self.net_neighbours_inclusive, 'd')} within "
-                f"2h = {self.support_radius:.6g} inclusive, "
+                f"{self.kernel_support:g}h = {self.support_radius:.6g} ({self.kernel}) inclusive, "
                 f"{num(self.net_neighbours_strict, 'd')} strictly inside"
             )
+        if len(self.bodies) > 1:
+            lines.append("bodies               " + ", ".join(
+                f"{name} (type {t}): {count}" for name, t, count in self.bodies))
         return "\n".join(lines)
 
 
-@dataclass(frozen=True)
+def _columns_mapping(columns: Mapping[str, object], n: int | None, copy: bool) -> dict:
+    missing = [name for name in REQUIRED if name not in columns]
+    if "volume" in missing and "masses" in columns and "rho" in columns:
+        # The volume a particle stands for is m / rho unless said otherwise.
+        columns = {**columns, "volume": np.asarray(columns["masses"]) / np.asarray(columns["rho"])}
+        missing.remove("volume")
+    if missing:
+        raise ColumnError(f"a particle set needs the columns {list(REQUIRED)}; missing {missing}")
+    positions = np.asarray(columns["positions"])
+    if positions.ndim != 2 or positions.shape[1] != 3:
+        raise ColumnError(f"positions must be (n, 3), got shape {positions.shape}")
+    n = positions.shape[0] if n is None else n
+    return {name: validate_column(name, columns[name], n, copy=copy) for name in ordered(columns)}
+
+
+@dataclass(frozen=True, eq=False)
 class ParticleSet:
-    """An SPH particle set with read-only arrays.
+    """An SPH particle set: named read-only columns, a cell, its provenance.
+
+    Parameters
+    ----------
+    columns : mapping of str to array_like
+        Per-particle arrays (see :mod:`ase_sph.schema`). Required:
+        ``positions`` (n, 3) float64 (length), ``masses`` (n,) (mass), ``h``
+        (n,) (length), ``rho`` (n,) material density (mass / length**3) and
+        ``volume`` (n,) (length**3; default ``masses / rho``). Optional:
+        ``type``, ``ids``, ``velocity``, ``internal_energy``, ``normal``,
+        ``site``, ``cell_index`` and columns of the user's own. The arrays
+        are copied in, so later changes to the caller's arrays do not change
+        the set.
+    cell : (3, 3) float64, optional
+        Periodic cell of a periodic set (rows are cell vectors); None for a
+        finite set.
+    provenance : Provenance
+        How the set was made (the bodies: net, domain, masses).
+    dim : int
+        Space dimensions (3).
 
     Attributes
     ----------
-    positions : (n, 3) float64
-        Particle positions (length unit).
-    masses : (n,) float64
-        Particle masses (mass unit).
-    h : (n,) float64
-        Smoothing lengths (length unit); kernel support is ``support_factor * h``.
-    density : (n,) float64
-        Material density at each particle (mass / length**3).
-    volumes : (n,) float64
-        ``masses / density`` (length**3).
-    lattice : str
-        Net name (``'fcc'``, ..., ``'custom'``) or ``'atoms'`` for a finite cluster.
-    spacing : float
-        Nearest-neighbour distance of the net (length unit).
-    domain : str
-        Description of the filled domain.
-    domain_volume : float or None
-        Exact volume V of the domain, where known.
-    nominal_mass, consistent_mass : float or None
-        ``rho * V_p`` and ``rho * V / n``; both kept whichever was used.
-    mass_rule : str
-        ``'consistent'``, ``'nominal'`` or ``'given'``.
-    support_factor : float
-        Kernel support radius over h (2).
-    net_cell, net_basis : (3, 3) and (s, 3) float64, or None
-        The net that made the set, so that its infinite shells are known.
-    cell : (3, 3) float64 or None
-        Periodic cell of a periodic set; None for a finite set.
+    columns : mapping of str to ndarray
+        Read-only view of the read-only columns.
     """
 
-    positions: np.ndarray
-    masses: np.ndarray
-    h: np.ndarray
-    density: np.ndarray
-    volumes: np.ndarray
-    lattice: str = "custom"
-    spacing: float = float("nan")
-    domain: str = "unknown"
-    domain_volume: float | None = None
-    nominal_mass: float | None = None
-    consistent_mass: float | None = None
-    mass_rule: str = "given"
-    support_factor: float = SUPPORT_FACTOR
-    net_cell: np.ndarray | None = None
-    net_basis: np.ndarray | None = None
-    cell: np.ndarray | None = field(default=None)
+    columns: Mapping[str, np.ndarray]
+    cell: np.ndarray | None = None
+    provenance: Provenance = field(default_factory=Provenance)
+    dim: int = 3
 
     def __post_init__(self) -> None:
-        positions = np.asarray(self.positions, dtype=np.float64)
-        if positions.ndim != 2 or positions.shape[1] != 3:
-            raise InputError(f"positions must be (n, 3), got shape {positions.shape}")
-        n = positions.shape[0]
-        object.__setattr__(self, "positions", _readonly_view(positions))
-        for name in ("masses", "h", "density", "volumes"):
-            array = np.asarray(getattr(self, name), dtype=np.float64)
-            if array.shape != (n,):
-                raise InputError(f"{name} must have shape ({n},), got {array.shape}")
-            object.__setattr__(self, name, _readonly_view(array))
-        for name in ("net_cell", "net_basis", "cell"):
-            value = getattr(self, name)
-            if value is not None:
-                object.__setattr__(self, name, _frozen(value))
+        self._settle(copy=True)
+
+    def _settle(self, *, copy: bool) -> None:
+        if not isinstance(self.columns, Mapping):
+            raise ColumnError(f"columns must be a mapping of names to arrays, got "
+                              f"{type(self.columns).__name__}")
+        columns = _columns_mapping(self.columns, None, copy)
+        object.__setattr__(self, "columns", MappingProxyType(columns))
+        if self.cell is not None:
+            cell = np.array(self.cell, dtype=np.float64).reshape(3, 3)
+            if not np.isfinite(cell).all() or abs(np.linalg.det(cell)) == 0.0:
+                raise InputError(f"a periodic cell needs finite vectors and a volume, got {cell.tolist()}")
+            cell.flags.writeable = False
+            object.__setattr__(self, "cell", cell)
+        if not isinstance(self.provenance, Provenance):
+            raise InputError(f"provenance must be a Provenance, got {type(self.provenance).__name__}")
+        if self.dim != 3:
+            raise InputError(f"only three-dimensional sets are supported, got dim={self.dim!r}")
+
+    @classmethod
+    def _adopt(cls, columns: Mapping[str, np.ndarray], *, cell=None,
+               provenance: Provenance | None = None) -> "ParticleSet":
+        """A set over arrays the caller owns and hands over (no copy)."""
+        ps = object.__new__(cls)
+        object.__setattr__(ps, "columns", columns)
+        object.__setattr__(ps, "cell", cell)
+        object.__setattr__(ps, "provenance", provenance or Provenance())
+        object.__setattr__(ps, "dim", 3)
+        ps._settle(copy=False)
+        return ps
+
+    # --- columns ---------------------------------------------------------
 
     def __len__(self) -> int:
-        return int(self.positions.shape[0])
+        return int(self.columns["positions"].shape[0])
+
+    def __getitem__(self, selection: Any) -> "ParticleSet":
+        """The particles a boolean mask, a slice or an index array selects, as a set.
+
+        The provenance is kept as it is: it says how the particles were made.
+        """
+        if isinstance(selection, str):
+            raise TypeError(f"select columns with ps.columns[{selection!r}]")
+        if isinstance(selection, (int, np.integer)):
+            selection = [int(selection)]
+        index = np.arange(len(self))[selection]
+        columns = {name: _take(array, index) for name, array in self.columns.items()}
+        return ParticleSet._adopt(columns, cell=self.cell, provenance=self.provenance)
+
+    def with_columns(self, **columns: object) -> "ParticleSet":
+        """A new set with columns added or replaced (validated like any other).
+
+        Raises
+        ------
+        ColumnError
+            For a bad name, shape, dtype or value.
+        """
+        merged = dict(self.columns)
+        merged.update(columns)
+        return ParticleSet(merged, cell=self.cell, provenance=self.provenance)
+
+    def without_columns(self, *names: str) -> "ParticleSet":
+        """A new set without the named optional columns."""
+        required = [name for name in names if name in REQUIRED]
+        if required:
+            raise ColumnError(f"cannot drop required columns {required}")
+        unknown = [name for name in names if name not in self.columns]
+        if unknown:
+            raise ColumnError(f"no columns {unknown}; the set has {list(self.columns)}")
+        kept = {k: v for k, v in self.columns.items() if k not in names}
+        return ParticleSet._adopt(kept, cell=self.cell, provenance=self.provenance)
 
     @property
     def n(self) -> int:
         """Number of particles."""
         return len(self)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(n, 3) float64 positions (length unit)."""
+        return self.columns["positions"]
+
+    @property
+    def masses(self) -> np.ndarray:
+        """(n,) float64 masses (mass unit)."""
+        return self.columns["masses"]
+
+    @property
+    def h(self) -> np.ndarray:
+        """(n,) float64 smoothing lengths (length unit)."""
+        return self.columns["h"]
+
+    @property
+    def density(self) -> np.ndarray:
+        """(n,) float64 material density, the ``rho`` column (mass / length**3)."""
+        return self.columns["rho"]
+
+    @property
+    def volumes(self) -> np.ndarray:
+        """(n,) float64 volumes, the ``volume`` column (length**3)."""
+        return self.columns["volume"]
 
     @property
     def periodic(self) -> bool:
@@ -217,6 +273,62 @@ class ParticleSet:
         """Sum of the masses (mass unit)."""
         return float(self.masses.sum())
 
+    def support_radius(self, kernel: "str | Kernel" = "cubic_spline") -> np.ndarray:
+        """Kernel support radius of each particle, ``kernel.support * h``, (n,) float64."""
+        from .kernels import get_kernel
+
+        return get_kernel(kernel).support * self.h
+
+    # --- provenance, one body at a time ---------------------------------
+
+    def _body(self) -> Body | None:
+        return self.provenance.single
+
+    @property
+    def lattice(self) -> str:
+        """Name of the net that made the set (``'custom'``; ``'atoms'`` without a net)."""
+        names = sorted({b.net.name if b.net else "atoms" for b in self.provenance.bodies})
+        return "+".join(names) if names else "atoms"
+
+    @property
+    def spacing(self) -> float:
+        """Nearest-neighbour distance of the net (length unit); nan if unknown or mixed."""
+        spacings = {b.net.spacing if b.net is not None else b.spacing
+                    for b in self.provenance.bodies}
+        spacings.discard(None)
+        return float(spacings.pop()) if len(spacings) == 1 else float("nan")
+
+    @property
+    def domain(self) -> object | None:
+        """The domain object of a one-body set, where known."""
+        body = self._body()
+        return None if body is None else body.domain
+
+    def _scalar(self, name: str) -> Any:
+        body = self._body()
+        return None if body is None else getattr(body, name)
+
+    @property
+    def domain_volume(self) -> float | None:
+        """Exact volume V of the domain (length**3), where known."""
+        return self._scalar("domain_volume")
+
+    @property
+    def nominal_mass(self) -> float | None:
+        """``rho * V_p`` (mass unit) of a one-body set made from a net."""
+        return self._scalar("nominal_mass")
+
+    @property
+    def consistent_mass(self) -> float | None:
+        """``rho * V / n`` (mass unit) of a one-body set."""
+        return self._scalar("consistent_mass")
+
+    @property
+    def mass_rule(self) -> str:
+        """``'consistent'``, ``'nominal'`` or ``'given'``."""
+        rules = {b.mass_rule for b in self.provenance.bodies}
+        return rules.pop() if len(rules) == 1 else ("given" if not rules else "mixed")
+
     @property
     def relative_mass_difference(self) -> float | None:
         """``consistent_mass / nominal_mass - 1``, where both are known."""
@@ -224,43 +336,34 @@ class ParticleSet:
             return None
         return self.consistent_mass / self.nominal_mass - 1.0
 
-    @property
-    def support_radius(self) -> np.ndarray:
-        """Kernel support radius of each particle, ``support_factor * h``, (n,)."""
-        return self.support_factor * self.h
-
     def net(self) -> Atoms | None:
-        """Return the net that made the set, as a periodic ``Atoms``, if known."""
-        if self.net_cell is None or self.net_basis is None:
-            return None
-        return Atoms(
-            numbers=np.zeros(len(self.net_basis), dtype=int),
-            scaled_positions=self.net_basis,
-            cell=self.net_cell,
-            pbc=True,
-        )
+        """The net that made a one-body set, as a periodic ``Atoms``, if known."""
+        body = self._body()
+        return None if body is None or body.net is None else body.net.to_atoms()
 
-    def summary(self) -> Summary:
-        """Return the headline numbers, with the net's neighbour counts within 2h."""
+    def summary(self, *, kernel: "str | Kernel" = "cubic_spline") -> Summary:
+        """Headline numbers, with the net's neighbour counts within ``kernel.support * h``."""
+        from .kernels import get_kernel
         from .shells import neighbour_shells
 
+        kern = get_kernel(kernel)
         net = self.net()
         support = inclusive = strict = None
-        if net is not None and len(self) and _is_uniform(np.asarray(self.h)):
-            support = float(self.support_factor * self.h[0])
+        if net is not None and len(self) and is_uniform(self.h):
+            support = float(kern.support * self.h[0])
             table = neighbour_shells(net, r_max=support)
-            inclusive = table.count_within_radius(support) if table.uniform else None
-            strict = (
-                table.count_within_radius(support, inclusive=False) if table.uniform else None
-            )
-        density = float(self.density[0]) if len(self) and _is_uniform(self.density) else None
+            if table.uniform:
+                inclusive = table.count_within_radius(support)
+                strict = table.count_within_radius(support, inclusive=False)
+        body = self._body()
+        net_value = None if body is None else body.net
         return Summary(
             n=len(self),
             lattice=self.lattice,
             spacing=self.spacing,
-            domain=self.domain,
+            domain="unknown" if body is None else body.domain_text,
             domain_volume=self.domain_volume,
-            density=density,
+            density=float(self.density[0]) if is_uniform(self.density) else None,
             mass_rule=self.mass_rule,
             nominal_mass=self.nominal_mass,
             consistent_mass=self.consistent_mass,
@@ -268,418 +371,234 @@ class ParticleSet:
             total_mass=self.total_mass,
             h_min=float(self.h.min()) if len(self) else float("nan"),
             h_max=float(self.h.max()) if len(self) else float("nan"),
+            kernel=kern.name,
+            kernel_support=kern.support,
             support_radius=support,
             net_neighbours_inclusive=inclusive,
             net_neighbours_strict=strict,
+            net_note="" if net_value is None else net_value.note,
+            bodies=self._body_counts(),
         )
+
+    def _body_counts(self) -> tuple[tuple[str, int, int], ...]:
+        types = self.columns.get("type")
+        counts = []
+        for body in self.provenance.bodies:
+            count = len(self) if types is None else int(np.count_nonzero(types == body.type))
+            counts.append((body.name, body.type, count))
+        return tuple(counts)
 
     def __repr__(self) -> str:
+        extra = [c for c in self.columns if c not in REQUIRED]
         return (
             f"ParticleSet(n={len(self)}, lattice={self.lattice!r}, spacing={self.spacing:.6g}, "
-            f"domain={self.domain}, mass_rule={self.mass_rule!r})"
+            f"mass_rule={self.mass_rule!r}, periodic={self.periodic}"
+            + (f", columns+={extra}" if extra else "") + ")"
         )
 
-    # --- the ASE adapter -------------------------------------------------
+    # --- metadata for files ---------------------------------------------
 
-    def metadata(self) -> dict:
-        """The set's metadata as ``sph_*`` keys: numbers, strings and flat arrays.
+    def metadata(self) -> dict[str, Any]:
+        """The set's metadata as ``sph_*`` keys holding numbers and JSON strings.
 
-        Every uniform per-particle quantity is included at full precision
-        (``sph_mass``, ``sph_h_value``, ``sph_rho_value``, ``sph_volume_value``),
-        so that a format that rounds the columns loses nothing. Unknown
-        values are left out.
+        ``sph_provenance`` (the bodies), ``sph_columns`` (dtype and width of
+        every column), ``sph_uniform`` (the full-precision value of every
+        uniform float column, for formats that round), ``sph_cell`` (the
+        periodic cell, flat) and ``sph_format`` (the layout's version).
         """
-        info = {
-            "sph_lattice": self.lattice,
-            "sph_spacing": self.spacing,
-            "sph_domain": self.domain,
-            "sph_mass_rule": self.mass_rule,
-            "sph_support_factor": self.support_factor,
-            "sph_domain_volume": self.domain_volume,
-            "sph_nominal_mass": self.nominal_mass,
-            "sph_consistent_mass": self.consistent_mass,
-            "sph_net_cell": None if self.net_cell is None else self.net_cell.reshape(-1),
-            "sph_net_basis": None if self.net_basis is None else self.net_basis.reshape(-1),
-            "sph_cell": None if self.cell is None else self.cell.reshape(-1),
+        uniform_values = {
+            name: float(array.flat[0])
+            for name, array in self.columns.items()
+            if array.dtype.kind == "f" and array.ndim == 1 and is_uniform(array)
         }
-        for key, name in _UNIFORM_KEYS.items():
-            array = getattr(self, name)
-            if len(self) and _is_uniform(array):
-                info[key] = float(array[0])
-        return {k: v for k, v in info.items() if v is not None}
+        info: dict[str, Any] = {
+            "sph_format": METADATA_VERSION,
+            "sph_provenance": encode_json(self.provenance.as_dict()),
+            "sph_columns": encode_json(dtypes(self.columns)),
+            "sph_uniform": encode_json(uniform_values),
+        }
+        if self.cell is not None:
+            info["sph_cell"] = self.cell.reshape(-1)
+        return info
 
     @classmethod
-    def from_columns(
-        cls,
-        *,
-        positions: np.ndarray,
-        masses: np.ndarray,
-        h: np.ndarray,
-        density: np.ndarray,
-        volumes: np.ndarray | None = None,
-        metadata: dict | None = None,
-    ) -> "ParticleSet":
-        """Build a set from per-particle columns and :meth:`metadata`.
+    def from_metadata(cls, columns: Mapping[str, np.ndarray], metadata: Mapping[str, Any],
+                      *, path: str = "metadata") -> "ParticleSet":
+        """Build a set from a file's columns and the metadata :meth:`metadata` wrote.
 
-        Uniform quantities in ``metadata`` replace their column where the
-        column agrees with them to the precision of an 8-decimal text
-        format, so that rounding in a file is undone.
+        The columns are taken as they are: no value is replaced by the
+        metadata (see :func:`ase_sph.io.atoms.restore_uniform` for the one
+        format that needs it). Column dtypes are restored from
+        ``sph_columns``; files written before it (format 1) are read too.
 
         Raises
         ------
-        InputError
-            If a column is not finite or the shapes disagree.
+        FormatError
+            If the metadata is malformed; names ``path``.
+        ColumnError
+            If a column is bad.
         """
-        info = dict(metadata or {})
-        values = {"masses": masses, "h": h, "density": density}
-        values["volumes"] = volumes if volumes is not None else np.asarray(masses) / np.asarray(density)
-        values = {name: np.asarray(v, dtype=np.float64) for name, v in values.items()}
-        for key, name in _UNIFORM_KEYS.items():
-            if key in info:
-                values[name] = _restore_uniform(values[name], float(info[key]))
-        for name, array in {"positions": positions, **values}.items():
-            if not np.isfinite(np.asarray(array, dtype=np.float64)).all():
-                raise InputError(f"particle {name} must be finite numbers")
-        net_cell, net_basis, cell = (info.get(k) for k in ("sph_net_cell", "sph_net_basis", "sph_cell"))
+        info = dict(metadata)
+        kinds = decode_json(info["sph_columns"], path) if "sph_columns" in info else {}
+        typed = {}
+        for name, array in columns.items():
+            dtype = kinds.get(name, [None])[0]
+            typed[name] = np.asarray(array) if dtype is None else _cast(name, array, dtype)
+        cell = info.get("sph_cell")
         return cls(
-            positions=positions,
-            lattice=str(info.get("sph_lattice", "atoms")),
-            spacing=float(info.get("sph_spacing", float("nan"))),
-            domain=str(info.get("sph_domain", "unknown")),
-            domain_volume=_optional_float(info.get("sph_domain_volume")),
-            nominal_mass=_optional_float(info.get("sph_nominal_mass")),
-            consistent_mass=_optional_float(info.get("sph_consistent_mass")),
-            mass_rule=str(info.get("sph_mass_rule", "given")),
-            support_factor=float(info.get("sph_support_factor", SUPPORT_FACTOR)),
-            net_cell=None if net_cell is None else np.reshape(net_cell, (3, 3)),
-            net_basis=None if net_basis is None else np.reshape(net_basis, (-1, 3)),
-            cell=None if cell is None else np.reshape(cell, (3, 3)),
-            **values,
+            typed,
+            cell=None if cell is None else np.reshape(np.asarray(cell, dtype=float), (3, 3)),
+            provenance=_provenance_from_metadata(info, path),
         )
+
+    # --- the ASE adapter and I/O facades ---------------------------------
 
     def to_atoms(self) -> Atoms:
-        """Return an ``ase.Atoms`` holding the set.
+        """Return an ``ase.Atoms`` holding the set; see :mod:`ase_sph.io.atoms`."""
+        from .io.atoms import to_atoms
 
-        Masses go to ``Atoms.masses``; ``sph_h``, ``sph_rho`` and
-        ``sph_volume`` to ``Atoms.arrays``; :meth:`metadata` to ``Atoms.info``.
-        ASE's extxyz writer keeps 8 decimal places of each per-particle
-        value; :meth:`from_atoms` restores uniform quantities from ``info``.
-        """
-        atoms = Atoms(
-            numbers=np.zeros(len(self), dtype=int),
-            positions=np.array(self.positions),
-            pbc=self.periodic,
-            cell=self.cell if self.periodic else None,
-        )
-        atoms.set_masses(np.array(self.masses))
-        for key, array in _ARRAY_KEYS.items():
-            atoms.set_array(key, np.array(getattr(self, array)))
-        info = self.metadata()
-        info.pop("sph_cell", None)  # the Atoms' own cell and pbc carry it
-        atoms.info.update(info)
-        return atoms
+        return to_atoms(self)
 
     @classmethod
     def from_atoms(cls, atoms: Atoms) -> "ParticleSet":
-        """Read a set written by :meth:`to_atoms` (directly or through a file).
+        """Read a set from an ``Atoms`` made by :meth:`to_atoms`; see :mod:`ase_sph.io.atoms`."""
+        from .io.atoms import from_atoms
 
-        Raises
-        ------
-        InputError
-            If ``atoms`` lacks the SPH arrays or they are not finite.
-        """
-        if not isinstance(atoms, Atoms):
-            raise InputError(f"from_atoms needs an ase.Atoms, got {type(atoms).__name__}")
-        missing = [key for key in _ARRAY_KEYS if key not in atoms.arrays]
-        if missing:
-            raise InputError(
-                f"these Atoms are not an ase_sph particle set: missing arrays {missing}"
-            )
-        info = {k: v for k, v in atoms.info.items() if k != "sph_cell"}
-        if atoms.pbc.all():
-            info["sph_cell"] = np.array(atoms.cell[:]).reshape(-1)
-        return cls.from_columns(
-            positions=atoms.positions,
-            masses=atoms.get_masses(),
-            h=atoms.arrays["sph_h"],
-            density=atoms.arrays["sph_rho"],
-            volumes=atoms.arrays["sph_volume"],
-            metadata=info,
-        )
+        return from_atoms(atoms)
 
-    def write(self, path: str | os.PathLike, format: str | None = None, *, force: bool = False) -> list:
-        """Write the set atomically; return the files written (see :func:`ase_sph.io.formats.write`)."""
-        from .io.formats import write
+    def write(self, path: str | os.PathLike, *, format: str | None = None,
+              force: bool = False, **options) -> list:
+        """Write the set atomically; see :func:`ase_sph.io.write`."""
+        from .io.registry import write
 
-        return write(self, path, format=format, force=force)
+        return write(path, self, format=format, force=force, **options)
 
     @classmethod
-    def read(cls, path: str | os.PathLike, format: str | None = None) -> "ParticleSet":
-        """Read a set; see :func:`ase_sph.io.formats.read`."""
-        from .io.formats import read
+    def read(cls, path: str | os.PathLike, *, format: str | None = None) -> "ParticleSet":
+        """Read a set; see :func:`ase_sph.io.read`."""
+        from .io.registry import read
 
         return read(path, format=format)
 
-
-_ARRAY_KEYS = {"sph_h": "h", "sph_rho": "density", "sph_volume": "volumes"}
-_UNIFORM_KEYS = {
-    "sph_mass": "masses",
-    "sph_h_value": "h",
-    "sph_rho_value": "density",
-    "sph_volume_value": "volumes",
-}
-
-
-def _readonly_view(array: np.ndarray) -> np.ndarray:
-    view = array.view()
-    view.flags.writeable = False
-    return view
-
-
-def _optional_float(value) -> float | None:
-    return None if value is None else float(value)
-
-
-def _restore_uniform(array: np.ndarray, value: float) -> np.ndarray:
-    """Take the full-precision value where the file's rounded copy agrees with it."""
-    # extxyz writes '%16.8f': up to 5e-9 absolute rounding.
-    if np.all(np.abs(np.asarray(array) - value) <= 5.000001e-9 + 1e-12 * abs(value)):
-        return _uniform(value, np.asarray(array).shape[0])
-    return np.asarray(array)
-
-
-# --- masses and smoothing lengths ----------------------------------------
-
-_MASS_RULES: dict[str, str] = {
-    "consistent": "rho * V / n, V the domain's exact volume",
-    "nominal": "rho * V_p, V_p the net's volume per particle",
-}
-
-
-def _validate_mass_rule(mass: object) -> str:
-    if not isinstance(mass, str) or mass not in _MASS_RULES:
-        raise InputError(
-            f"mass must be one of {', '.join(map(repr, _MASS_RULES))}, got {mass!r}"
+    @classmethod
+    def from_columns(cls, *, positions, masses, h, density, volumes=None,
+                     metadata: dict | None = None) -> "ParticleSet":
+        """Deprecated: use ``ParticleSet({...})`` or :meth:`from_metadata`."""
+        warnings.warn(
+            "ParticleSet.from_columns is deprecated; use ParticleSet({'positions': ..., "
+            "'masses': ..., 'h': ..., 'rho': ..., 'volume': ...}) or ParticleSet.from_metadata",
+            DeprecationWarning, stacklevel=2,
         )
-    return mass
+        columns = {"positions": positions, "masses": masses, "h": h, "rho": density}
+        if volumes is not None:
+            columns["volume"] = volumes
+        return cls.from_metadata(columns, metadata or {})
 
 
-def _smoothing_length(
-    nn: float, default_factor: float, h: float | None, h_factor: float | None
-) -> float:
-    """An explicit h wins; else h_factor times nn; else the net's default factor."""
-    if h is not None:
-        return validate_positive("h", h)
-    if h_factor is not None:
-        return validate_positive("h_factor", h_factor) * nn
-    return default_factor * nn
+def _take(array: np.ndarray, index: np.ndarray) -> np.ndarray:
+    if array.ndim and array.strides[0] == 0:
+        # A uniform column stays one value, whatever the selection.
+        return np.broadcast_to(array[:1], (index.size, *array.shape[1:]))
+    return array[index]
 
 
-def _default_h_factor(net: Atoms) -> float:
-    name = net_name(net)
-    return net_spec(name).h_factor if name != "custom" else CUSTOM_H_FACTOR
+def _cast(name: str, array: np.ndarray, dtype: str) -> np.ndarray:
+    array = np.asarray(array)
+    target = np.dtype(dtype)
+    if target.kind in "iub" and array.dtype.kind == "f":
+        if not np.isfinite(array).all() or not (array == np.round(array)).all():
+            raise ColumnError(f"column {name!r} should hold whole numbers ({dtype}), got fractions")
+    return array.astype(target)
 
 
-# --- fill ------------------------------------------------------------------
+def _provenance_from_metadata(info: Mapping[str, Any], path: str) -> Provenance:
+    if "sph_provenance" in info:
+        try:
+            return Provenance.from_dict(decode_json(str(info["sph_provenance"]), path))
+        except (KeyError, TypeError, ValueError) as exc:
+            from .errors import FormatError
+
+            raise FormatError(f"{path!r}: bad sph_provenance ({exc})") from None
+    if "sph_lattice" in info:
+        return Provenance((_format1_body(info),))
+    return Provenance()
 
 
-def fill(
-    domain: object,
-    net: Atoms,
-    *,
-    density: float,
-    mass: str = "consistent",
-    h: float | None = None,
-    h_factor: float | None = None,
-    origin: object = None,
-    periodic: bool = False,
-    max_particles: int = DEFAULT_MAX_PARTICLES,
-) -> ParticleSet:
-    """Fill a domain with the lattice points of a net.
+def _format1_body(info: Mapping[str, Any]) -> Body:
+    """The one body of a file written by ase_sph 0.1 (flat ``sph_*`` keys)."""
+    def number(key: str) -> float | None:
+        return None if info.get(key) is None else float(info[key])
 
-    Parameters
-    ----------
-    domain : Domain
-        :class:`~ase_sph.domains.Box`, :class:`~ase_sph.domains.Sphere`,
-        :class:`~ase_sph.domains.Cylinder` or any object with
-        ``contains``, ``volume`` and ``bounds``.
-    net : ase.Atoms
-        Any periodic net (:func:`ase_sph.net` or a user's cell).
-    density : float
-        Material density rho (mass / length**3).
-    mass : {'consistent', 'nominal'}
-        ``'consistent'``: every particle gets ``m = rho * V / n`` (V the
-        domain's exact volume, n the particle count), so the set holds the
-        material's mass exactly. ``'nominal'``: ``m = rho * V_p``. Both
-        values are kept in the result either way.
-    h : float, optional
-        Smoothing length (length unit). Wins over ``h_factor``.
-    h_factor : float, optional
-        Smoothing length over the net's nearest-neighbour distance. Default:
-        1 for fcc and hcp (h = h0, the source), 1.5 for cubic (h = 1.5 c,
-        the source's example of 1.25c..1.5c), 1.2 for any other net.
-    origin : (3,) float, optional
-        Where the net's cell origin goes (length unit). Default: see
-        :func:`ase_sph.placement.default_origin`; for a box whose sides are
-        whole multiples of an axis-aligned cell, the particles' cells tile
-        the box exactly and nominal and consistent masses agree.
-    periodic : bool
-        Make the set one cell of a periodic system (a Box only, whose edges
-        span whole lattice vectors).
-    max_particles : int
-        Refuse, before allocating, a fill expected to make more particles.
+    net = None
+    if info.get("sph_net_cell") is not None and info.get("sph_net_basis") is not None:
+        net = Net(name=str(info["sph_lattice"]), cell=np.reshape(info["sph_net_cell"], (3, 3)),
+                  basis=np.reshape(info["sph_net_basis"], (-1, 3)),
+                  spacing=float(info.get("sph_spacing", float("nan"))))
+    return Body(net=net, domain_text=str(info.get("sph_domain", "unknown")),
+                domain_volume=number("sph_domain_volume"),
+                mass_rule=str(info.get("sph_mass_rule", "given")),
+                nominal_mass=number("sph_nominal_mass"),
+                consistent_mass=number("sph_consistent_mass"))
 
-    Returns
-    -------
-    ParticleSet
+
+def concat(*sets: ParticleSet) -> ParticleSet:
+    """Join particle sets into one.
+
+    Every part keeps its ``type`` column (a part without one takes its
+    body's type, 0 by default) and its bodies; ``ids``, where any part has
+    them, are renumbered part by part so that they stay unique (a part
+    without ids gets 1..n first). Other optional columns must be in every
+    part.
 
     Raises
     ------
     InputError
-        For a bad density, h, h_factor, origin, mass rule or domain.
-    EmptyDomainError
-        If no lattice point lies in the domain.
-    MemoryLimitError
-        If the expected count exceeds ``max_particles``.
-    NetError
-        If ``net`` is not a valid periodic net.
+        For no sets, or periodic parts with different cells.
+    ColumnError
+        If an optional column is in some parts only.
     """
-    validate_net(net)
-    volume, lo, hi = validate_domain(domain)
-    density = validate_positive("density", density)
-    mass = _validate_mass_rule(mass)
-    max_particles = validate_positive_int("max_particles", max_particles)
-    nn = nearest_neighbour_distance(net)
-    h_value = _smoothing_length(nn, _default_h_factor(net), h, h_factor)
-    v_p = volume_per_particle(net)
-    if periodic:
-        if not isinstance(domain, Box):
-            raise InputError(f"periodic=True needs a Box, got {type(domain).__name__}")
-        check_commensurate(net, domain)
-    expected = estimate_count(volume, v_p)
-    if expected > max_particles:
-        raise MemoryLimitError(
-            f"filling {domain!r} at spacing {nn:.6g} would make about {expected:.3g} "
-            f"particles ({expected * BYTES_PER_PARTICLE / 2**30:.3g} GiB of positions), "
-            f"above max_particles={max_particles}; pass a larger max_particles"
-        )
-    origin_vector = default_origin(domain, net) if origin is None else _vector("origin", origin)
-    points = lattice_points(net, domain, origin_vector, lo, hi)
-    if periodic:
-        # Faces are one plane of the periodic system: keep the lower one only.
-        points = points[(points < domain.hi).all(axis=1)]
-    n = points.shape[0]
-    if n == 0:
-        raise EmptyDomainError(
-            f"{domain!r} (size {' x '.join(f'{x:.6g}' for x in hi - lo)}) holds no particle of the "
-            f"{net_name(net)} net at spacing {nn:.6g}; use a smaller spacing or "
-            "another origin"
-        )
-    nominal = density * v_p
-    consistent = density * volume / n
-    chosen = consistent if mass == "consistent" else nominal
-    points.flags.writeable = False
-    return ParticleSet(
-        positions=points,
-        masses=_uniform(chosen, n),
-        h=_uniform(h_value, n),
-        density=_uniform(density, n),
-        volumes=_uniform(chosen / density, n),
-        lattice=net_name(net),
-        spacing=nn,
-        domain=repr(domain),
-        domain_volume=volume,
-        nominal_mass=nominal,
-        consistent_mass=consistent,
-        mass_rule=mass,
-        net_cell=np.asarray(net.cell[:], dtype=np.float64),
-        net_basis=basis_fractions(net),
-        cell=np.diag(domain.hi - domain.lo) if periodic else None,
-    )
+    if not sets:
+        raise InputError("concat needs at least one particle set")
+    for ps in sets:
+        if not isinstance(ps, ParticleSet):
+            raise InputError(f"concat joins ParticleSets, got {type(ps).__name__}")
+    cell = _common_cell(sets)
+    names = ordered(dict.fromkeys(name for ps in sets for name in ps.columns))
+    columns: dict[str, np.ndarray] = {}
+    for name in names:
+        columns[name] = np.concatenate([_part_column(ps, name) for ps in sets])
+    if "ids" in names:
+        columns["ids"] = _renumbered_ids(sets)
+    bodies = tuple(body for ps in sets for body in ps.provenance.bodies)
+    return ParticleSet._adopt(columns, cell=cell, provenance=Provenance(bodies))
 
 
-def particles_from_atoms(
-    atoms: Atoms,
-    *,
-    density: float,
-    volume: float | None = None,
-    h: float | None = None,
-    h_factor: float | None = None,
-) -> ParticleSet:
-    """Turn any ``ase.Atoms`` into an SPH particle set.
-
-    Parameters
-    ----------
-    atoms : ase.Atoms
-        Periodic in all three directions (a unit cell or supercell: the set
-        is one cell of a periodic system) or a finite cluster.
-    density : float
-        Material density rho (mass / length**3).
-    volume : float, optional
-        Volume the particles represent (length**3). A periodic ``Atoms``
-        defaults to its cell volume; a finite cluster needs it.
-    h : float, optional
-        Smoothing length (length unit); wins over ``h_factor``.
-    h_factor : float, optional
-        Smoothing length over the nearest-neighbour distance (default: as
-        in :func:`fill`; 1.2 for a cluster).
-
-    Raises
-    ------
-    InputError
-        For a bad density, volume or h; for a cluster without ``volume``.
-    """
-    if not isinstance(atoms, Atoms) or len(atoms) == 0:
-        raise InputError("particles_from_atoms needs an ase.Atoms with at least one atom")
-    density = validate_positive("density", density)
-    n = len(atoms)
-    periodic = bool(atoms.pbc.all())
-    if periodic:
-        validate_net(atoms)
-        nn = nearest_neighbour_distance(atoms)
-        v_p = volume_per_particle(atoms)
-        volume = v_p * n if volume is None else validate_positive("volume", volume)
-        nominal = density * v_p
-        h_value = _smoothing_length(nn, _default_h_factor(atoms), h, h_factor)
-        net_cell, net_basis = np.asarray(atoms.cell[:]), basis_fractions(atoms)
-        lattice = net_name(atoms)
-    else:
-        if volume is None:
-            raise InputError(
-                f"a finite cluster (pbc={atoms.pbc.tolist()}) has no cell to share among "
-                "its particles: pass volume=, the volume the particles represent"
-            )
-        volume = validate_positive("volume", volume)
-        nn = _cluster_spacing(atoms.positions)
-        if h is None and not math.isfinite(nn):
-            raise InputError("a single-particle cluster has no spacing: pass h=")
-        h_value = _smoothing_length(nn, CUSTOM_H_FACTOR, h, h_factor)
-        nominal, net_cell, net_basis, lattice = None, None, None, "atoms"
-    consistent = density * volume / n
-    return ParticleSet(
-        positions=np.array(atoms.positions, dtype=np.float64),
-        masses=_uniform(consistent, n),
-        h=_uniform(h_value, n),
-        density=_uniform(density, n),
-        volumes=_uniform(consistent / density, n),
-        lattice=lattice,
-        spacing=nn,
-        domain="Atoms cell" if periodic else "cluster",
-        domain_volume=volume,
-        nominal_mass=nominal,
-        consistent_mass=consistent,
-        mass_rule="consistent",
-        net_cell=net_cell,
-        net_basis=net_basis,
-        cell=np.array(atoms.cell[:]) if periodic else None,
-    )
+def _part_column(ps: ParticleSet, name: str) -> np.ndarray:
+    if name in ps.columns:
+        return np.asarray(ps.columns[name])
+    if name == "type":
+        body = ps.provenance.single
+        return np.full(len(ps), 0 if body is None else body.type, dtype=COLUMNS["type"].dtype)
+    if name == "ids":
+        return np.arange(1, len(ps) + 1, dtype=np.int64)
+    raise ColumnError(f"column {name!r} is in some of the sets only; add it to every set "
+                      "with with_columns() first")
 
 
-def _cluster_spacing(positions: np.ndarray) -> float:
-    """Smallest pair distance of a finite set (inf for one particle)."""
-    if len(positions) < 2:
-        return float("inf")
-    from scipy.spatial import cKDTree
+def _renumbered_ids(sets: tuple[ParticleSet, ...]) -> np.ndarray:
+    parts, offset = [], 0
+    for ps in sets:
+        ids = _part_column(ps, "ids")
+        parts.append(ids + offset)
+        offset += int(ids.max()) if ids.size else 0
+    return np.concatenate(parts)
 
-    distances, _ = cKDTree(positions).query(positions, k=2)
-    return float(distances[:, 1].min())
+
+def _common_cell(sets: tuple[ParticleSet, ...]) -> np.ndarray | None:
+    cells = [ps.cell for ps in sets]
+    if all(c is None for c in cells):
+        return None
+    first = cells[0]
+    if any(c is None for c in cells) or any(not np.array_equal(c, first) for c in cells):
+        raise InputError("concat joins periodic sets only when they share one cell")
+    return first

@@ -90,7 +90,7 @@ def _summation_density(ps):
 
 #: What plot_slice can colour particles by.
 COLOR_BY: dict[str, tuple[str, Callable]] = {
-    "neighbours": ("neighbours within 2h", _neighbours),
+    "neighbours": ("neighbours within the support (cubic spline, 2h)", _neighbours),
     "mass": ("mass", lambda ps: np.asarray(ps.masses)),
     "h": ("smoothing length h", lambda ps: np.asarray(ps.h)),
     "density": ("density", lambda ps: np.asarray(ps.density)),

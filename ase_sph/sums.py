@@ -28,7 +28,9 @@ from .errors import InputError, validate_positive
 from .kernels import Kernel, get_kernel
 from .nets import nearest_neighbour_distance, net_name, validate_net
 from .nets import volume_per_particle
-from .particles import ParticleSet, _default_h_factor, _is_uniform
+from .generate.fill import default_h_factor
+from .particles import ParticleSet, is_uniform
+from .provenance import Net
 from .shells import neighbour_shells
 
 __all__ = ["ConsistencyReport", "HScan", "consistency", "scan_h", "summation_density"]
@@ -37,7 +39,7 @@ __all__ = ["ConsistencyReport", "HScan", "consistency", "scan_h", "summation_den
 _PAIR_CHUNK = 4_000_000
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _PairChunk:
     """Pairs ``(i, j)`` with separations ``dx = x_j - x_i`` as three columns.
 
@@ -132,7 +134,7 @@ def summation_density(
     masses, h = np.asarray(ps.masses), np.asarray(ps.h)
     n = len(ps)
     rho = masses * kern.W(0.0, h)
-    uniform_h = _is_uniform(h)
+    uniform_h = is_uniform(h)
     for chunk in _pairs(ps, kern.support * float(h.max()), periodic):
         h_ij = h[0] if uniform_h else 0.5 * (h[chunk.i] + h[chunk.j])
         w = kern.W(chunk.r, h_ij)
@@ -140,7 +142,7 @@ def summation_density(
     return rho
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ConsistencyReport:
     """Kernel moments per particle (or per basis site of an infinite net).
 
@@ -225,7 +227,7 @@ def _moments_from_separations(
 def _net_h(net: Atoms, h: float | None) -> float:
     if h is not None:
         return validate_positive("h", h)
-    return _default_h_factor(net) * nearest_neighbour_distance(net)
+    return default_h_factor(Net.from_atoms(net)) * nearest_neighbour_distance(net)
 
 
 def consistency(
@@ -277,7 +279,7 @@ def consistency(
     zeroth = volumes * kern.W(0.0, hs)
     first = np.zeros((n, 3))
     gradient = np.zeros((n, 3, 3))
-    uniform_h = _is_uniform(hs)
+    uniform_h = is_uniform(hs)
     for chunk in _pairs(ps, kern.support * float(hs.max()), periodic):
         i, j, dx, r = chunk.i, chunk.j, chunk.dx, chunk.r
         h_ij = hs[0] if uniform_h else 0.5 * (hs[i] + hs[j])
@@ -303,7 +305,7 @@ def consistency(
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class HScan:
     """Neighbour counts and consistency errors of an infinite net against h.
 

@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 from ase_sph import net
 from ase_sph.domains import Box, Sphere
 from ase_sph.neighbours import neighbour_counts
-from ase_sph.particles import fill
+from ase_sph import fill
 
 
 def measure(label, function, repeat=3):

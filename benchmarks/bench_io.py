@@ -19,7 +19,7 @@ import time
 import ase.io
 
 from ase_sph import Box, fill, net
-from ase_sph.io.formats import FORMATS
+from ase_sph.io import FORMATS
 from ase_sph.particles import ParticleSet
 
 NEEDS = {"sph-vtu": "meshio", "sph-h5part": "h5py"}

@@ -7,9 +7,9 @@ import pytest
 
 from conftest import optional
 from ase_sph import Box, InputError, Sphere, fill, net
-from ase_sph.io import formats
-from ase_sph.io._text import FormatError
-from ase_sph.io.atomic import FileExistsInputError
+from ase_sph.io import registry
+from ase_sph import FormatError
+from ase_sph import FileExistsInputError
 from ase_sph.particles import ParticleSet
 
 NEEDS = {"sph-vtu": "meshio", "sph-h5part": "h5py"}
@@ -23,39 +23,45 @@ def ps():
 def _target(tmp_path, name):
     if name in NEEDS:
         optional(NEEDS[name])
-    return tmp_path / f"set.{formats.FORMATS[name].extensions[0]}"
+    return tmp_path / f"set.{registry.FORMATS[name].extensions[0]}"
 
 
 def _assert_same(a: ParticleSet, b: ParticleSet):
-    for name in ("positions", "masses", "h", "density", "volumes"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
-    for name in ("spacing", "domain_volume", "nominal_mass", "consistent_mass", "support_factor"):
+    assert list(a.columns) == list(b.columns)
+    for name, column in a.columns.items():
+        assert column.dtype == b.columns[name].dtype, name
+        np.testing.assert_array_equal(column, b.columns[name], err_msg=name)
+    for name in ("spacing", "domain_volume", "nominal_mass", "consistent_mass"):
         assert getattr(a, name) == getattr(b, name), name
-    np.testing.assert_array_equal(a.net_cell, b.net_cell)
-    assert (a.lattice, a.domain, a.mass_rule) == (b.lattice, b.domain, b.mass_rule)
+    body_a, body_b = a.provenance.single, b.provenance.single
+    np.testing.assert_array_equal(body_a.net.cell, body_b.net.cell)
+    np.testing.assert_array_equal(body_a.origin, body_b.origin)
+    assert body_a.domain_spec == body_b.domain_spec
+    assert repr(b.domain) == repr(a.domain)  # the domain object is built again
+    assert (a.lattice, a.mass_rule) == (b.lattice, b.mass_rule)
     assert a.summary() == b.summary()
 
 
-@pytest.mark.parametrize("name", formats.format_names())
+@pytest.mark.parametrize("name", registry.format_names())
 def test_round_trip_is_exact(ps, tmp_path, name):
     target = _target(tmp_path, name)
     ps.write(target)
     _assert_same(ps, ParticleSet.read(target))
 
 
-@pytest.mark.parametrize("name", formats.format_names())
+@pytest.mark.parametrize("name", registry.format_names())
 def test_periodic_round_trip(tmp_path, name):
     a = math.sqrt(2)
     ps = fill(Box([0, 0, 0], [2 * a, 3 * a, 2 * a]), net("fcc", spacing=1.0), density=2.0, periodic=True)
     target = _target(tmp_path, name)
-    formats.write(ps, target, format=name)
-    back = formats.read(target, format=name)
+    registry.write(target, ps, format=name)
+    back = registry.read(target, format=name)
     assert back.periodic
     np.testing.assert_array_equal(back.cell, ps.cell)
     np.testing.assert_array_equal(back.positions, ps.positions)
 
 
-@pytest.mark.parametrize("name", formats.format_names())
+@pytest.mark.parametrize("name", registry.format_names())
 def test_existing_file_is_kept_without_force(ps, tmp_path, name):
     target = _target(tmp_path, name)
     target.write_text("precious")
@@ -66,11 +72,11 @@ def test_existing_file_is_kept_without_force(ps, tmp_path, name):
     assert ParticleSet.read(target).n == ps.n
 
 
-@pytest.mark.parametrize("name", formats.format_names())
+@pytest.mark.parametrize("name", registry.format_names())
 def test_failed_write_halfway_leaves_nothing(ps, tmp_path, name, monkeypatch):
     target = _target(tmp_path, name)
     target.write_text("precious")
-    fmt = formats.FORMATS[name]
+    fmt = registry.FORMATS[name]
     real = fmt.files
 
     def failing(ps_, target_):
@@ -85,14 +91,14 @@ def test_failed_write_halfway_leaves_nothing(ps, tmp_path, name, monkeypatch):
 
         return {**writers, first: half}
 
-    monkeypatch.setattr(formats.Format, "files", lambda self, p, t: failing(p, t))
+    monkeypatch.setattr(registry.Format, "files", lambda self, p, t: failing(p, t))
     with pytest.raises(OSError, match="disk full"):
         ps.write(target, force=True)
     assert target.read_text() == "precious"
     assert sorted(os.listdir(tmp_path)) == [target.name]
 
 
-@pytest.mark.parametrize("name", formats.format_names())
+@pytest.mark.parametrize("name", registry.format_names())
 def test_truncated_file_names_the_file(ps, tmp_path, name):
     target = _target(tmp_path, name)
     ps.write(target)
@@ -102,7 +108,7 @@ def test_truncated_file_names_the_file(ps, tmp_path, name):
         ParticleSet.read(target)
 
 
-@pytest.mark.parametrize("name", formats.format_names())
+@pytest.mark.parametrize("name", registry.format_names())
 def test_garbage_file_names_the_file(tmp_path, name):
     target = _target(tmp_path, name)
     target.write_text("this is not a particle set\n1 2 3\n")
@@ -119,17 +125,17 @@ def test_written_files_have_ordinary_permissions(ps, tmp_path):
 
 
 def test_format_resolution():
-    assert formats.resolve_format("a.XYZ").name == "extxyz"
-    assert formats.resolve_format("a.data").name == "lammps-sph"
+    assert registry.resolve_format("a.XYZ").name == "extxyz"
+    assert registry.resolve_format("a.data").name == "lammps-sph"
     with pytest.raises(InputError, match="cannot tell the format of 'a.bin'"):
-        formats.resolve_format("a.bin")
+        registry.resolve_format("a.bin")
     with pytest.raises(InputError, match="unknown format 'pdb'"):
-        formats.resolve_format("a.csv", "pdb")
+        registry.resolve_format("a.csv", "pdb")
 
 
 def test_missing_file(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such file"):
-        formats.read(tmp_path / "none.csv")
+        registry.read(tmp_path / "none.csv")
 
 
 def test_missing_optional_dependency_names_the_extra(monkeypatch, ps, tmp_path):
@@ -150,5 +156,6 @@ def test_csv_has_a_readable_header(ps, tmp_path):
     lines = target.read_text().splitlines()
     assert lines[0].startswith("# ase_sph particle set {")
     assert "units" in lines[1]
-    assert lines[2] == "x,y,z,mass,h,rho,volume"
+    # The required columns first, then the lattice keys fill() keeps.
+    assert lines[2] == "x,y,z,mass,h,rho,volume,site,cell_i,cell_j,cell_k"
     assert len(lines) == 3 + len(ps)

@@ -5,7 +5,7 @@ import pytest
 
 from conftest import optional
 from ase_sph import Box, InputError, Sphere, fill, net
-from ase_sph.io import formats
+from ase_sph.io import registry
 from ase_sph.io.lammps import MAX_TYPES, input_path, run_lammps
 from ase_sph.particles import ParticleSet
 from ase_sph.sums import summation_density
@@ -32,8 +32,8 @@ def test_one_type_per_mass_and_h(tmp_path):
     ps = fill(Box([0, 0, 0], [3, 3, 3]), net("cubic", spacing=1.0), density=2.0)
     masses = np.where(ps.positions[:, 0] < 1.5, 1.0, 3.0)
     h = np.where(ps.positions[:, 2] < 1.5, 1.5, 1.6)
-    mixed = ParticleSet.from_columns(positions=ps.positions, masses=masses, h=h,
-                                     density=np.full(len(ps), 2.0))
+    mixed = ParticleSet({"positions": ps.positions, "masses": masses, "h": h,
+                         "rho": np.full(len(ps), 2.0)})
     target = tmp_path / "mixed.lmp"
     mixed.write(target)
     assert "4 atom types" in target.read_text()
@@ -46,10 +46,10 @@ def test_one_type_per_mass_and_h(tmp_path):
 
 def test_too_many_types_is_refused(tmp_path):
     n = MAX_TYPES + 1
-    ps = ParticleSet.from_columns(positions=np.arange(3 * n, dtype=float).reshape(n, 3),
-                                  masses=np.arange(1, n + 1, dtype=float), h=np.ones(n),
-                                  density=np.ones(n))
-    with pytest.raises(InputError, match=f"{n} distinct \\(mass, h\\) pairs"):
+    ps = ParticleSet({"positions": np.arange(3 * n, dtype=float).reshape(n, 3),
+                      "masses": np.arange(1, n + 1, dtype=float), "h": np.ones(n),
+                      "rho": np.ones(n)})
+    with pytest.raises(InputError, match=f"{n} distinct \\(type, mass, h\\) triples"):
         ps.write(tmp_path / "x.lmp")
 
 
@@ -66,7 +66,7 @@ def test_non_orthogonal_periodic_cell_is_refused(tmp_path):
 def test_data_file_must_not_end_in_in(tmp_path):
     ps = fill(Box([0, 0, 0], [3, 3, 3]), net("cubic", spacing=1.0), density=2.0)
     with pytest.raises(InputError, match="must not end in .in"):
-        formats.write(ps, tmp_path / "x.in", format="lammps-sph")
+        registry.write(tmp_path / "x.in", ps, format="lammps-sph")
 
 
 def test_missing_input_script_is_named(tmp_path):

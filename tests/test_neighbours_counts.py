@@ -7,7 +7,7 @@ from scipy.spatial.distance import cdist
 from ase_sph import InputError, net, neighbour_shells
 from ase_sph.domains import Box, Cylinder, Sphere
 from ase_sph.neighbours import neighbour_counts, neighbour_statistics
-from ase_sph.particles import fill
+from ase_sph import fill
 
 
 def _brute(positions, radius):
@@ -49,7 +49,7 @@ def test_interior_particles_have_the_shell_table_count(name):
     domain = Cylinder([0, 0, 0], [1, 2, 2], 5.0, 12.0)
     ps = fill(domain, atoms, density=1.0)
     stats = neighbour_statistics(ps)
-    support = float(ps.support_radius[0])
+    support = float(ps.support_radius()[0])
     table = neighbour_shells(atoms, r_max=support)
     assert stats.expected == table.count_within_radius(support)
     offset = ps.positions - domain.center

@@ -9,24 +9,28 @@ from ase.build import bulk
 
 from ase_sph import InputError, net
 from ase_sph.domains import Box, Sphere
-from ase_sph.io.extxyz import write_extxyz
-from ase_sph.particles import ParticleSet, fill, particles_from_atoms
+import ase_sph
+from ase_sph import ParticleSet, fill, particles_from_atoms
 
 
 @pytest.fixture
 def block():
-    # Millimetre spacing in SI: the case that breaks 8-decimal formats.
+    # Millimetre spacing in SI: the case that breaks 8-decimal registry.
     return fill(Sphere([0, 0, 0], 0.004), net("fcc", spacing=1e-3), density=7850.0)
 
 
 def _same(a: ParticleSet, b: ParticleSet):
-    for name in ("positions", "masses", "h", "density", "volumes"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
-    for name in ("lattice", "spacing", "domain", "domain_volume", "nominal_mass",
-                 "consistent_mass", "mass_rule", "support_factor"):
+    assert list(a.columns) == list(b.columns)
+    for name, column in a.columns.items():
+        assert column.dtype == b.columns[name].dtype, name
+        np.testing.assert_array_equal(column, b.columns[name], err_msg=name)
+    for name in ("lattice", "spacing", "domain_volume", "nominal_mass",
+                 "consistent_mass", "mass_rule"):
         assert getattr(a, name) == getattr(b, name), name
-    np.testing.assert_array_equal(a.net_cell, b.net_cell)
-    np.testing.assert_array_equal(a.net_basis, b.net_basis)
+    assert repr(a.domain) == repr(b.domain)
+    net_a, net_b = a.provenance.single.net, b.provenance.single.net
+    np.testing.assert_array_equal(net_a.cell, net_b.cell)
+    np.testing.assert_array_equal(net_a.basis, net_b.basis)
 
 
 def test_to_atoms_and_back_is_exact(block):
@@ -34,22 +38,23 @@ def test_to_atoms_and_back_is_exact(block):
     assert len(atoms) == len(block)
     np.testing.assert_array_equal(atoms.get_masses(), block.masses)
     np.testing.assert_array_equal(atoms.arrays["sph_h"], block.h)
-    assert atoms.info["sph_lattice"] == "fcc"
+    assert '"name":"fcc"' in atoms.info["sph_provenance"]
     _same(ParticleSet.from_atoms(atoms), block)
 
 
 def test_full_precision_extxyz_round_trip_is_exact(block, tmp_path):
     path = tmp_path / "block.extxyz"
-    write_extxyz(path, block)
+    ase_sph.write(path, block)
     _same(ParticleSet.from_atoms(ase.io.read(path)), block)
 
 
 def test_ase_extxyz_round_trip(block, tmp_path):
     # ASE's writer keeps 8 decimal places of positions; masses and the SPH
-    # arrays come back exactly because the uniform values travel in info.
+    # arrays come back exactly because the uniform values travel in info
+    # and every entry equals them as ASE printed them.
     path = tmp_path / "ase.extxyz"
     ase.io.write(path, block.to_atoms(), format="extxyz")
-    back = ParticleSet.from_atoms(ase.io.read(path))
+    back = ase_sph.read(path)
     np.testing.assert_allclose(back.positions, block.positions, rtol=0, atol=5.1e-9)
     for name in ("masses", "h", "density", "volumes"):
         np.testing.assert_array_equal(getattr(back, name), getattr(block, name))
@@ -60,14 +65,14 @@ def test_periodic_set_keeps_its_cell(tmp_path):
     a = math.sqrt(2)
     ps = fill(Box([0, 0, 0], [2 * a] * 3), net("fcc", spacing=1.0), density=1.0, periodic=True)
     path = tmp_path / "periodic.extxyz"
-    write_extxyz(path, ps)
+    ase_sph.write(path, ps)
     back = ParticleSet.from_atoms(ase.io.read(path))
     assert back.periodic
     np.testing.assert_array_equal(back.cell, ps.cell)
 
 
 def test_from_atoms_names_missing_arrays():
-    with pytest.raises(InputError, match=r"missing arrays \['sph_h', 'sph_rho', 'sph_volume'\]"):
+    with pytest.raises(InputError, match=r"missing arrays \['sph_h', 'sph_rho'\]"):
         ParticleSet.from_atoms(bulk("Cu"))
     with pytest.raises(InputError, match="needs an ase.Atoms"):
         ParticleSet.from_atoms("block.extxyz")

@@ -7,13 +7,8 @@ from scipy.spatial import cKDTree
 
 from ase_sph import InputError, NetError, net, neighbour_shells
 from ase_sph.domains import Box, Cylinder, Sphere
-from ase_sph.particles import (
-    EmptyDomainError,
-    MemoryLimitError,
-    SUPPORT_FACTOR,
-    fill,
-)
-from ase_sph.placement import _filtered_points, basis_fractions, default_origin
+from ase_sph import EmptyDomainError, MemoryLimitError, fill
+from ase_sph.generate.placement import _filtered_points, basis_fractions, default_origin
 
 
 @pytest.mark.parametrize("name, per_cell", [("fcc", 4), ("hcp", 4), ("cubic", 1), ("bcc", 2)])
@@ -68,7 +63,8 @@ def test_default_smoothing_length(atoms, factor):
     nn = neighbour_shells(atoms, n_shells=1).nn_distance
     ps = fill(Sphere([0, 0, 0], 4 * nn), atoms, density=1.0)
     assert ps.h[0] == pytest.approx(factor * nn)
-    np.testing.assert_allclose(ps.support_radius, SUPPORT_FACTOR * ps.h)
+    np.testing.assert_allclose(ps.support_radius(), 2.0 * ps.h)
+    np.testing.assert_allclose(ps.support_radius("quintic_spline"), 3.0 * ps.h)
 
 
 def test_h_factor_and_explicit_h():
@@ -111,10 +107,12 @@ def test_fast_box_path_equals_the_general_filter(name):
     ps = fill(box, atoms, density=1.0)
     origin = default_origin(box, atoms)
     general = _filtered_points(np.asarray(atoms.cell[:]), basis_fractions(atoms), origin, box, box.lo, box.hi)
-    assert len(general) == len(ps)
-    a = ps.positions[np.lexsort(ps.positions.T)]
-    b = general[np.lexsort(general.T)]
-    np.testing.assert_allclose(a, b, atol=1e-12)
+    assert len(general.positions) == len(ps)
+    order_a, order_b = np.lexsort(ps.positions.T), np.lexsort(general.positions.T)
+    np.testing.assert_allclose(ps.positions[order_a], general.positions[order_b], atol=1e-12)
+    # Both paths give every point the same integer key.
+    np.testing.assert_array_equal(ps.columns["cell_index"][order_a], general.cell_index[order_b])
+    np.testing.assert_array_equal(ps.columns["site"][order_a], general.site[order_b])
 
 
 def test_rotated_user_net_fills_a_box():
@@ -158,7 +156,7 @@ def test_periodic_box():
 def test_periodic_needs_a_commensurate_box():
     with pytest.raises(InputError, match="whole lattice vectors"):
         fill(Box([0, 0, 0], [3, 3, 3]), net("fcc", spacing=1.0), density=1.0, periodic=True)
-    with pytest.raises(InputError, match="periodic=True needs a Box"):
+    with pytest.raises(InputError, match="periodic=True needs an axis-aligned box"):
         fill(Sphere([0, 0, 0], 3), net("fcc", spacing=1.0), density=1.0, periodic=True)
 
 
@@ -168,7 +166,7 @@ def test_empty_domain_names_size_and_spacing():
 
 
 def test_memory_limit_is_checked_before_allocating():
-    with pytest.raises(MemoryLimitError, match=r"about 1e\+12 particles \(2.24e\+04 GiB.*max_particles=50000000"):
+    with pytest.raises(MemoryLimitError, match=r"about 1e\+12 particles \(3.45e\+04 GiB.*max_particles=50000000"):
         fill(Box([0, 0, 0], [1, 1, 1]), net("cubic", spacing=1e-4), density=1.0)
     ps = fill(Box([0, 0, 0], [1, 1, 1]), net("cubic", spacing=0.1), density=1.0, max_particles=1000)
     assert len(ps) == 1000

@@ -10,7 +10,7 @@ from scipy.spatial import cKDTree
 from ase_sph import net
 from ase_sph.domains import Box, Cylinder, Sphere
 from ase_sph.neighbours import neighbour_statistics
-from ase_sph.particles import fill
+from ase_sph import fill
 
 NAMES = st.sampled_from(["fcc", "hcp", "cubic", "bcc"])
 SPACING = st.floats(1e-4, 1e3)
@@ -62,7 +62,7 @@ def test_fill_invariants(data, name, spacing, density):
         assert math.isclose(distances[:, 1].min(), spacing, rel_tol=1e-9)
     # Interior particles have the infinite net's count.
     stats = neighbour_statistics(ps)
-    deep = _to_boundary(domain, ps.positions) > float(ps.support_radius[0]) * (1 + 1e-6)
+    deep = _to_boundary(domain, ps.positions) > float(ps.support_radius()[0]) * (1 + 1e-6)
     assert (stats.counts[deep] == stats.expected).all()
     assert stats.max <= stats.expected
 

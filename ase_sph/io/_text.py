@@ -7,7 +7,7 @@ from typing import TextIO
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import FormatError
 from ..progress import report
 
 __all__ = ["FormatError", "write_rows", "metadata_to_json", "metadata_from_json", "FLOAT"]
@@ -15,10 +15,6 @@ __all__ = ["FormatError", "write_rows", "metadata_to_json", "metadata_from_json"
 #: Enough digits for every float64 to read back bit for bit.
 FLOAT = "%.17g"
 _ROWS_PER_CHUNK = 100_000
-
-
-class FormatError(InputError):
-    """A file is malformed, truncated or not an ase_sph particle set."""
 
 
 def write_rows(handle: TextIO, table: np.ndarray, row: str) -> None:

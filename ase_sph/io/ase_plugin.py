@@ -9,16 +9,16 @@ from __future__ import annotations
 
 from ase import Atoms
 
-from ..particles import ParticleSet
-from .formats import read as _read
-from .formats import write as _write
+from .atoms import from_atoms
+from .registry import read as _read
+from .registry import write as _write
 
 
 def _writer(name: str):
     def write(filename, atoms: Atoms, **kwargs) -> None:
         if isinstance(atoms, (list, tuple)):
             atoms = atoms[-1]
-        _write(ParticleSet.from_atoms(atoms), filename, format=name, force=True)
+        _write(filename, from_atoms(atoms), format=name, force=True)
 
     write.__name__ = f"write_{name.replace('-', '_')}"
     return write

@@ -11,7 +11,7 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Mapping
 
-from ..errors import InputError
+from ..errors import FileExistsInputError
 
 __all__ = ["FileExistsInputError", "atomic_write", "atomic_write_files"]
 
@@ -26,10 +26,6 @@ def _current_umask() -> int:
 
 # mkstemp makes 0600 files; a finished file gets the permissions any new file would.
 _FILE_MODE = 0o666 & ~_current_umask()
-
-
-class FileExistsInputError(InputError, FileExistsError):
-    """The target exists and overwriting was not allowed."""
 
 
 def _refuse_existing(target: Path) -> None:

@@ -3,13 +3,20 @@
 The data file holds ``Atoms # sph`` lines ``id type rho esph cv x y z``
 (esph = 0, cv = 1), box bounds (the periodic cell, or the set's bounds padded
 by the largest support radius with ``boundary f f f``) and one atom type per
-distinct (mass, h) pair. The input file ``<stem>.in`` reads it and sums the
-density with ``pair_style sph/rhosum``.
+distinct (type, mass, h) triple. The input file ``<stem>.in`` reads it and
+sums the density with ``pair_style sph/rhosum``.
 
 Conventions: LAMMPS's SPH "h" is the kernel's support radius, here
-``2 h``. ``pair_style sph/rhosum`` sums the *quadric* kernel
-``(1 - r^2/H^2)^4`` in 2d and 3d (ase_sph's ``lammps_quadric``), not Lucy's
-kernel, which the SPH package uses for forces.
+``kernel.support * h`` (``2 h`` for the default cubic spline; the kernel is
+recorded in the header). ``pair_style sph/rhosum`` sums the *quadric*
+kernel ``(1 - r^2/H^2)^4`` in 2d and 3d (ase_sph's ``lammps_quadric``), not
+Lucy's kernel, which the SPH package uses for forces.
+
+What a data file holds: positions, masses and h (per atom type), rho, ids
+(the atom IDs) and the ``type`` column (through the atom types). ``volume``
+is ``mass / rho``; ``site`` and ``cell_index`` are found again from the
+positions and the net. A set with other columns, or a volume that is not
+``mass / rho``, is refused rather than written short.
 """
 
 from __future__ import annotations
@@ -22,19 +29,19 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import FormatError, InputError, LammpsExportError
+from ..kernels import get_kernel
 from ..particles import ParticleSet
-from ._text import FLOAT, FormatError, metadata_from_json, metadata_to_json, write_rows
+from ._text import FLOAT, metadata_from_json, metadata_to_json, write_rows
 
-__all__ = ["MAX_TYPES", "LammpsResult", "files", "input_path", "read", "run_lammps"]
+__all__ = ["MAX_TYPES", "LammpsExportError", "LammpsResult", "files", "input_path", "read",
+           "run_lammps"]
 
-#: More (mass, h) pairs than this cannot sensibly become atom types.
+#: More (type, mass, h) triples than this cannot sensibly become atom types.
 MAX_TYPES = 100
 _MAGIC = "ase_sph particle set "
-
-
-class LammpsExportError(InputError):
-    """The set holds something a LAMMPS SPH data file cannot express."""
+#: Columns a data file holds, or that are found again on reading.
+_CARRIED = ("positions", "masses", "h", "rho", "volume", "ids", "type", "site", "cell_index")
 
 
 def input_path(target: str | os.PathLike) -> Path:
@@ -45,13 +52,30 @@ def input_path(target: str | os.PathLike) -> Path:
     return target.with_suffix(".in")
 
 
+def _check_carried(ps: ParticleSet) -> None:
+    extra = [name for name in ps.columns if name not in _CARRIED]
+    if extra:
+        raise LammpsExportError(
+            f"a LAMMPS sph data file cannot hold the columns {extra}; write another format "
+            f"or drop them with ps.without_columns({', '.join(map(repr, extra))})"
+        )
+    derived = np.asarray(ps.masses) / np.asarray(ps.density)
+    if not np.array_equal(derived, np.asarray(ps.volumes)):
+        raise LammpsExportError(
+            "a LAMMPS sph data file holds no volume: this set's volume column is not "
+            "mass / rho, and would be lost; write another format"
+        )
+
+
 def _types(ps: ParticleSet):
-    pairs = np.column_stack([np.asarray(ps.masses), np.asarray(ps.h)])
-    unique, inverse = np.unique(pairs, axis=0, return_inverse=True)
+    body_type = ps.columns.get("type")
+    kinds = np.zeros(len(ps)) if body_type is None else np.asarray(body_type, dtype=np.float64)
+    triples = np.column_stack([kinds, np.asarray(ps.masses), np.asarray(ps.h)])
+    unique, inverse = np.unique(triples, axis=0, return_inverse=True)
     if len(unique) > MAX_TYPES:
         raise LammpsExportError(
             f"LAMMPS's SPH package takes mass and h per atom type; this set has "
-            f"{len(unique)} distinct (mass, h) pairs, more than {MAX_TYPES} types"
+            f"{len(unique)} distinct (type, mass, h) triples, more than {MAX_TYPES} types"
         )
     return unique, np.asarray(inverse).reshape(-1) + 1
 
@@ -71,27 +95,36 @@ def _box(ps: ParticleSet, support: float):
     return positions.min(axis=0) - support, positions.max(axis=0) + support, positions, "f f f"
 
 
-def files(ps: ParticleSet, target):
-    """The data file and its input script: ``{target: write, target.in: write}``."""
+def files(ps: ParticleSet, target, *, kernel: str = "cubic_spline"):
+    """The data file and its input script: ``{target: write, target.in: write}``.
+
+    ``kernel`` sets LAMMPS's cut-off, ``kernel.support * h``.
+    """
+    _check_carried(ps)
+    kern = get_kernel(kernel)
     target = Path(target)
     script = input_path(target)
     unique, types = _types(ps)
-    support = ps.support_factor * float(np.max(ps.h))
+    support = kern.support * float(np.max(ps.h))
     lo, hi, positions, boundary = _box(ps, support)
+    ids = ps.columns.get("ids")
+    atom_ids = np.arange(1, len(ps) + 1) if ids is None else np.asarray(ids)
+    header = {**ps.metadata(), "sph_kernel": kern.name, "sph_kernel_support": kern.support,
+              "sph_lammps_types": unique.tolist()}
 
     def write_data(temporary: str) -> None:
         with open(temporary, "w", encoding="ascii") as handle:
             # LAMMPS ignores the first line: it carries the metadata.
-            handle.write(_MAGIC + metadata_to_json(ps.metadata()) + "\n\n")
+            handle.write(_MAGIC + metadata_to_json(header) + "\n\n")
             handle.write(f"{len(ps)} atoms\n{len(unique)} atom types\n\n")
             for axis, a, b in zip("xyz", lo, hi):
                 handle.write(f"{FLOAT % a} {FLOAT % b} {axis}lo {axis}hi\n")
             handle.write("\nMasses\n\n")
-            for t, (mass, _) in enumerate(unique, start=1):
+            for t, (_, mass, _) in enumerate(unique, start=1):
                 handle.write(f"{t} {FLOAT % mass}\n")
             handle.write("\nAtoms # sph\n\n")
             table = np.column_stack([
-                np.arange(1, len(ps) + 1), types, np.asarray(ps.density),
+                atom_ids, types, np.asarray(ps.density),
                 np.zeros(len(ps)), np.ones(len(ps)), positions,
             ])
             write_rows(handle, table, "%d %d " + " ".join([FLOAT] * 6) + "\n")
@@ -99,7 +132,8 @@ def files(ps: ParticleSet, target):
     def write_input(temporary: str) -> None:
         lines = [
             f"# LAMMPS input written by ase_sph for {target.name}: summation density.",
-            "# LAMMPS's SPH 'h' is the kernel support radius, 2h in ase_sph.",
+            f"# LAMMPS's SPH 'h' is the kernel support radius, {kern.support:g}h in ase_sph "
+            f"({kern.name}).",
             "# sph/rhosum sums the quadric kernel (ase_sph kernel 'lammps_quadric').",
             "units           si",
             "dimension       3",
@@ -110,7 +144,7 @@ def files(ps: ParticleSet, target):
         ]
         for i in range(len(unique)):
             for j in range(i, len(unique)):
-                cut = ps.support_factor * 0.5 * (unique[i, 1] + unique[j, 1])
+                cut = kern.support * 0.5 * (unique[i, 2] + unique[j, 2])
                 lines.append(f"pair_coeff      {i + 1} {j + 1} {FLOAT % cut}")
         lines += [
             f"neighbor        {FLOAT % (0.1 * support)} bin",
@@ -155,29 +189,42 @@ def read(path) -> ParticleSet:
         raise FormatError(f"{name!r}: malformed Atoms line ({exc})") from None
     if table.shape != (n, 8):
         raise FormatError(f"{name!r}: expected {n} Atoms lines of 8 columns, got shape {table.shape}")
-    order = np.argsort(table[:, 0], kind="stable")
-    table = table[order]
     types = table[:, 1].astype(int)
-    h_of_type = _type_h(input_path(path), n_types, name)
+    support = float(metadata.get("sph_kernel_support", 2.0))
+    h_of_type = _type_h(input_path(path), n_types, name, support)
+    recorded = np.asarray(metadata.get("sph_lammps_types", []), dtype=np.float64)
+    if recorded.shape == (n_types, 3):
+        # The header's JSON keeps every bit of h; H / support may not.
+        h_of_type = recorded[:, 2]
     try:
         masses = np.array([type_mass[t] for t in range(1, n_types + 1)])[types - 1]
         h = h_of_type[types - 1]
     except (KeyError, IndexError):
         raise FormatError(f"{name!r}: an atom has a type without a mass or an h") from None
-    return ParticleSet.from_columns(
-        positions=table[:, 5:8], masses=masses, h=h, density=table[:, 2], metadata=metadata,
-    )
+    columns = {"positions": table[:, 5:8], "masses": masses, "h": h, "rho": table[:, 2]}
+    listed = metadata.get("sph_columns", "")
+    if '"ids"' in listed:
+        columns["ids"] = table[:, 0].astype(np.int64)
+    if '"type"' in listed and "sph_lammps_types" in metadata:
+        body_types = np.asarray(metadata["sph_lammps_types"], dtype=np.float64)[:, 0]
+        columns["type"] = body_types[types - 1].astype(np.int64)
+    ps = ParticleSet.from_metadata(columns, metadata, path=name)
+    if '"site"' in listed or '"cell_index"' in listed:
+        from ..generate.placement import with_lattice_keys
+
+        ps = with_lattice_keys(ps)
+    return ps
 
 
-def _type_h(script: Path, n_types: int, name: str) -> np.ndarray:
-    """h of each type from the input script's ``pair_coeff I I H`` (h = H / 2)."""
+def _type_h(script: Path, n_types: int, name: str, support: float) -> np.ndarray:
+    """h of each type from the input script's ``pair_coeff I I H`` (h = H / support)."""
     if not script.exists():
         raise FormatError(f"{name!r}: its input script {str(script)!r}, which holds h, is missing")
     h = np.full(n_types, np.nan)
     for line in script.read_text(encoding="ascii", errors="replace").splitlines():
         fields = line.split()
         if len(fields) == 4 and fields[0] == "pair_coeff" and fields[1] == fields[2]:
-            h[int(fields[1]) - 1] = float(fields[3]) / 2.0
+            h[int(fields[1]) - 1] = float(fields[3]) / support
     if np.isnan(h).any():
         raise FormatError(f"{str(script)!r}: no pair_coeff I I for every atom type")
     return h

@@ -1,8 +1,9 @@
 """VTK XML unstructured grid (.vtu) for ParaView, written with meshio.
 
-Points with one vertex cell each and point data ``mass``, ``h``, ``rho``,
-``volume`` and ``tag`` (the particle index). meshio writes no VTK field
-data, so the metadata travels in an XML comment after the XML declaration
+Points with one vertex cell each, and point data for every flat column of
+the set but the positions (``mass``, ``h``, ``rho``, ``volume``, ...) plus
+``tag`` (the particle index). meshio writes no VTK field data, so the
+metadata travels in an XML comment after the XML declaration
 (``<!--ase_sph particle set BASE64-JSON-->``), which ParaView ignores.
 """
 
@@ -12,13 +13,16 @@ import base64
 
 import numpy as np
 
+from ..errors import FormatError
 from ..particles import ParticleSet
+from ._columns import column_layout, flatten, unflatten
 from ._optional import require
-from ._text import FormatError, metadata_from_json, metadata_to_json
+from ._text import metadata_from_json, metadata_to_json
 
 __all__ = ["files", "read"]
 
 _MAGIC = b"<!--ase_sph particle set "
+_POSITIONS = ("x", "y", "z")
 
 
 def _comment(metadata: dict) -> bytes:
@@ -29,16 +33,13 @@ def _comment(metadata: dict) -> bytes:
 def files(ps: ParticleSet, target):
     meshio = require("meshio", "writing sph-vtu")
     n = len(ps)
+    flat = flatten(ps)
+    point_data = {k: np.ascontiguousarray(v) for k, v in flat.items() if k not in _POSITIONS}
+    point_data["tag"] = np.arange(n, dtype=np.int64)
     mesh = meshio.Mesh(
         points=np.asarray(ps.positions),
         cells=[("vertex", np.arange(n, dtype=np.int64).reshape(-1, 1))],
-        point_data={
-            "mass": np.asarray(ps.masses, dtype=np.float64),
-            "h": np.asarray(ps.h, dtype=np.float64),
-            "rho": np.asarray(ps.density, dtype=np.float64),
-            "volume": np.asarray(ps.volumes, dtype=np.float64),
-            "tag": np.arange(n, dtype=np.int64),
-        },
+        point_data=point_data,
     )
     comment = _comment(ps.metadata())
 
@@ -60,9 +61,6 @@ def read(path) -> ParticleSet:
         mesh = meshio.read(path, file_format="vtu")
     except (Exception, SystemExit) as exc:  # meshio exits on some malformed XML
         raise FormatError(f"cannot read {name!r} as VTU: {exc or 'malformed XML'}") from None
-    missing = [k for k in ("mass", "h", "rho") if k not in mesh.point_data]
-    if missing:
-        raise FormatError(f"{name!r}: not an ase_sph particle set, missing point data {missing}")
     metadata = {}
     with open(path, "rb") as handle:
         for _ in range(4):
@@ -70,8 +68,10 @@ def read(path) -> ParticleSet:
             if line.startswith(_MAGIC):
                 encoded = line[len(_MAGIC):].strip().removesuffix(b"-->")
                 metadata = metadata_from_json(base64.b64decode(encoded).decode(), name)
-    data = mesh.point_data
-    return ParticleSet.from_columns(
-        positions=mesh.points, masses=data["mass"], h=data["h"], density=data["rho"],
-        volumes=data.get("volume"), metadata=metadata,
-    )
+    points = np.asarray(mesh.points, dtype=np.float64)
+    flat = {**mesh.point_data, **{axis: points[:, k] for k, axis in enumerate(_POSITIONS)}}
+    missing = [k for k in ("mass", "h", "rho") if k not in flat]
+    if missing:
+        raise FormatError(f"{name!r}: not an ase_sph particle set, missing point data {missing}")
+    return ParticleSet.from_metadata(unflatten(flat, column_layout(metadata, name), name),
+                                     metadata, path=name)

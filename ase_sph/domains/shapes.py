@@ -1,48 +1,22 @@
-"""Domains that particle sets fill: Box, Sphere, Cylinder, or your own.
+"""The shapes ase_sph knows: Box, Sphere, Cylinder.
 
-A domain is anything with ``contains(points)``, ``volume`` and ``bounds``
-(the :class:`Domain` protocol). Lengths in any consistent unit (SI in the
-examples); volumes in that unit cubed.
+Each offers every capability of :mod:`ase_sph.domains.protocol`: row
+intervals, an exact signed distance and a description for files. Lengths in
+any consistent unit (SI in the examples); volumes in that unit cubed.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 
-from .errors import InputError, validate_positive
+from ..errors import DomainError, validate_positive
 
-__all__ = ["Box", "Cylinder", "Domain", "Sphere", "validate_domain"]
+__all__ = ["Box", "Cylinder", "Sphere"]
 
-
-@runtime_checkable
-class Domain(Protocol):
-    """What :func:`ase_sph.fill` needs of a domain.
-
-    A user-made domain states its own volume: the mass-consistent mass
-    ``rho * V / n`` is only as good as that volume.
-    """
-
-    @property
-    def volume(self) -> float:
-        """Exact volume of the domain (length unit cubed)."""
-
-    @property
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Corners ``(lo, hi)`` of an axis-aligned box holding the domain, each (3,)."""
-
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        """Return a (n,) bool array: which of the (n, 3) points lie in the domain."""
-
-
-# A convex domain may also offer ``chord(points, direction) -> (t_lo, t_hi)``:
-# the line ``points + t * direction`` lies inside for t in [t_lo, t_hi]
-# (t_lo > t_hi when it misses). fill() then generates each lattice row's
-# inside stretch directly instead of filtering a bounding box of candidates.
-# It need only be right to within a lattice step: contains() has the last word.
 
 _EMPTY = (np.inf, -np.inf)
 
@@ -78,9 +52,9 @@ def _vector(name: str, value: object) -> np.ndarray:
     try:
         array = np.array(value, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be three finite numbers, got {value!r}") from None
+        raise DomainError(f"{name} must be three finite numbers, got {value!r}") from None
     if array.shape != (3,) or not np.isfinite(array).all():
-        raise InputError(f"{name} must be three finite numbers, got {value!r}")
+        raise DomainError(f"{name} must be three finite numbers, got {value!r}")
     array.flags.writeable = False
     return array
 
@@ -88,8 +62,39 @@ def _vector(name: str, value: object) -> np.ndarray:
 def _points(points: np.ndarray) -> np.ndarray:
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3:
-        raise InputError(f"points must be an (n, 3) array, got shape {points.shape}")
+        raise DomainError(f"points must be an (n, 3) array, got shape {points.shape}")
     return points
+
+
+def _intervals_from_chord(t_lo: np.ndarray, t_hi: np.ndarray):
+    """A convex shape's chords as intervals: one per row that meets the shape."""
+    rows = np.flatnonzero(t_lo <= t_hi)
+    return rows.astype(np.int64), t_lo[rows], t_hi[rows]
+
+
+def _capped_distance(outside: list[np.ndarray]) -> np.ndarray:
+    """Signed distance of an intersection of slabs, from each slab's excess.
+
+    ``outside[k]`` is how far a point lies beyond the k-th pair of faces
+    (negative inside). Exact for boxes and capped cylinders.
+    """
+    excess = np.stack(outside)
+    beyond = np.sqrt((np.maximum(excess, 0.0) ** 2).sum(axis=0))
+    return beyond + np.minimum(excess.max(axis=0), 0.0)
+
+
+class _Shape:
+    """What every shape shares: the dimension and the interval capability."""
+
+    dim = 3
+
+    def chord(self, points: np.ndarray, direction: np.ndarray):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def intervals(self, origins: np.ndarray, direction: np.ndarray):
+        """Inside stretch of each row ``origins[i] + t * direction`` (see RowDomain)."""
+        return _intervals_from_chord(*self.chord(np.asarray(origins, float),
+                                                 np.asarray(direction, float)))
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -105,7 +110,7 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class Box:
+class Box(_Shape):
     """Axis-aligned box ``lo <= x <= hi`` (closed: faces belong to the box).
 
     Parameters
@@ -120,7 +125,7 @@ class Box:
     def __post_init__(self) -> None:
         lo, hi = _vector("lo", self.lo), _vector("hi", self.hi)
         if not (hi > lo).all():
-            raise InputError(
+            raise DomainError(
                 f"a Box needs hi > lo in every direction, got lo={lo.tolist()}, hi={hi.tolist()}"
             )
         object.__setattr__(self, "lo", lo)
@@ -146,12 +151,25 @@ class Box:
             t_lo, t_hi = np.maximum(t_lo, a), np.minimum(t_hi, b)
         return t_lo, t_hi
 
+    def axis_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The box itself: ``contains`` is exactly ``lo <= x <= hi``."""
+        return self.lo, self.hi
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Exact distance to the box's surface, negative inside, (n,) float64."""
+        points = _points(points)
+        center, half = 0.5 * (self.lo + self.hi), 0.5 * (self.hi - self.lo)
+        return _capped_distance([np.abs(points[:, k] - center[k]) - half[k] for k in range(3)])
+
+    def spec(self) -> dict[str, Any]:
+        return {"kind": "box", "lo": self.lo.tolist(), "hi": self.hi.tolist()}
+
     def __repr__(self) -> str:
         return f"Box(lo={self.lo.tolist()}, hi={self.hi.tolist()})"
 
 
 @dataclass(frozen=True, eq=False)
-class Sphere:
+class Sphere(_Shape):
     """Closed ball ``|x - center| <= radius``.
 
     Parameters
@@ -185,12 +203,20 @@ class Sphere:
         """Interval of t for which ``points + t * direction`` lies in the ball."""
         return _ball_chord(points - self.center, np.asarray(direction, float), self.radius)
 
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Exact distance to the sphere, negative inside, (n,) float64."""
+        offset = _points(points) - self.center
+        return np.sqrt(_dot(offset, offset)) - self.radius
+
+    def spec(self) -> dict[str, Any]:
+        return {"kind": "sphere", "center": self.center.tolist(), "radius": self.radius}
+
     def __repr__(self) -> str:
         return f"Sphere(center={self.center.tolist()}, radius={self.radius!r})"
 
 
 @dataclass(frozen=True, eq=False)
-class Cylinder:
+class Cylinder(_Shape):
     """Closed right circular cylinder of any orientation.
 
     Parameters
@@ -216,7 +242,7 @@ class Cylinder:
         axis = _vector("axis", self.axis)
         norm = float(np.linalg.norm(axis))
         if norm == 0.0:
-            raise InputError("axis must be a non-zero vector, got [0.0, 0.0, 0.0]")
+            raise DomainError("axis must be a non-zero vector, got [0.0, 0.0, 0.0]")
         unit = axis / norm
         unit.flags.writeable = False
         object.__setattr__(self, "axis", unit)
@@ -254,31 +280,19 @@ class Cylinder:
         r_lo, r_hi = _ball_chord(q, d, self.radius)
         return np.maximum(a_lo, r_lo), np.minimum(a_hi, r_hi)
 
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Exact distance to the capped cylinder, negative inside, (n,) float64."""
+        offset = _points(points) - self.center
+        along = _dot(offset, self.axis)
+        radial = np.sqrt(np.maximum(_dot(offset, offset) - along * along, 0.0))
+        return _capped_distance([radial - self.radius, np.abs(along) - 0.5 * self.length])
+
+    def spec(self) -> dict[str, Any]:
+        return {"kind": "cylinder", "center": self.center.tolist(), "axis": self.axis.tolist(),
+                "radius": self.radius, "length": self.length}
+
     def __repr__(self) -> str:
         return (
             f"Cylinder(center={self.center.tolist()}, axis={self.axis.tolist()}, "
             f"radius={self.radius!r}, length={self.length!r})"
         )
-
-
-def validate_domain(domain: object) -> tuple[float, np.ndarray, np.ndarray]:
-    """Check a domain and return its volume and bounds.
-
-    Raises
-    ------
-    InputError
-        If ``domain`` lacks ``contains``, ``volume`` or ``bounds``, or they
-        are not finite and positive.
-    """
-    missing = [name for name in ("contains", "volume", "bounds") if not hasattr(domain, name)]
-    if missing:
-        raise InputError(
-            f"a domain needs contains(), volume and bounds; {type(domain).__name__} "
-            f"lacks {', '.join(missing)}"
-        )
-    volume = validate_positive("domain volume", domain.volume)
-    lo, hi = domain.bounds
-    lo, hi = _vector("domain bounds lo", lo), _vector("domain bounds hi", hi)
-    if not (hi >= lo).all():
-        raise InputError(f"domain bounds need hi >= lo, got lo={lo.tolist()}, hi={hi.tolist()}")
-    return volume, lo, hi

@@ -1,0 +1,256 @@
+"""The subcommands of ``ase-sph``: one small function ``run_<name>(args) -> int`` each.
+
+They raise ase_sph's errors for bad input; :func:`ase_sph.cli.main` turns
+those into one line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from ase import Atoms
+
+from ..case import Case, load_case
+from ..domains import from_flat
+from ..errors import InputError, validate_positive
+from ..generate.fill import DEFAULT_MAX_PARTICLES, fill
+from ..io.atomic import atomic_write
+from ..io.registry import read as read_set
+from ..io.registry import writer_for
+from ..nets import net, net_names, read_net
+from ..neighbours import neighbour_statistics
+from ..particles import ParticleSet
+from ..progress import progress_bar
+from ..shells import neighbour_shells
+from ..spacegroup import symmetry
+
+
+class UsageError(Exception):
+    """Raised instead of argparse's own exit, so that main() decides."""
+
+
+def add_net_arguments(parser: argparse.ArgumentParser, *, spacing_default: float | None = 1.0) -> None:
+    group = parser.add_argument_group("net")
+    source = group.add_mutually_exclusive_group()
+    source.add_argument(
+        "--lattice",
+        default=None,
+        metavar="NAME",
+        help=f"named net: {', '.join(net_names())} (default: fcc)",
+    )
+    source.add_argument(
+        "--structure",
+        metavar="FILE",
+        help="any periodic structure file ASE can read, used as the net",
+    )
+    group.add_argument(
+        "--spacing",
+        type=float,
+        default=None,
+        help="nearest-neighbour distance, length unit"
+        + (f" (named net default: {spacing_default:g})" if spacing_default is not None
+           else " (required for a named net)")
+        + "; a --structure is scaled to it, or keeps its own size without it",
+    )
+    parser.set_defaults(named_spacing=spacing_default)
+
+
+def _net_from_args(args: argparse.Namespace) -> Atoms:
+    if args.structure is None:
+        spacing = args.named_spacing if args.spacing is None else args.spacing
+        if spacing is None:
+            raise UsageError("--spacing is required with a named net (--lattice)")
+        return net(args.lattice or "fcc", spacing=spacing)
+    # Scaled to --spacing where one is given; else the structure's own size.
+    return net(read_net(args.structure), spacing=args.spacing)
+
+
+def _print_json(payload: Any) -> None:
+    print(json.dumps(payload, indent=2))
+
+
+def run_shells(args: argparse.Namespace) -> int:
+    atoms = _net_from_args(args)
+    table = neighbour_shells(atoms, r_max=args.r_max, n_shells=args.n_shells)
+    support = None
+    if args.support is not None:
+        radius = validate_positive("--support", args.support)
+        # The printed table may stop short of the support; count on one that reaches it.
+        reach = table if radius <= table.r_max else neighbour_shells(atoms, r_max=radius)
+        support = {
+            "radius": radius,
+            "inclusive": reach.count_within_radius(radius, inclusive=True),
+            "strict": reach.count_within_radius(radius, inclusive=False),
+        }
+    if args.json:
+        _print_json({"shells": table.as_dict(), "support": support})
+        return 0
+    print(f"neighbour shells of the {table.lattice} net, nearest-neighbour distance "
+          f"{table.nn_distance:.6g}")
+    print(table.to_markdown() if args.markdown else table.to_text())
+    if support is not None:
+        print(
+            f"within {args.support:g}: {support['inclusive']} neighbours inclusive, "
+            f"{support['strict']} strictly inside"
+        )
+    return 0
+
+
+def run_symmetry(args: argparse.Namespace) -> int:
+    report = symmetry(_net_from_args(args), symprec=args.symprec)
+    if args.json:
+        _print_json(report.as_dict())
+    else:
+        print(report)
+    return 0
+
+
+def _domain_from_args(args: argparse.Namespace):
+    for kind in ("box", "sphere", "cylinder"):
+        values = getattr(args, kind)
+        if values is not None:
+            return from_flat(kind, values)
+    raise UsageError("one of the arguments --box --sphere --cylinder is required (or --case)")
+
+
+_CASE_EXCLUSIVE = ("lattice", "structure", "spacing", "box", "sphere", "cylinder", "density",
+                   "mass", "h", "h_factor", "origin", "max_particles")
+
+
+def _fill_from_args(args: argparse.Namespace) -> tuple[Case | None, str | None, str | None, bool]:
+    """The set, output path, format and force of a fill, from a case file or options."""
+    if args.case is not None:
+        given = [f"--{k.replace('_', '-')}" for k in _CASE_EXCLUSIVE if getattr(args, k) is not None]
+        given += ["--periodic"] if args.periodic else []
+        if given:
+            raise UsageError(f"--case describes the whole fill; drop {', '.join(given)}")
+        case = load_case(args.case)
+        output = args.output or (None if case.output is None else str(case.output))
+        fmt = args.format or case.get("output", "format")
+        force = args.force or case.get("output", "force", False)
+        return case, output, fmt, force
+    if args.box is None and args.sphere is None and args.cylinder is None:
+        raise UsageError("one of the arguments --box --sphere --cylinder is required (or --case)")
+    if args.density is None:
+        raise UsageError("the following arguments are required: --density (or --case)")
+    return None, args.output, args.format, args.force
+
+
+def fmt_takes_no_kernel(output: str, fmt: str | None) -> bool:
+    """Whether the output format has no use for ``--kernel`` (only LAMMPS's cut-off does)."""
+    try:
+        from ..io.registry import resolve_format
+
+        return resolve_format(output, fmt).name != "lammps-sph"
+    except InputError:
+        return True
+
+
+def run_fill(args: argparse.Namespace) -> int:
+    case, output, fmt, force = _fill_from_args(args)
+    writer = None
+    if output is not None:
+        options = {} if args.kernel is None or fmt_takes_no_kernel(output, fmt) else {
+            "kernel": args.kernel}
+        fmt, writer = writer_for(output, fmt, **options)
+        if Path(output).exists() and not force:
+            raise InputError(f"{output!r} exists; pass --force to replace it")
+    with progress_bar():
+        if case is not None:
+            ps = case.fill()
+        else:
+            ps = fill(
+                _domain_from_args(args),
+                _net_from_args(args),
+                density=args.density,
+                mass=args.mass or "consistent",
+                h=args.h,
+                h_factor=args.h_factor,
+                origin=args.origin,
+                periodic=args.periodic,
+                max_particles=(DEFAULT_MAX_PARTICLES if args.max_particles is None
+                               else args.max_particles),
+            )
+        if writer is not None:
+            writer(ps, force)
+    summary = ps.summary(kernel=args.kernel or "cubic_spline")
+    if args.json:
+        _print_json({"summary": summary.as_dict(), "output": output})
+    else:
+        print(summary)
+        if output is not None:
+            print(f"written              {output} ({fmt})")
+    return 0
+
+
+def run_info(args: argparse.Namespace) -> int:
+    ps = read_set(args.file, format=args.format)
+    summary = ps.summary(kernel=args.kernel)
+    stats = neighbour_statistics(ps, kernel=args.kernel) if args.neighbours else None
+    if args.json:
+        _print_json({"summary": summary.as_dict(),
+                     "neighbours": None if stats is None else stats.as_dict()})
+    else:
+        print(summary)
+        if stats is not None:
+            print(stats)
+    return 0
+
+
+def _figure_format(path: str) -> str:
+    """The image format of ``path``, checked before any work is done."""
+    from ..io._optional import require
+
+    require("matplotlib", "plotting")
+    import matplotlib
+
+    matplotlib.use("Agg")  # a file, never a window
+    from matplotlib.figure import Figure
+
+    suffix = Path(path).suffix.lower().lstrip(".")
+    supported = Figure().canvas.get_supported_filetypes()
+    if suffix not in supported:
+        raise InputError(f"cannot save a figure as {path!r}; use one of .{', .'.join(sorted(supported))}")
+    return suffix
+
+
+def run_plot(args: argparse.Namespace) -> int:
+    from .. import plot
+
+    image_format = _figure_format(args.output)
+    if Path(args.output).exists() and not args.force:
+        raise InputError(f"{args.output!r} exists; pass --force to replace it")
+    if args.plot == "shells":
+        table = neighbour_shells(_net_from_args(args), r_max=args.r_max, n_shells=args.n_shells)
+        fig, _ = plot.plot_shells(table)
+    elif args.plot == "h-scan":
+        from ..sums import scan_h
+
+        if not (args.h_min > 0 and args.h_max >= args.h_min and args.steps >= 1):
+            raise InputError(
+                f"need 0 < --h-min <= --h-max and --steps >= 1, got {args.h_min}, {args.h_max}, {args.steps}"
+            )
+        import numpy as np
+
+        scan = scan_h(_net_from_args(args), kernel=args.kernel,
+                      h_over_spacing=np.linspace(args.h_min, args.h_max, args.steps))
+        fig, _ = plot.plot_h_scan(scan)
+    else:
+        ps = read_set(args.file, format=args.format)
+        if args.plot == "histogram":
+            fig, _ = plot.plot_neighbour_histogram(neighbour_statistics(ps, kernel=args.kernel))
+        else:
+            fig, _ = plot.plot_slice(ps, axis=args.axis, at=args.at, thickness=args.thickness,
+                                     color_by=args.color_by)
+    atomic_write(args.output, lambda tmp: fig.savefig(tmp, format=image_format, dpi=args.dpi),
+                 force=args.force)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    print(f"written {args.output}")
+    return 0
+
+

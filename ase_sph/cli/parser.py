@@ -1,0 +1,181 @@
+"""The argument parser of ``ase-sph``: every subcommand, its options and an example."""
+
+from __future__ import annotations
+
+import argparse
+
+from .. import __version__
+from ..generate.fill import DEFAULT_MAX_PARTICLES
+from ..io.registry import format_names
+from ..kernels import kernel_names
+from ..nets import net_names
+from . import commands as cmd
+
+__all__ = ["build_parser"]
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser that raises instead of exiting, so that main() decides."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise cmd.UsageError(message)
+
+
+def _add_plot_parsers(commands) -> None:
+
+    plot_cmd = commands.add_parser(
+        "plot", help="draw shells, neighbour histograms, slices or h scans (needs matplotlib)",
+        description="Draw a figure to a file (png, pdf, svg, ...); needs the plot extra.",
+        epilog="example: ase-sph plot shells --lattice fcc --n-shells 8 -o shells.png",
+    )
+    plots = plot_cmd.add_subparsers(dest="plot", metavar="FIGURE", required=True)
+
+    def figure(name, help_, example):
+        sub = plots.add_parser(name, help=help_, description=help_ + ".", epilog=f"example: {example}",
+                               formatter_class=argparse.RawDescriptionHelpFormatter)
+        sub.add_argument("-o", "--output", required=True, metavar="FILE", help="image file to write")
+        sub.add_argument("--dpi", type=float, default=120, help="resolution (default: 120)")
+        sub.add_argument("--force", action="store_true", help="replace an existing image")
+        sub.set_defaults(run=cmd.run_plot)
+        return sub
+
+    shells = figure("shells", "bar chart of the neighbour shells of a net",
+                    "ase-sph plot shells --lattice cubic --r-max 3 -o cubic_shells.png")
+    cmd.add_net_arguments(shells)
+    limit = shells.add_mutually_exclusive_group()
+    limit.add_argument("--r-max", type=float, metavar="R", help="shells up to distance R")
+    limit.add_argument("--n-shells", type=int, metavar="K", help="the first K shells (default: 5)")
+
+    scan = figure("h-scan", "consistency errors and neighbour counts against h",
+                  "ase-sph plot h-scan --lattice fcc --kernel wendland_c2 -o scan.png")
+    cmd.add_net_arguments(scan)
+    scan.add_argument("--kernel", default="cubic_spline",
+                      help=f"one of {', '.join(kernel_names())} (default: cubic_spline)")
+    scan.add_argument("--h-min", type=float, default=1.0, help="smallest h / spacing (default: 1)")
+    scan.add_argument("--h-max", type=float, default=1.6, help="largest h / spacing (default: 1.6)")
+    scan.add_argument("--steps", type=int, default=13, help="number of h values (default: 13)")
+
+    for name, help_, example in (
+        ("histogram", "histogram of the neighbour counts of a written set",
+         "ase-sph plot histogram block.extxyz -o histogram.png"),
+        ("slice", "a slab of a written set, coloured by a quantity",
+         "ase-sph plot slice block.extxyz --axis z --color-by neighbours -o slice.png"),
+    ):
+        sub = figure(name, help_, example)
+        sub.add_argument("file", help="a particle set file")
+        sub.add_argument("--kernel", default="cubic_spline", choices=kernel_names(), metavar="NAME",
+                         help="kernel whose support counts neighbours (default: cubic_spline)")
+        sub.add_argument("--format", help="input format (default: from the extension)")
+        if name == "slice":
+            sub.add_argument("--axis", choices=("x", "y", "z"), default="z", help="slab normal")
+            sub.add_argument("--at", type=float, help="slab centre (default: the middle layer)")
+            sub.add_argument("--thickness", type=float, help="slab thickness (default: spacing / 2)")
+            sub.add_argument("--color-by", default="neighbours",
+                             choices=("neighbours", "mass", "h", "density", "summation_density"))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``ase-sph``."""
+    parser = Parser(
+        prog="ase-sph",
+        description="SPH particle sets from crystal lattices built with ASE.",
+    )
+    parser.add_argument("--version", action="version", version=f"ase-sph {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an internal error")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    shells = commands.add_parser(
+        "shells",
+        help="neighbour shells of an infinite net",
+        description="Print the neighbour shells of an infinite net.",
+        epilog="example: ase-sph shells --lattice fcc --spacing 1 --n-shells 5 --support 2",
+    )
+    cmd.add_net_arguments(shells)
+    limit = shells.add_mutually_exclusive_group()
+    limit.add_argument("--r-max", type=float, metavar="R",
+                       help="list every shell up to distance R")
+    limit.add_argument("--n-shells", type=int, metavar="K",
+                       help="list the first K shells (default: 5)")
+    shells.add_argument("--support", type=float, metavar="R",
+                        help="also count neighbours within R, inclusive and strict "
+                             "(R = 2h for the usual kernels)")
+    shells.add_argument("--markdown", action="store_true", help="print a markdown table")
+    shells.add_argument("--json", action="store_true", help="print JSON")
+    shells.set_defaults(run=cmd.run_shells)
+
+    sym = commands.add_parser(
+        "symmetry",
+        help="space group of a net (spglib)",
+        description="Print the space group of a net, found by spglib.",
+        epilog="example: ase-sph symmetry --lattice hcp --spacing 0.001",
+    )
+    cmd.add_net_arguments(sym)
+    sym.add_argument("--symprec", type=float, default=1e-5,
+                     help="tolerance relative to the nearest-neighbour distance (default: 1e-5)")
+    sym.add_argument("--json", action="store_true", help="print JSON")
+    sym.set_defaults(run=cmd.run_symmetry)
+
+    fill_cmd = commands.add_parser(
+        "fill",
+        help="fill a domain with SPH particles",
+        description="Fill a box, sphere or cylinder with the particles of a net and "
+        "print the summary; with -o, write the set (atomically).",
+        epilog="examples:\n  ase-sph fill --lattice fcc --spacing 0.001 "
+        "--box 0 0 0 0.02 0.01 0.01 --density 7850 -o block.extxyz\n"
+        "  ase-sph fill --case case.toml",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    cmd.add_net_arguments(fill_cmd, spacing_default=None)
+    fill_cmd.add_argument("--case", metavar="FILE",
+                          help="a TOML case file describing net, domain, density, h and output")
+    shape = fill_cmd.add_argument_group("domain (one of)").add_mutually_exclusive_group()
+    shape.add_argument("--box", type=float, nargs=6, metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
+                       help="axis-aligned box between two corners")
+    shape.add_argument("--sphere", type=float, nargs=4, metavar=("CX", "CY", "CZ", "R"),
+                       help="sphere of centre C and radius R")
+    shape.add_argument("--cylinder", type=float, nargs=8,
+                       metavar=("CX", "CY", "CZ", "AX", "AY", "AZ", "R", "L"),
+                       help="cylinder of mid-axis point C, axis A, radius R, length L")
+    fill_cmd.add_argument("--density", type=float,
+                          help="material density, mass / length^3 (e.g. 7850 kg/m^3)")
+    fill_cmd.add_argument("--mass", choices=("consistent", "nominal"), default=None,
+                          help="consistent: rho V / n (default); nominal: rho V_p")
+    fill_cmd.add_argument("--h", type=float, help="smoothing length (wins over --h-factor)")
+    fill_cmd.add_argument("--h-factor", type=float,
+                          help="smoothing length over the nearest-neighbour distance")
+    fill_cmd.add_argument("--origin", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                          help="where the net's cell origin goes (default: centred placement)")
+    fill_cmd.add_argument("--periodic", action="store_true",
+                          help="make a periodic set (box spanning whole lattice vectors)")
+    fill_cmd.add_argument("--max-particles", type=int, default=None,
+                          help=f"refuse larger fills (default: {DEFAULT_MAX_PARTICLES})")
+    fill_cmd.add_argument("-o", "--output", metavar="FILE", help="write the set here")
+    fill_cmd.add_argument("--format", help="output format: " + ", ".join(format_names())
+                          + " or any format ASE writes (default: from the extension)")
+    fill_cmd.add_argument("--force", action="store_true", help="replace an existing output")
+    fill_cmd.add_argument("--kernel", default=None, choices=kernel_names(), metavar="NAME",
+                          help="kernel whose support the summary counts in, and LAMMPS's "
+                               "cut-off (default: cubic_spline)")
+    fill_cmd.add_argument("--json", action="store_true", help="print JSON")
+    fill_cmd.set_defaults(run=cmd.run_fill)
+
+    info = commands.add_parser(
+        "info",
+        help="summary of a written particle set",
+        description="Print the summary of a particle set written by ase-sph fill.",
+        epilog="example: ase-sph info block.extxyz --neighbours",
+    )
+    info.add_argument("file", help="a particle set file in any of ase_sph's formats")
+    info.add_argument("--format", help="input format (default: from the extension)")
+    info.add_argument("--neighbours", action="store_true",
+                      help="also count every particle's neighbours within the kernel support")
+    info.add_argument("--kernel", default="cubic_spline", choices=kernel_names(), metavar="NAME",
+                      help="kernel whose support (kernel.support * h) counts neighbours "
+                           "(default: cubic_spline, 2h)")
+    info.add_argument("--json", action="store_true", help="print JSON")
+    info.set_defaults(run=cmd.run_info)
+    _add_plot_parsers(commands)
+    return parser
+
+

@@ -1,0 +1,37 @@
+"""Domains that particle sets fill: the protocols, the shapes, their descriptions.
+
+A domain is anything with ``dim``, ``volume``, ``bounds`` and
+``contains(points)`` (:class:`Domain`); optional capabilities are protocols
+of their own (:mod:`ase_sph.domains.protocol`).
+"""
+
+from .protocol import (
+    AxisBoxDomain,
+    CentredDomain,
+    DescribedDomain,
+    DistanceDomain,
+    Domain,
+    RowDomain,
+    domain_dim,
+    validate_domain,
+)
+from .shapes import Box, Cylinder, Sphere, _vector
+from .spec import DOMAIN_KINDS, describe, from_flat, from_spec
+
+__all__ = [
+    "AxisBoxDomain",
+    "Box",
+    "CentredDomain",
+    "Cylinder",
+    "DOMAIN_KINDS",
+    "DescribedDomain",
+    "DistanceDomain",
+    "Domain",
+    "RowDomain",
+    "Sphere",
+    "describe",
+    "domain_dim",
+    "from_flat",
+    "from_spec",
+    "validate_domain",
+]

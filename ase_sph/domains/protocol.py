@@ -1,0 +1,181 @@
+"""What ase_sph asks of a domain, written as protocols.
+
+A domain is anything with ``dim``, ``volume``, ``bounds`` and
+``contains(points)`` (:class:`Domain`). Optional capabilities are protocols
+of their own; the code asks ``isinstance(domain, RowDomain)``, never for a
+concrete class, so a user's shape gains a fast path by offering the method:
+
+- :class:`RowDomain`: ``intervals`` along a lattice row, so that a fill makes
+  each row's inside stretch directly instead of filtering a bounding box.
+- :class:`DistanceDomain`: ``signed_distance`` (negative inside), for walls,
+  interior tests and lattice-aware statistics.
+- :class:`CentredDomain`: a ``center``; a fill puts a particle there.
+- :class:`AxisBoxDomain`: the domain *is* an axis-aligned box; fills by an
+  axis-aligned cell take exact per-axis ranges, and periodic sets need it.
+- :class:`DescribedDomain`: ``spec()``, a JSON-able description from which
+  :func:`ase_sph.domains.from_spec` builds the domain again (files keep it).
+
+Lengths in any consistent unit; volumes in that unit cubed.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import DomainError, InputError, validate_positive
+
+__all__ = [
+    "AxisBoxDomain",
+    "CentredDomain",
+    "DescribedDomain",
+    "DistanceDomain",
+    "Domain",
+    "RowDomain",
+    "domain_dim",
+    "validate_domain",
+]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@runtime_checkable
+class Domain(Protocol):
+    """What :func:`ase_sph.fill` needs of a domain.
+
+    A user-made domain states its own volume: the mass-consistent mass
+    ``rho * V / n`` is only as good as that volume. A domain without a
+    ``dim`` is taken to be three-dimensional.
+    """
+
+    @property
+    def dim(self) -> int:
+        """Number of space dimensions (3)."""
+        ...
+
+    @property
+    def volume(self) -> float:
+        """Exact volume of the domain (length unit cubed)."""
+        ...
+
+    @property
+    def bounds(self) -> tuple[FloatArray, FloatArray]:
+        """Corners ``(lo, hi)`` of an axis-aligned box holding the domain, each (3,)."""
+        ...
+
+    def contains(self, points: FloatArray) -> BoolArray:
+        """Which of the (n, 3) points lie in the (closed) domain, (n,) bool."""
+        ...
+
+
+@runtime_checkable
+class RowDomain(Domain, Protocol):
+    """A domain that gives the inside stretches of straight rows."""
+
+    def intervals(
+        self, origins: FloatArray, direction: FloatArray
+    ) -> tuple[NDArray[np.int64], FloatArray, FloatArray]:
+        """Inside stretches of the rows ``origins[i] + t * direction``.
+
+        Parameters
+        ----------
+        origins : (m, 3) float64
+            One point of each row.
+        direction : (3,) float64
+            The rows' common direction (a lattice vector: not unit length).
+
+        Returns
+        -------
+        row : (k,) int64
+            Row of each interval; a row may have several (a non-convex shape)
+            or none (it misses the domain).
+        t_lo, t_hi : (k,) float64
+            The row is inside for ``t_lo <= t <= t_hi``. They need only be
+            right to within one step of ``t``: ``contains`` has the last word.
+        """
+        ...
+
+
+@runtime_checkable
+class DistanceDomain(Domain, Protocol):
+    """A domain that knows the signed distance to its boundary."""
+
+    def signed_distance(self, points: FloatArray) -> FloatArray:
+        """Distance of each (n, 3) point to the boundary, negative inside, (n,) float64."""
+        ...
+
+
+@runtime_checkable
+class CentredDomain(Domain, Protocol):
+    """A domain with a centre of symmetry, where a fill puts a particle."""
+
+    @property
+    def center(self) -> FloatArray:
+        """Centre (3,) float64, length unit."""
+        ...
+
+
+@runtime_checkable
+class AxisBoxDomain(Domain, Protocol):
+    """A domain that is exactly the closed axis-aligned box ``lo <= x <= hi``."""
+
+    def axis_box(self) -> tuple[FloatArray, FloatArray]:
+        """Corners ``(lo, hi)``, each (3,) float64; ``contains`` is exactly the box."""
+        ...
+
+
+@runtime_checkable
+class DescribedDomain(Protocol):
+    """A domain that can describe itself for a file."""
+
+    def spec(self) -> dict[str, Any]:
+        """A JSON-able description, ``{"kind": name, ...}`` (see ``from_spec``)."""
+        ...
+
+
+def domain_dim(domain: object) -> int:
+    """The domain's ``dim``, 3 where it does not say."""
+    dim = getattr(domain, "dim", 3)
+    if dim != 3:
+        raise DomainError(f"only three-dimensional domains can be filled, got dim={dim!r}")
+    return 3
+
+
+def _corner(name: str, value: object) -> FloatArray:
+    try:
+        array = np.array(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise DomainError(f"{name} must be three finite numbers, got {value!r}") from None
+    if array.shape != (3,) or not np.isfinite(array).all():
+        raise DomainError(f"{name} must be three finite numbers, got {value!r}")
+    return array
+
+
+def validate_domain(domain: object) -> tuple[float, FloatArray, FloatArray]:
+    """Check a domain and return its volume and bounds.
+
+    Raises
+    ------
+    DomainError
+        If ``domain`` lacks ``contains``, ``volume`` or ``bounds``, they are
+        not finite and positive, or its ``dim`` is not 3.
+    """
+    missing = [name for name in ("contains", "volume", "bounds") if not hasattr(domain, name)]
+    if missing:
+        raise DomainError(
+            f"a domain needs contains(), volume and bounds; {type(domain).__name__} "
+            f"lacks {', '.join(missing)}"
+        )
+    domain_dim(domain)
+    try:
+        volume = validate_positive("domain volume", getattr(domain, "volume"))
+    except InputError as exc:
+        raise DomainError(str(exc)) from None
+    lo, hi = getattr(domain, "bounds")
+    lo, hi = _corner("domain bounds lo", lo), _corner("domain bounds hi", hi)
+    if not (hi >= lo).all():
+        raise DomainError(f"domain bounds need hi >= lo, got lo={lo.tolist()}, hi={hi.tolist()}")
+    return volume, lo, hi

@@ -1,0 +1,14 @@
+"""Making particle sets: lattice points of a net in a domain, masses, h, provenance."""
+
+from .fill import DEFAULT_MAX_PARTICLES, default_h_factor, fill, particles_from_atoms
+from .placement import LatticePoints, default_origin, lattice_points
+
+__all__ = [
+    "DEFAULT_MAX_PARTICLES",
+    "LatticePoints",
+    "default_h_factor",
+    "default_origin",
+    "fill",
+    "lattice_points",
+    "particles_from_atoms",
+]

@@ -1,0 +1,220 @@
+"""The registry of particle-set formats, and ``read`` / ``write`` by name.
+
+=============== ============== ======== =============================================
+name            extensions     extra    what
+=============== ============== ======== =============================================
+extxyz          .extxyz .xyz            extended XYZ at full precision (ase.io reads it)
+lammps-sph      .lmp .data     (lammps) LAMMPS data file for atom_style sph + input .in
+sph-vtu         .vtu           vtk      VTK XML points for ParaView (meshio)
+sph-h5part      .h5part        hdf5     H5Part / HDF5 for ParaView (h5py)
+sph-csv         .csv                    comma-separated columns with a commented header
+=============== ============== ======== =============================================
+
+Any other format ASE reads or writes works too, through the Atoms adapter
+(:mod:`ase_sph.io.atoms`). Every write is atomic (temporary files, then
+renames) and refuses to replace an existing file unless ``force=True``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import os
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from ..errors import InputError
+from ..particles import ParticleSet
+from .atomic import atomic_write, atomic_write_files
+
+__all__ = ["FORMATS", "Format", "format_names", "read", "resolve_format", "write", "writer_for"]
+
+
+@dataclass(frozen=True)
+class Format:
+    """A particle-set format: the module that writes and reads it."""
+
+    name: str
+    module: str
+    extensions: tuple[str, ...]
+    description: str
+
+    def _module(self):
+        return importlib.import_module(f"ase_sph.io.{self.module}")
+
+    def files(self, ps: ParticleSet, target: Path, **options):
+        """``{path: write(temporary)}`` of every file the format writes for ``target``.
+
+        Raises
+        ------
+        InputError
+            For an option the format does not take.
+        """
+        files = self._module().files
+        accepted = [p.name for p in inspect.signature(files).parameters.values()
+                    if p.kind is inspect.Parameter.KEYWORD_ONLY]
+        unknown = sorted(set(options) - set(accepted))
+        if unknown:
+            raise InputError(f"format {self.name!r} takes no options {unknown}"
+                             + (f"; it takes {accepted}" if accepted else ""))
+        return files(ps, target, **options)
+
+    def read(self, path) -> ParticleSet:
+        return self._module().read(path)
+
+
+FORMATS: dict[str, Format] = {
+    f.name: f
+    for f in (
+        Format("extxyz", "extxyz", ("extxyz", "xyz"), "extended XYZ, full precision"),
+        Format("lammps-sph", "lammps", ("lmp", "data"), "LAMMPS data file, atom_style sph"),
+        Format("sph-vtu", "vtu", ("vtu",), "VTK XML unstructured grid for ParaView"),
+        Format("sph-h5part", "h5part", ("h5part",), "H5Part / HDF5 for ParaView"),
+        Format("sph-csv", "csvfile", ("csv",), "comma-separated columns"),
+    )
+}
+
+
+def format_names() -> tuple[str, ...]:
+    """Names of ase_sph's own formats."""
+    return tuple(FORMATS)
+
+
+def resolve_format(path: str | os.PathLike, format: str | None = None) -> Format:
+    """The format named, or the one the file's extension names.
+
+    Raises
+    ------
+    InputError
+        For an unknown name, or an extension that names no format.
+    """
+    if format is not None:
+        if format not in FORMATS:
+            raise InputError(f"unknown format {format!r}; known formats: {', '.join(FORMATS)}")
+        return FORMATS[format]
+    suffix = Path(path).suffix.lower().lstrip(".")
+    for fmt in FORMATS.values():
+        if suffix in fmt.extensions:
+            return fmt
+    raise InputError(
+        f"cannot tell the format of {str(path)!r} from its extension; pass format= "
+        f"(one of {', '.join(FORMATS)})"
+    )
+
+
+def _ours(path: str | os.PathLike, format: str | None) -> Format | None:
+    try:
+        return resolve_format(path, format)
+    except InputError:
+        return None
+
+
+def _ase_format(path: str | os.PathLike, format: str | None, *, for_writing: bool) -> str:
+    from ase.io.formats import filetype, ioformats
+
+    if format is None:
+        try:
+            format = filetype(path, read=not for_writing)
+        except Exception:  # ASE's UnknownFileTypeError and friends
+            raise InputError(
+                f"cannot tell the format of {str(path)!r} from its name; pass format= "
+                f"({', '.join(FORMATS)}, or any format ASE knows)"
+            ) from None
+    able = format in ioformats and (ioformats[format].can_write if for_writing
+                                    else ioformats[format].can_read)
+    if not able:
+        verb = "write" if for_writing else "read"
+        raise InputError(
+            f"cannot {verb} format {format!r} ({str(path)!r}); ase_sph's formats: "
+            f"{', '.join(FORMATS)}, or any format ASE can {verb}"
+        )
+    return str(format)
+
+
+def writer_for(path: str | os.PathLike, format: str | None = None,
+               **options) -> tuple[str, Callable[[ParticleSet, bool], list[Path]]]:
+    """The format's name and ``write(ps, force)``, resolved before any work is done.
+
+    ase_sph's formats first; any other format ASE writes goes through
+    :func:`ase_sph.io.atoms.to_atoms`.
+
+    Raises
+    ------
+    InputError
+        If no format can be told or written.
+    """
+    ours = _ours(path, format)
+    if ours is not None:
+        return ours.name, lambda ps, force: atomic_write_files(
+            ours.files(ps, Path(path), **options), force=force)
+    name = _ase_format(path, format, for_writing=True)
+    if options:
+        raise InputError(f"ASE's format {name!r} takes no ase_sph options {sorted(options)}")
+
+    def write_with_ase(ps: ParticleSet, force: bool) -> list[Path]:
+        import ase.io
+
+        atoms = ps.to_atoms()
+        return [atomic_write(path, lambda tmp: ase.io.write(tmp, atoms, format=name),
+                             force=force)]
+
+    return name, write_with_ase
+
+
+def write(path: str | os.PathLike, ps: ParticleSet, *, format: str | None = None,
+          force: bool = False, **options) -> list[Path]:
+    """Write a particle set atomically, in ASE's argument order; return the files written.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The target; the format comes from its extension unless ``format``
+        names it.
+    ps : ParticleSet
+        The set.
+    format : str, optional
+        One of :func:`format_names`, or any format ASE writes.
+    force : bool
+        Replace existing files; without it nothing existing is touched.
+    **options
+        Options of the format (``kernel=`` for ``lammps-sph``: its cut-off).
+
+    Raises
+    ------
+    FileExistsInputError
+        If a target exists and ``force`` is false.
+    InputError
+        If the format cannot be told or cannot hold the set.
+    """
+    if isinstance(path, ParticleSet):
+        warnings.warn("write(ps, path) is deprecated; use write(path, ps) (ASE's order)",
+                      DeprecationWarning, stacklevel=2)
+        path, ps = ps, path  # type: ignore[assignment]
+    if not isinstance(ps, ParticleSet):
+        raise InputError(f"write needs a ParticleSet, got {type(ps).__name__}")
+    return writer_for(path, format, **options)[1](ps, force)
+
+
+def read(path: str | os.PathLike, *, format: str | None = None) -> ParticleSet:
+    """Read a particle set from any of ase_sph's formats, or any that ASE reads.
+
+    Raises
+    ------
+    FormatError
+        If the file is malformed, truncated or not a particle set (names the file).
+    InputError
+        If the format cannot be told.
+    FileNotFoundError
+        If the file does not exist.
+    """
+    if not Path(path).exists():
+        raise FileNotFoundError(f"cannot read {str(path)!r}: no such file")
+    ours = _ours(path, format)
+    if ours is not None:
+        return ours.read(path)
+    from .extxyz import read_with_ase
+
+    return read_with_ase(path, _ase_format(path, format, for_writing=False))
+

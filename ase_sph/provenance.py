@@ -1,0 +1,300 @@
+"""How a particle set was made, as values: the net, the domain, the masses.
+
+:class:`Net` is a frozen value of a periodic net (validated once);
+:class:`Body` records one body of a set (the net, the domain object and its
+description, the origin, the density, the mass rule and both masses);
+:class:`Provenance` holds the bodies of a set. All serialise to plain JSON
+so that a set read back from a file knows how it was made.
+
+Units: any consistent system (SI in the examples).
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, Mapping
+
+import numpy as np
+from ase import Atoms
+
+from .errors import FormatError, NetError
+
+__all__ = ["Body", "Net", "Provenance", "decode_json", "encode_json"]
+
+
+def _frozen(value: object, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    array = np.array(value, dtype=np.float64)
+    if shape is not None:
+        array = array.reshape(shape)
+    array.flags.writeable = False
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Net:
+    """A periodic net as a value.
+
+    Attributes
+    ----------
+    name : str
+        Registry name (``'fcc'``, ``'hcp'``, ``'cubic'``, ``'bcc'``) when the
+        geometry is that net's, else ``'custom'``.
+    cell : (3, 3) float64
+        Cell vectors as rows (length unit).
+    basis : (s, 3) float64
+        Fractional coordinates of the basis particles, in [0, 1).
+    spacing : float
+        Nearest-neighbour distance (length unit).
+    dim : int
+        Space dimensions (3).
+    note : str
+        How the net came to be, where it matters (``'structure at its own
+        size'``, ``'structure scaled to spacing 0.001'``); empty otherwise.
+    """
+
+    name: str
+    cell: np.ndarray
+    basis: np.ndarray
+    spacing: float
+    dim: int = 3
+    note: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "cell", _frozen(self.cell, (3, 3)))
+        object.__setattr__(self, "basis", _frozen(self.basis).reshape(-1, 3))
+        if not self.basis.shape[0]:
+            raise NetError("a net needs at least one basis particle")
+
+    @classmethod
+    def from_atoms(cls, atoms: Atoms) -> "Net":
+        """The value of a periodic ``Atoms`` (validated; name from its geometry).
+
+        Raises
+        ------
+        NetError
+            If ``atoms`` is not a valid periodic net.
+        """
+        from .nets import NOTE_KEY, nearest_neighbour_distance, net_name
+        from .generate.placement import basis_fractions
+
+        spacing = nearest_neighbour_distance(atoms)
+        return cls(
+            name=net_name(atoms),
+            cell=np.asarray(atoms.cell[:], dtype=np.float64),
+            basis=basis_fractions(atoms),
+            spacing=spacing,
+            note=str(atoms.info.get(NOTE_KEY, "")),
+        )
+
+    def to_atoms(self) -> Atoms:
+        """The net as a periodic ``Atoms`` (labelled with its name when named)."""
+        from .nets import NET_KEY, NOTE_KEY, SPACING_KEY
+
+        atoms = Atoms(
+            symbols=["X"] * len(self.basis),
+            scaled_positions=np.array(self.basis),
+            cell=np.array(self.cell),
+            pbc=True,
+        )
+        if self.name != "custom":
+            atoms.info[NET_KEY] = self.name
+            atoms.info[SPACING_KEY] = float(self.spacing)
+        if self.note:
+            atoms.info[NOTE_KEY] = self.note
+        return atoms
+
+    @property
+    def volume_per_particle(self) -> float:
+        """Cell volume over basis count (length unit cubed)."""
+        return float(abs(np.linalg.det(self.cell))) / len(self.basis)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "cell": self.cell.tolist(), "basis": self.basis.tolist(),
+                "spacing": self.spacing, "dim": self.dim, "note": self.note}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Net":
+        return cls(name=str(data["name"]), cell=data["cell"], basis=data["basis"],
+                   spacing=float(data["spacing"]), dim=int(data.get("dim", 3)),
+                   note=str(data.get("note", "")))
+
+    def __repr__(self) -> str:
+        return (f"Net({self.name!r}, spacing={self.spacing:.6g}, "
+                f"{len(self.basis)} basis particles)")
+
+
+MASS_RULES: dict[str, str] = {
+    "consistent": "rho * V / n, V the domain's exact volume",
+    "nominal": "rho * V_p, V_p the net's volume per particle",
+    "given": "masses given by the caller or a file",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Body:
+    """One body of a particle set, and how it was made.
+
+    Attributes
+    ----------
+    name : str
+        The body's name (``'fluid'``, ``'wall'``, a user's name; ``'body'``).
+    type : int
+        Its value in the set's ``type`` column.
+    net : Net or None
+        The net that made it (None for a finite cluster).
+    domain : object or None
+        The domain object it was cut from (None when unknown or not
+        rebuilt from a file).
+    domain_spec : dict or None
+        The domain's description (see :func:`ase_sph.domains.from_spec`).
+    domain_text : str
+        The domain in words (its ``repr``), always kept.
+    domain_volume : float or None
+        Exact volume of the domain (length unit cubed).
+    origin : (3,) float64 or None
+        Where the net's cell origin went (length unit).
+    density : float or None
+        Material density rho (mass / length**3).
+    mass_rule : str
+        ``'consistent'``, ``'nominal'`` or ``'given'``.
+    nominal_mass, consistent_mass : float or None
+        ``rho * V_p`` and ``rho * V / n`` (mass unit).
+    spacing : float or None
+        Smallest pair distance of a body made without a net (a cluster);
+        with a net, its ``net.spacing`` is the spacing.
+    """
+
+    name: str = "body"
+    type: int = 0
+    net: Net | None = None
+    domain: object | None = field(default=None, repr=False)
+    domain_spec: Mapping[str, Any] | None = None
+    domain_text: str = "unknown"
+    domain_volume: float | None = None
+    origin: np.ndarray | None = None
+    density: float | None = None
+    mass_rule: str = "given"
+    nominal_mass: float | None = None
+    consistent_mass: float | None = None
+    spacing: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.origin is not None:
+            object.__setattr__(self, "origin", _frozen(self.origin, (3,)))
+        if self.domain_spec is not None:
+            object.__setattr__(self, "domain_spec", json.loads(json.dumps(self.domain_spec)))
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "type": self.type,
+            "net": None if self.net is None else self.net.as_dict(),
+            "domain": self.domain_spec,
+            "domain_text": self.domain_text,
+            "domain_volume": self.domain_volume,
+            "origin": None if self.origin is None else self.origin.tolist(),
+            "density": self.density,
+            "mass_rule": self.mass_rule,
+            "nominal_mass": self.nominal_mass,
+            "consistent_mass": self.consistent_mass,
+            "spacing": self.spacing,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Body":
+        from .domains.spec import from_spec
+
+        spec = data.get("domain")
+        net = data.get("net")
+        return cls(
+            name=str(data.get("name", "body")),
+            type=int(data.get("type", 0)),
+            net=None if net is None else Net.from_dict(net),
+            domain=None if spec is None else from_spec(spec),
+            domain_spec=spec,
+            domain_text=str(data.get("domain_text", "unknown")),
+            domain_volume=_optional_float(data.get("domain_volume")),
+            origin=data.get("origin"),
+            density=_optional_float(data.get("density")),
+            mass_rule=str(data.get("mass_rule", "given")),
+            nominal_mass=_optional_float(data.get("nominal_mass")),
+            consistent_mass=_optional_float(data.get("consistent_mass")),
+            spacing=_optional_float(data.get("spacing")),
+        )
+
+    def with_type(self, type: int) -> "Body":
+        return replace(self, type=int(type))
+
+
+def _optional_float(value: object) -> float | None:
+    if value is None:
+        return None
+    number = float(value)  # type: ignore[arg-type]
+    return number if math.isfinite(number) else None
+
+
+@dataclass(frozen=True, eq=False)
+class Provenance:
+    """The bodies of a particle set; empty when nothing is known."""
+
+    bodies: tuple[Body, ...] = ()
+
+    @property
+    def single(self) -> Body | None:
+        """The one body, or None for an empty or several-body provenance."""
+        return self.bodies[0] if len(self.bodies) == 1 else None
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"bodies": [b.as_dict() for b in self.bodies]}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Provenance":
+        return cls(tuple(Body.from_dict(b) for b in data.get("bodies", ())))
+
+    def __repr__(self) -> str:
+        names = ", ".join(f"{b.name}:{b.type}" for b in self.bodies)
+        return f"Provenance({names or 'unknown'})"
+
+
+# --- JSON in file headers --------------------------------------------------
+
+_BASE64 = "base64:"
+
+
+def encode_json(value: object) -> str:
+    """One line of JSON; base64 where it holds a backslash.
+
+    ASE's extxyz header parser mangles escaped quotes inside strings, so a
+    value that needs escapes travels as base64.
+    """
+    text = json.dumps(value, separators=(",", ":"), allow_nan=False, default=_plain)
+    if "\\" in text:
+        return _BASE64 + base64.b64encode(text.encode()).decode("ascii")
+    return text
+
+
+def decode_json(text: str, path: str = "metadata") -> Any:
+    """Read what :func:`encode_json` wrote.
+
+    Raises
+    ------
+    FormatError
+        If ``text`` is not valid JSON (or base64 JSON); names ``path``.
+    """
+    try:
+        if text.startswith(_BASE64):
+            text = base64.b64decode(text[len(_BASE64):]).decode()
+        return json.loads(text)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise FormatError(f"{path!r}: its metadata is not valid JSON ({exc})") from None
+
+
+def _plain(value: object) -> object:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"cannot write {type(value).__name__} as JSON")
