@@ -170,10 +170,10 @@ def load_case(path: str | Path) -> Case:
         if bad:
             raise CaseError(f"{str(path)!r}: unknown keys in [{section}]: {bad}; known: {sorted(keys)}")
         values[section] = {k: keys[k](f"[{section}] {k}", v) for k, v in table.items()}
-    for section, keys in _REQUIRED.items():
+    for section, required in _REQUIRED.items():
         if section not in values:
             raise CaseError(f"{str(path)!r}: missing section [{section}]")
-        for key in keys:
+        for key in required:
             if key not in values[section]:
                 raise CaseError(f"{str(path)!r}: missing key [{section}] {key}")
     net = values["net"]

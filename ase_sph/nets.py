@@ -315,7 +315,7 @@ def read_net(path: str | os.PathLike) -> Atoms:
     import ase.io
 
     try:
-        atoms = ase.io.read(path)
+        atoms = ase.io.read(os.fspath(path))
     except Exception as exc:  # ASE raises many types for unreadable files
         raise InputError(f"cannot read structure file {str(path)!r}: {exc}") from None
     return validate_net(atoms[-1] if isinstance(atoms, list) else atoms)

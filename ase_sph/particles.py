@@ -111,19 +111,22 @@ class Summary:
         return "\n".join(lines)
 
 
-def _columns_mapping(columns: Mapping[str, object], n: int | None, copy: bool) -> dict:
-    missing = [name for name in REQUIRED if name not in columns]
-    if "volume" in missing and "masses" in columns and "rho" in columns:
-        # The volume a particle stands for is m / rho unless said otherwise.
-        columns = {**columns, "volume": np.asarray(columns["masses"]) / np.asarray(columns["rho"])}
-        missing.remove("volume")
+def _columns_mapping(columns: Mapping[str, object], copy: bool) -> dict:
+    missing = [name for name in REQUIRED if name not in columns and name != "volume"]
     if missing:
         raise ColumnError(f"a particle set needs the columns {list(REQUIRED)}; missing {missing}")
     positions = np.asarray(columns["positions"])
     if positions.ndim != 2 or positions.shape[1] != 3:
         raise ColumnError(f"positions must be (n, 3), got shape {positions.shape}")
-    n = positions.shape[0] if n is None else n
-    return {name: validate_column(name, columns[name], n, copy=copy) for name in ordered(columns)}
+    n = positions.shape[0]
+    checked = {name: validate_column(name, columns[name], n, copy=copy) for name in columns}
+    if "volume" not in checked:
+        # The volume a particle stands for is m / rho unless said otherwise.
+        masses, rho = checked["masses"], checked["rho"]
+        volume = (uniform(masses[0] / rho[0], n) if is_uniform(masses) and is_uniform(rho)
+                  and masses.strides == rho.strides == (0,) else masses / rho)
+        checked["volume"] = validate_column("volume", volume, n, copy=False)
+    return {name: checked[name] for name in ordered(checked)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,7 +158,8 @@ class ParticleSet:
         Read-only view of the read-only columns.
     """
 
-    columns: Mapping[str, np.ndarray]
+    # array_like in, read-only ndarrays once settled.
+    columns: Mapping[str, Any]
     cell: np.ndarray | None = None
     provenance: Provenance = field(default_factory=Provenance)
     dim: int = 3
@@ -167,7 +171,7 @@ class ParticleSet:
         if not isinstance(self.columns, Mapping):
             raise ColumnError(f"columns must be a mapping of names to arrays, got "
                               f"{type(self.columns).__name__}")
-        columns = _columns_mapping(self.columns, None, copy)
+        columns = _columns_mapping(self.columns, copy)
         object.__setattr__(self, "columns", MappingProxyType(columns))
         if self.cell is not None:
             cell = np.array(self.cell, dtype=np.float64).reshape(3, 3)
@@ -218,7 +222,7 @@ class ParticleSet:
         ColumnError
             For a bad name, shape, dtype or value.
         """
-        merged = dict(self.columns)
+        merged: dict[str, object] = dict(self.columns)
         merged.update(columns)
         return ParticleSet(merged, cell=self.cell, provenance=self.provenance)
 
@@ -293,10 +297,9 @@ class ParticleSet:
     @property
     def spacing(self) -> float:
         """Nearest-neighbour distance of the net (length unit); nan if unknown or mixed."""
-        spacings = {b.net.spacing if b.net is not None else b.spacing
-                    for b in self.provenance.bodies}
-        spacings.discard(None)
-        return float(spacings.pop()) if len(spacings) == 1 else float("nan")
+        found = {b.net.spacing if b.net is not None else b.spacing for b in self.provenance.bodies}
+        spacings = [s for s in found if s is not None]
+        return float(spacings[0]) if len(spacings) == 1 else float("nan")
 
     @property
     def domain(self) -> object | None:
@@ -595,10 +598,9 @@ def _renumbered_ids(sets: tuple[ParticleSet, ...]) -> np.ndarray:
 
 
 def _common_cell(sets: tuple[ParticleSet, ...]) -> np.ndarray | None:
-    cells = [ps.cell for ps in sets]
-    if all(c is None for c in cells):
+    cells = [ps.cell for ps in sets if ps.cell is not None]
+    if not cells:
         return None
-    first = cells[0]
-    if any(c is None for c in cells) or any(not np.array_equal(c, first) for c in cells):
+    if len(cells) < len(sets) or any(not np.array_equal(c, cells[0]) for c in cells):
         raise InputError("concat joins periodic sets only when they share one cell")
-    return first
+    return cells[0]

@@ -3,6 +3,7 @@ import os
 
 import ase.io
 import pytest
+from scipy.spatial import cKDTree
 
 from ase_sph.cli import main
 from ase_sph.particles import ParticleSet
@@ -150,3 +151,41 @@ def test_info_on_a_truncated_file(capsys, tmp_path):
     path.write_text(path.read_text()[:600])
     code, _, err = run(capsys, "info", str(path))
     assert code == 2 and "s.lmp" in err and len(err.strip().splitlines()) == 1
+
+
+def test_structure_is_scaled_to_the_spacing(capsys, tmp_path):
+    import ase.build
+
+    cif = tmp_path / "si.cif"
+    ase.io.write(cif, ase.build.bulk("Si", "diamond", a=5.43))
+    out = tmp_path / "ball.extxyz"
+    code, text, err = run(capsys, "fill", "--structure", str(cif), "--spacing", "0.001",
+                          "--sphere", "0", "0", "0", "0.01", "--density", "2330", "-o", str(out))
+    assert code == 0, err
+    ps = ParticleSet.read(out)
+    positions = ps.positions
+    distances, _ = cKDTree(positions).query(positions, k=2)
+    assert distances[:, 1].min() == pytest.approx(0.001, rel=1e-9)
+    assert ps.spacing == pytest.approx(0.001, rel=1e-12)
+    assert "scaled" in text
+    # Without --spacing the structure keeps its own size, and the summary says so.
+    code, text, err = run(capsys, "fill", "--structure", str(cif), "--sphere", "0", "0", "0", "12",
+                          "--density", "2330")
+    assert code == 0, err
+    assert "own size" in text
+
+
+def test_an_internal_error_is_exit_1_not_2(capsys, monkeypatch):
+    from ase_sph.cli import commands
+
+    def broken(*args, **kwargs):
+        raise ValueError("an internal bug that looks like bad input")
+
+    monkeypatch.setattr(commands, "fill", broken)
+    argv = ("fill", "--box", "0", "0", "0", "1", "1", "1", "--spacing", "0.5", "--density", "1")
+    code, _, err = run(capsys, *argv)
+    assert code == 1
+    assert err.count("\n") == 1
+    assert "internal error: ValueError: an internal bug" in err and "--debug" in err
+    code, _, err = run(capsys, *argv, "--debug")
+    assert code == 1 and "Traceback" in err

@@ -159,3 +159,88 @@ def test_csv_has_a_readable_header(ps, tmp_path):
     # The required columns first, then the lattice keys fill() keeps.
     assert lines[2] == "x,y,z,mass,h,rho,volume,site,cell_i,cell_j,cell_k"
     assert len(lines) == 3 + len(ps)
+
+
+def _edited(ps, column):
+    values = np.array(ps.columns[column], dtype=float)
+    values[3] *= 1.0009  # 0.09 %: what the old 5e-9 rule silently replaced
+    return ps.with_columns(**{column: values})
+
+
+@pytest.mark.parametrize("column", ["masses", "h", "volume"])
+@pytest.mark.parametrize("name", registry.format_names())
+def test_an_edited_column_survives_every_format(ps, tmp_path, name, column):
+    edited = _edited(ps, column)
+    target = _target(tmp_path, name)
+    if name == "lammps-sph" and column == "masses":
+        # LAMMPS's volume is mass / rho by definition: edit them together.
+        edited = edited.with_columns(volume=edited.masses / edited.density)
+    if name == "lammps-sph" and column == "volume":
+        # A data file holds no volume: refused, not written short.
+        with pytest.raises(InputError, match="holds no volume"):
+            edited.write(target)
+        assert not target.exists()
+        return
+    edited.write(target)
+    back = ParticleSet.read(target)
+    np.testing.assert_array_equal(back.columns[column], edited.columns[column])
+    assert back.columns[column][3] != ps.columns[column][3]
+
+
+@pytest.mark.parametrize("column", ["masses", "h", "volume"])
+def test_an_edited_column_survives_the_atoms_adapter(ps, column):
+    edited = _edited(ps, column)
+    back = ParticleSet.from_atoms(edited.to_atoms())
+    np.testing.assert_array_equal(back.columns[column], edited.columns[column])
+    # Editing the Atoms itself, with the uniform values still in info, counts too.
+    atoms = ps.to_atoms()
+    if column == "masses":
+        atoms.set_masses(np.asarray(edited.masses))
+    else:
+        atoms.arrays[f"sph_{column}"][:] = edited.columns[column]
+    np.testing.assert_array_equal(ParticleSet.from_atoms(atoms).columns[column],
+                                  edited.columns[column])
+
+
+def test_a_hand_edited_csv_row_is_kept(ps, tmp_path):
+    target = tmp_path / "set.csv"
+    ps.write(target)
+    lines = target.read_text().splitlines()
+    fields = lines[3].split(",")
+    fields[3] = repr(float(fields[3]) * 1.0009)  # the mass of the first particle
+    lines[3] = ",".join(fields)
+    target.write_text("\n".join(lines) + "\n")
+    back = ParticleSet.read(target)
+    assert back.masses[0] == pytest.approx(ps.masses[0] * 1.0009, rel=1e-15)
+    np.testing.assert_array_equal(back.masses[1:], ps.masses[1:])
+
+
+@pytest.mark.parametrize("name", registry.format_names())
+def test_optional_and_user_columns_round_trip(ps, tmp_path, name):
+    n = len(ps)
+    rich = ps.with_columns(
+        type=np.arange(n) % 3, ids=np.arange(10, 10 + n), velocity=np.outer(np.arange(n), [1, -2, 0.5]),
+        internal_energy=np.linspace(1.0, 2.0, n), tracer=np.arange(n) * 0.25,
+        flag=np.arange(n) % 2 == 0,
+    )
+    target = _target(tmp_path, name)
+    if name == "lammps-sph":
+        with pytest.raises(InputError, match=r"cannot hold the columns \['velocity', 'internal_energy', 'tracer', 'flag'\]"):
+            rich.write(target)
+        rich = rich.without_columns("velocity", "internal_energy", "tracer", "flag")
+    rich.write(target)
+    _assert_same(rich, ParticleSet.read(target))
+
+
+def test_ase_extxyz_restores_only_columns_it_rounded(ps, tmp_path):
+    import ase.io
+
+    edited = _edited(ps, "masses")
+    path = tmp_path / "ase.extxyz"
+    ase.io.write(path, edited.to_atoms(), format="extxyz")
+    back = registry.read(path)
+    # ASE printed the masses with 8 decimals; the edited set has no uniform mass to restore.
+    np.testing.assert_allclose(back.masses, edited.masses, rtol=0, atol=5.1e-9)
+    assert back.masses.strides != (0,)
+    # h is uniform and every entry equals it as printed: restored exactly.
+    np.testing.assert_array_equal(back.h, ps.h)

@@ -141,7 +141,7 @@ class Box(_Shape):
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         points = _points(points)
-        return ((points >= self.lo) & (points <= self.hi)).all(axis=1)
+        return np.asarray(((points >= self.lo) & (points <= self.hi)).all(axis=1))
 
     def chord(self, points: np.ndarray, direction: np.ndarray):
         """Interval of t for which ``points + t * direction`` lies in the box."""

@@ -10,13 +10,15 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, Mapping, Sequence
 
+import numpy as np
+
 from ..errors import DomainError
 from .shapes import Box, Cylinder, Sphere
 
 __all__ = ["DOMAIN_KINDS", "describe", "from_flat", "from_spec"]
 
 
-def _numbers(kind: str, key: str, value: Any, count: int | None) -> list[float]:
+def _numbers(kind: str, key: str, value: Any, count: int | None) -> np.ndarray:
     values = value if isinstance(value, (list, tuple)) else [value]
     if (count is not None and len(values) != count) or not all(
         isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
@@ -24,7 +26,7 @@ def _numbers(kind: str, key: str, value: Any, count: int | None) -> list[float]:
     ):
         size = "a number" if count is None else f"{count} numbers"
         raise DomainError(f"{kind} {key} must be {size}, got {value!r}")
-    return [float(v) for v in values]
+    return np.array(values, dtype=np.float64)
 
 
 def _box(spec: Mapping[str, Any]) -> Box:
@@ -33,15 +35,15 @@ def _box(spec: Mapping[str, Any]) -> Box:
 
 def _sphere(spec: Mapping[str, Any]) -> Sphere:
     return Sphere(_numbers("sphere", "center", spec.get("center"), 3),
-                  _numbers("sphere", "radius", spec.get("radius"), None)[0])
+                  float(_numbers("sphere", "radius", spec.get("radius"), None)[0]))
 
 
 def _cylinder(spec: Mapping[str, Any]) -> Cylinder:
     return Cylinder(
         _numbers("cylinder", "center", spec.get("center"), 3),
         _numbers("cylinder", "axis", spec.get("axis"), 3),
-        _numbers("cylinder", "radius", spec.get("radius"), None)[0],
-        _numbers("cylinder", "length", spec.get("length"), None)[0],
+        float(_numbers("cylinder", "radius", spec.get("radius"), None)[0]),
+        float(_numbers("cylinder", "length", spec.get("length"), None)[0]),
     )
 
 

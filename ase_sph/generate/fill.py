@@ -156,8 +156,8 @@ def fill(
     origin_vector = default_origin(domain, atoms) if origin is None else _vector("origin", origin)
     points = lattice_points(atoms, domain, origin_vector, lo, hi)
     cell = None
-    if periodic:
-        box_lo, box_hi = domain.axis_box()  # type: ignore[union-attr]
+    if periodic and isinstance(domain, AxisBoxDomain):
+        box_lo, box_hi = domain.axis_box()
         # Faces are one plane of the periodic system: keep the lower one only.
         keep = (points.positions < box_hi).all(axis=1)
         points = type(points)(*(a[keep] for a in points))

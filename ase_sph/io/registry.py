@@ -116,7 +116,7 @@ def _ase_format(path: str | os.PathLike, format: str | None, *, for_writing: boo
 
     if format is None:
         try:
-            format = filetype(path, read=not for_writing)
+            format = filetype(os.fspath(path), read=not for_writing)
         except Exception:  # ASE's UnknownFileTypeError and friends
             raise InputError(
                 f"cannot tell the format of {str(path)!r} from its name; pass format= "

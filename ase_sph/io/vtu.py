@@ -34,7 +34,9 @@ def files(ps: ParticleSet, target):
     meshio = require("meshio", "writing sph-vtu")
     n = len(ps)
     flat = flatten(ps)
-    point_data = {k: np.ascontiguousarray(v) for k, v in flat.items() if k not in _POSITIONS}
+    # VTK has no boolean arrays: flags travel as uint8 (sph_columns restores them).
+    point_data = {k: np.ascontiguousarray(v, dtype=np.uint8 if v.dtype == bool else None)
+                  for k, v in flat.items() if k not in _POSITIONS}
     point_data["tag"] = np.arange(n, dtype=np.int64)
     mesh = meshio.Mesh(
         points=np.asarray(ps.positions),
