@@ -111,7 +111,7 @@ class Summary:
         return "\n".join(lines)
 
 
-def _columns_mapping(columns: Mapping[str, object], copy: bool) -> dict:
+def _columns_mapping(columns: Mapping[str, object], copy: bool, check_values: bool) -> dict:
     missing = [name for name in REQUIRED if name not in columns and name != "volume"]
     if missing:
         raise ColumnError(f"a particle set needs the columns {list(REQUIRED)}; missing {missing}")
@@ -119,7 +119,8 @@ def _columns_mapping(columns: Mapping[str, object], copy: bool) -> dict:
     if positions.ndim != 2 or positions.shape[1] != 3:
         raise ColumnError(f"positions must be (n, 3), got shape {positions.shape}")
     n = positions.shape[0]
-    checked = {name: validate_column(name, columns[name], n, copy=copy) for name in columns}
+    checked = {name: validate_column(name, columns[name], n, copy=copy, check_values=check_values)
+               for name in columns}
     if "volume" not in checked:
         # The volume a particle stands for is m / rho unless said otherwise.
         masses, rho = checked["masses"], checked["rho"]
@@ -165,13 +166,13 @@ class ParticleSet:
     dim: int = 3
 
     def __post_init__(self) -> None:
-        self._settle(copy=True)
+        self._settle(copy=True, check_values=True)
 
-    def _settle(self, *, copy: bool) -> None:
+    def _settle(self, *, copy: bool, check_values: bool) -> None:
         if not isinstance(self.columns, Mapping):
             raise ColumnError(f"columns must be a mapping of names to arrays, got "
                               f"{type(self.columns).__name__}")
-        columns = _columns_mapping(self.columns, copy)
+        columns = _columns_mapping(self.columns, copy, check_values)
         object.__setattr__(self, "columns", MappingProxyType(columns))
         if self.cell is not None:
             cell = np.array(self.cell, dtype=np.float64).reshape(3, 3)
@@ -187,13 +188,17 @@ class ParticleSet:
     @classmethod
     def _adopt(cls, columns: Mapping[str, np.ndarray], *, cell=None,
                provenance: Provenance | None = None) -> "ParticleSet":
-        """A set over arrays the caller owns and hands over (no copy)."""
+        """A set over arrays ase_sph made from checked inputs and hands over.
+
+        No copy and no scan of the values: fill, selection and concat make
+        these arrays from columns that were checked already.
+        """
         ps = object.__new__(cls)
         object.__setattr__(ps, "columns", columns)
         object.__setattr__(ps, "cell", cell)
         object.__setattr__(ps, "provenance", provenance or Provenance())
         object.__setattr__(ps, "dim", 3)
-        ps._settle(copy=False)
+        ps._settle(copy=False, check_values=False)
         return ps
 
     # --- columns ---------------------------------------------------------

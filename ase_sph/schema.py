@@ -170,7 +170,8 @@ def _readonly_copy(array: np.ndarray, copy: bool) -> np.ndarray:
     return result
 
 
-def validate_column(name: str, value: object, n: int, *, copy: bool = True) -> np.ndarray:
+def validate_column(name: str, value: object, n: int, *, copy: bool = True,
+                    check_values: bool = True) -> np.ndarray:
     """Return ``value`` as a read-only column of ``n`` rows, checked against the schema.
 
     Parameters
@@ -184,6 +185,9 @@ def validate_column(name: str, value: object, n: int, *, copy: bool = True) -> n
     copy : bool
         Copy the values in (the default), so that the caller's array can
         change without changing the set.
+    check_values : bool
+        Scan the values (finite, positive, unique ids ...). Off only for
+        arrays made by ase_sph itself from checked inputs.
 
     Raises
     ------
@@ -203,9 +207,10 @@ def validate_column(name: str, value: object, n: int, *, copy: bool = True) -> n
         raise ColumnError(f"column {name!r} must have shape {expected}, got {array.shape}")
     if name in COLUMNS:
         array = _as_dtype(name, array, np.dtype(spec.dtype))
-    if array.dtype.kind == "f" and not np.isfinite(array).all():
-        raise ColumnError(f"column {name!r} must hold finite numbers")
-    _check_values(name, array)
+    if check_values:
+        if array.dtype.kind == "f" and not np.isfinite(array).all():
+            raise ColumnError(f"column {name!r} must hold finite numbers")
+        _check_values(name, array)
     return _readonly_copy(array, copy)
 
 

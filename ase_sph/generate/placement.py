@@ -250,14 +250,18 @@ def _row_points(cell, fractions, origin, domain, lo, hi) -> LatticePoints:
         for k in range(3):
             np.multiply(fsteps, cell[2, k], out=columns[k])
             columns[k] += np.repeat(bases[group, k], counts)
-        inside = np.flatnonzero(np.asarray(domain.contains(columns.T), dtype=bool))
+        mask = np.asarray(domain.contains(columns.T), dtype=bool)
+        inside = np.flatnonzero(mask)
         kept = inside.size
         target = slice(filled, filled + kept)
         out.positions[target] = columns[:, inside].T
-        owner = np.repeat(np.arange(counts.size), counts)[inside]
-        out.cell_index[target, :2] = keys[group][owner, :2]
+        # The row's (n0, n1, site) is shared by its points: repeat it per kept point.
+        per_row = np.add.reduceat(mask, np.cumsum(counts) - counts)
+        row_keys = keys[group]
+        out.cell_index[target, 0] = np.repeat(row_keys[:, 0], per_row)
+        out.cell_index[target, 1] = np.repeat(row_keys[:, 1], per_row)
         out.cell_index[target, 2] = steps[inside]
-        out.site[target] = keys[group][owner, 2]
+        out.site[target] = np.repeat(row_keys[:, 2], per_row)
         filled += kept
         group_start = group.stop
         report("filling", group_start, keep.size)
