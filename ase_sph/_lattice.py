@@ -9,7 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import NetError
+from .errors import MemoryLimitError, NetError
+
+#: Lattice translations a sum may enumerate: about 1 GiB of temporaries for
+#: a small basis. A larger request is refused before anything is allocated.
+MAX_TRANSLATIONS = 8_000_000
 
 # Two particles closer than this fraction of the cell's length scale are taken
 # to sit on the same point, which no SPH net can hold.
@@ -36,7 +40,16 @@ def translations(cell: np.ndarray, radius: float) -> np.ndarray:
     # A vector of length <= radius has fractional coordinate k bounded by
     # radius * |b_k|, b_k the k-th reciprocal vector (column k of inv(cell)).
     # Wrapped basis differences add less than one cell in each direction.
-    reach = radius * np.linalg.norm(np.linalg.inv(cell), axis=0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        reach = radius * np.linalg.norm(np.linalg.inv(cell), axis=0)
+        # Counted in floats: a huge radius must not overflow int64 on the way.
+        count = float(np.prod(2.0 * (np.ceil(reach) + 1.0) + 1.0))
+    if not np.isfinite(count) or count > MAX_TRANSLATIONS:
+        raise MemoryLimitError(
+            f"a lattice sum to r = {radius:.6g} over this cell (shortest vector "
+            f"{float(np.linalg.norm(cell, axis=1).min()):.6g}) needs about {count:.3g} lattice "
+            f"translations, more than {MAX_TRANSLATIONS:,}; use a smaller radius (or h)"
+        )
     nmax = np.ceil(reach).astype(np.int64) + 1
     axes = [np.arange(-n, n + 1) for n in nmax]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)

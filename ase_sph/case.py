@@ -73,17 +73,30 @@ def _boolean(key: str, value: Any) -> bool:
 
 
 def _integer(key: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise CaseError(f"{key} must be a whole number, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise CaseError(f"{key} must be a whole number of at least 1, got {value!r}")
+    return value
+
+
+def _positive(key: str, value: Any) -> float:
+    number = _number(key, value)
+    if number <= 0.0:
+        raise CaseError(f"{key} must be a positive number, got {value!r}")
+    return number
+
+
+def _mass_rule(key: str, value: Any) -> str:
+    if value not in ("consistent", "nominal"):
+        raise CaseError(f"{key} must be 'consistent' or 'nominal', got {value!r}")
     return value
 
 
 # Every key a case file may hold: section -> key -> check.
 SCHEMA: dict[str, dict[str, Callable[[str, Any], Any]]] = {
-    "net": {"lattice": _string, "structure": _string, "spacing": _number},
+    "net": {"lattice": _string, "structure": _string, "spacing": _positive},
     "domain": {"box": _numbers(6), "sphere": _numbers(4), "cylinder": _numbers(8)},
-    "material": {"density": _number},
-    "particles": {"mass": _string, "h": _number, "h_factor": _number, "origin": _numbers(3),
+    "material": {"density": _positive},
+    "particles": {"mass": _mass_rule, "h": _positive, "h_factor": _positive, "origin": _numbers(3),
                   "periodic": _boolean, "max_particles": _integer},
     "output": {"path": _string, "format": _string, "force": _boolean},
 }
@@ -110,8 +123,11 @@ class Case:
                 return net(read_net(self.path.parent / structure),
                            spacing=self.get("net", "spacing"))
             except InputError as exc:
-                raise CaseError(f"[net] structure: {exc}") from None
-        return net(self.get("net", "lattice", "fcc"), spacing=self.get("net", "spacing"))
+                raise CaseError(f"{str(self.path)!r}: [net] structure: {exc}") from None
+        try:
+            return net(self.get("net", "lattice", "fcc"), spacing=self.get("net", "spacing"))
+        except InputError as exc:
+            raise CaseError(f"{str(self.path)!r}: [net] lattice: {exc}") from None
 
     def domain(self):
         """Build the domain the case names."""
@@ -119,7 +135,7 @@ class Case:
         try:
             return from_flat(kind, value)
         except InputError as exc:
-            raise CaseError(f"[domain] {kind}: {exc}") from None
+            raise CaseError(f"{str(self.path)!r}: [domain] {kind}: {exc}") from None
 
     @property
     def output(self) -> Path | None:
@@ -158,6 +174,8 @@ def load_case(path: str | Path) -> Case:
         raise CaseError(f"cannot read case file {str(path)!r}: {exc.strerror}") from None
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(f"case file {str(path)!r} is not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise CaseError(f"case file {str(path)!r} is not UTF-8 text (TOML)") from None
     unknown = sorted(set(raw) - set(SCHEMA))
     if unknown:
         raise CaseError(f"{str(path)!r}: unknown sections {unknown}; known: {sorted(SCHEMA)}")
@@ -186,4 +204,6 @@ def load_case(path: str | Path) -> Case:
             f"{str(path)!r}: [domain] needs exactly one of box, sphere, cylinder, "
             f"got {sorted(values['domain']) or 'none'}"
         )
-    return Case(path=path, values=values)
+    case = Case(path=path, values=values)
+    case.domain()  # a bad shape is named by its [domain] key now, not at fill time
+    return case

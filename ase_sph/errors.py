@@ -115,3 +115,20 @@ def validate_positive_int(name: str, value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, Integral) or value < 1:
         raise InputError(f"{name} must be a whole number of at least 1, got {value!r}")
     return int(value)
+
+
+def validate_bool(name: str, value: object) -> bool:
+    """Return ``value`` if it is True or False (numpy's bools too).
+
+    Raises
+    ------
+    InputError
+        For anything else: ``inclusive="no"`` is truthy, not False.
+    """
+    if isinstance(value, bool):
+        return value
+    import numpy  # only here: this module stays import-light for the CLI
+
+    if not isinstance(value, numpy.bool_):
+        raise InputError(f"{name} must be True or False, got {value!r}")
+    return bool(value)

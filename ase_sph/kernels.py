@@ -45,6 +45,21 @@ __all__ = ["Kernel", "get_kernel", "kernel_names", "KERNELS"]
 Shape = Callable[[np.ndarray], np.ndarray]
 
 
+def _validate_h(h: object) -> np.ndarray:
+    values = np.asarray(h, dtype=np.float64)
+    if not (np.isfinite(values).all() and (values > 0).all()):
+        raise InputError(f"h must be positive finite numbers, got {h!r:.80}")
+    return values
+
+
+def _validate_q(q: ArrayLike) -> np.ndarray:
+    values = np.asarray(q, dtype=np.float64)
+    if np.isnan(values).any() or (values < 0).any():
+        raise InputError("r and q = r / h must be non-negative numbers (distances), got "
+                         f"{values[np.isnan(values) | (values < 0)].reshape(-1)[:3].tolist()}")
+    return values
+
+
 def _validate_dim(dim: object) -> int:
     if dim not in (1, 2, 3) or isinstance(dim, bool):
         raise InputError(f"dim must be 1, 2 or 3, got {dim!r}")
@@ -79,24 +94,36 @@ class Kernel:
     reference: str
 
     def w(self, q: ArrayLike) -> np.ndarray:
-        """Dimensionless shape w(q), q = r / h >= 0."""
-        return self.shape(np.asarray(q, dtype=np.float64))
+        """Dimensionless shape w(q), q = r / h >= 0.
+
+        Raises
+        ------
+        InputError
+            If some q is negative or NaN.
+        """
+        return self.shape(_validate_q(q))
 
     def dw(self, q: ArrayLike) -> np.ndarray:
-        """Derivative dw/dq of the shape."""
-        return self.shape_derivative(np.asarray(q, dtype=np.float64))
+        """Derivative dw/dq of the shape (q >= 0, as for :meth:`w`)."""
+        return self.shape_derivative(_validate_q(q))
 
     def W(self, r: ArrayLike, h: float | np.ndarray, dim: int = 3) -> np.ndarray:
-        """Kernel value ``sigma_d / h**d * w(r / h)`` (1 / length**d)."""
+        """Kernel value ``sigma_d / h**d * w(r / h)`` (1 / length**d).
+
+        Raises
+        ------
+        InputError
+            If some h is not positive and finite, or some r is negative.
+        """
         dim = _validate_dim(dim)
-        h = np.asarray(h, dtype=np.float64)
-        return self.sigma[dim - 1] / h**dim * self.w(np.asarray(r) / h)
+        h = _validate_h(h)
+        return self.sigma[dim - 1] / h**dim * self.w(np.asarray(r, dtype=np.float64) / h)
 
     def dW_dr(self, r: ArrayLike, h: float | np.ndarray, dim: int = 3) -> np.ndarray:
         """Radial derivative ``sigma_d / h**(d+1) * w'(r / h)`` (1 / length**(d+1))."""
         dim = _validate_dim(dim)
-        h = np.asarray(h, dtype=np.float64)
-        return self.sigma[dim - 1] / h ** (dim + 1) * self.dw(np.asarray(r) / h)
+        h = _validate_h(h)
+        return self.sigma[dim - 1] / h ** (dim + 1) * self.dw(np.asarray(r, dtype=np.float64) / h)
 
     def gradient(self, dx: ArrayLike, h: float | np.ndarray, dim: int = 3) -> np.ndarray:
         """Gradient of W with respect to x_i, for separations ``dx = x_i - x_j``.

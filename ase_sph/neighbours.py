@@ -13,7 +13,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ._lattice import periodic_images
-from .errors import InputError, validate_positive
+from .errors import InputError, validate_bool, validate_positive
 from .kernels import Kernel, get_kernel
 from .particles import ParticleSet, is_uniform
 from .shells import DEFAULT_TOL, neighbour_shells
@@ -83,6 +83,7 @@ def neighbour_counts(
         If ``radius`` or ``tol`` is out of range.
     """
     tol = validate_positive("tol", tol)
+    inclusive = validate_bool("inclusive", inclusive)
     radii = _radii(ps, radius, kernel)
     own_tree = cKDTree(ps.positions)
     margin = tol * _length_scale(ps, own_tree)

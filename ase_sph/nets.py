@@ -50,7 +50,13 @@ NOTE_KEY = "ase_sph_note"
 _ELEMENT = "X"
 
 
+def _quiet_overflow():
+    # An absurd spacing overflows inside ASE; _label refuses it by name instead.
+    return np.errstate(over="ignore", under="ignore", invalid="ignore")
+
+
 def _label(atoms: Atoms, name: str, spacing: float) -> Atoms:
+    _check_finite_cell(atoms, f"spacing {spacing!r}")
     atoms.info[NET_KEY] = name
     atoms.info[SPACING_KEY] = spacing
     return atoms
@@ -77,7 +83,8 @@ def fcc_net(*, h0: float) -> Atoms:
         If ``h0`` is not a positive finite number.
     """
     h0 = validate_positive("h0", h0)
-    return _label(bulk(_ELEMENT, "fcc", a=math.sqrt(2.0) * h0, cubic=True), "fcc", h0)
+    with _quiet_overflow():
+        return _label(bulk(_ELEMENT, "fcc", a=math.sqrt(2.0) * h0, cubic=True), "fcc", h0)
 
 
 def hcp_net(*, h0: float) -> Atoms:
@@ -102,8 +109,9 @@ def hcp_net(*, h0: float) -> Atoms:
         If ``h0`` is not a positive finite number.
     """
     h0 = validate_positive("h0", h0)
-    atoms = bulk(_ELEMENT, "hcp", a=h0, c=math.sqrt(8.0 / 3.0) * h0, orthorhombic=True)
-    return _label(atoms, "hcp", h0)
+    with _quiet_overflow():
+        atoms = bulk(_ELEMENT, "hcp", a=h0, c=math.sqrt(8.0 / 3.0) * h0, orthorhombic=True)
+        return _label(atoms, "hcp", h0)
 
 
 def cubic_net(*, c: float) -> Atoms:
@@ -126,7 +134,8 @@ def cubic_net(*, c: float) -> Atoms:
         If ``c`` is not a positive finite number.
     """
     c = validate_positive("c", c)
-    return _label(bulk(_ELEMENT, "sc", a=c), "cubic", c)
+    with _quiet_overflow():
+        return _label(bulk(_ELEMENT, "sc", a=c), "cubic", c)
 
 
 def bcc_net(*, h0: float) -> Atoms:
@@ -149,8 +158,9 @@ def bcc_net(*, h0: float) -> Atoms:
         If ``h0`` is not a positive finite number.
     """
     h0 = validate_positive("h0", h0)
-    atoms = bulk(_ELEMENT, "bcc", a=2.0 * h0 / math.sqrt(3.0), cubic=True)
-    return _label(atoms, "bcc", h0)
+    with _quiet_overflow():
+        atoms = bulk(_ELEMENT, "bcc", a=2.0 * h0 / math.sqrt(3.0), cubic=True)
+        return _label(atoms, "bcc", h0)
 
 
 @dataclass(frozen=True)
@@ -256,6 +266,18 @@ def net(name: str | Atoms, *, spacing: float | None = None) -> Atoms:
     return spec.build(validate_positive("spacing", spacing))
 
 
+def _check_finite_cell(atoms: Atoms, given: str) -> None:
+    """Refuse a net whose cell or volume per particle overflows or underflows."""
+    cell = np.asarray(atoms.cell[:], dtype=np.float64)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        volume = float(abs(np.linalg.det(cell))) / len(atoms)
+    if not (np.isfinite(cell).all() and math.isfinite(volume) and volume > 0.0):
+        raise InputError(
+            f"{given} gives a net whose cell or volume per particle ({volume!r}) is not a "
+            "positive finite number"
+        )
+
+
 def _sized_structure(atoms: Atoms, spacing: float | None) -> Atoms:
     structure = validate_net(atoms).copy()
     own = nearest_neighbour_distance(structure)
@@ -263,7 +285,9 @@ def _sized_structure(atoms: Atoms, spacing: float | None) -> Atoms:
         structure.info[NOTE_KEY] = f"structure at its own size (spacing {own:.6g})"
         return structure
     spacing = validate_positive("spacing", spacing)
-    structure.set_cell(np.asarray(structure.cell[:]) * (spacing / own), scale_atoms=True)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        structure.set_cell(np.asarray(structure.cell[:]) * (spacing / own), scale_atoms=True)
+    _check_finite_cell(structure, f"spacing={spacing!r}")
     structure.info[NOTE_KEY] = f"structure scaled by {spacing / own:.6g} to spacing {spacing:.6g}"
     return structure
 

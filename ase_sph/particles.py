@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, Mapping
 import numpy as np
 from ase import Atoms
 
-from .errors import ColumnError, InputError
+from .errors import ColumnError, InputError, MemoryLimitError
 from .provenance import Body, Net, Provenance, decode_json, encode_json
 from .schema import COLUMNS, REQUIRED, dtypes, ordered, validate_column
 
@@ -70,6 +70,7 @@ class Summary:
     net_neighbours_inclusive: int | None
     net_neighbours_strict: int | None
     net_note: str = ""
+    neighbour_note: str = ""
     bodies: tuple[tuple[str, int, int], ...] = ()
 
     def as_dict(self) -> dict:
@@ -105,6 +106,8 @@ class Summary:
                 f"{self.kernel_support:g}h = {self.support_radius:.6g} ({self.kernel}) inclusive, "
                 f"{num(self.net_neighbours_strict, 'd')} strictly inside"
             )
+        if self.neighbour_note:
+            lines.append(f"                     {self.neighbour_note}")
         if len(self.bodies) > 1:
             lines.append("bodies               " + ", ".join(
                 f"{name} (type {t}): {count}" for name, t, count in self.bodies))
@@ -357,12 +360,18 @@ class ParticleSet:
         kern = get_kernel(kernel)
         net = self.net()
         support = inclusive = strict = None
+        note = ""
         if net is not None and len(self) and is_uniform(self.h):
             support = float(kern.support * self.h[0])
-            table = neighbour_shells(net, r_max=support)
-            if table.uniform:
-                inclusive = table.count_within_radius(support)
-                strict = table.count_within_radius(support, inclusive=False)
+            try:
+                table = neighbour_shells(net, r_max=support)
+            except MemoryLimitError as exc:
+                # A summary still reads well for an h far above the spacing.
+                note = f"not counted: {exc}"
+            else:
+                if table.uniform:
+                    inclusive = table.count_within_radius(support)
+                    strict = table.count_within_radius(support, inclusive=False)
         body = self._body()
         net_value = None if body is None else body.net
         return Summary(
@@ -385,6 +394,7 @@ class ParticleSet:
             net_neighbours_inclusive=inclusive,
             net_neighbours_strict=strict,
             net_note="" if net_value is None else net_value.note,
+            neighbour_note=note,
             bodies=self._body_counts(),
         )
 

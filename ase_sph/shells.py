@@ -16,7 +16,7 @@ import numpy as np
 from ase import Atoms
 
 from ._lattice import site_distances
-from .errors import InputError, ShellError, validate_positive, validate_positive_int
+from .errors import InputError, ShellError, validate_bool, validate_positive, validate_positive_int
 from .nets import nearest_neighbour_distance, net_name, spacing_symbol, validate_net
 
 __all__ = ["ShellTable", "neighbour_shells", "DEFAULT_TOL"]
@@ -148,6 +148,7 @@ class ShellTable:
             ambiguous or out of range.
         """
         radius = validate_positive("radius", radius)
+        inclusive = validate_bool("inclusive", inclusive)
         if radius > self.r_max * (1.0 + self.tol):
             raise ShellError(
                 f"radius {radius!r} lies beyond this table's r_max {self.r_max!r}; "

@@ -5,6 +5,7 @@ This is the only module of ase_sph that imports spglib.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, cast
@@ -209,6 +210,11 @@ def check_symmetry(
             raise SymmetryError(f"expected space-group number must be in 1..230, got {expected!r}")
         matches = report.number == int(expected)
     elif isinstance(expected, str) and expected.strip():
+        if _normalise(expected) not in _known_symbols():
+            raise SymmetryError(
+                f"{expected!r} is not an international space-group symbol (such as 'Fm-3m', "
+                "'P6_3/mmc', 'Im-3m' or 'Pm-3m')"
+            )
         matches = _normalise(expected) == _normalise(report.international)
     else:
         raise SymmetryError(
@@ -224,3 +230,18 @@ def check_symmetry(
 
 def _normalise(symbol: str) -> str:
     return symbol.replace(" ", "").replace("_", "").lower()
+
+
+@functools.lru_cache(maxsize=1)
+def _known_symbols() -> frozenset[str]:
+    """Every short and full international symbol of spglib's 530 Hall settings, normalised."""
+    symbols: set[str] = set()
+    with warnings.catch_warnings():
+        # spglib 2.5+ warns about its error-handling switch on every call.
+        warnings.simplefilter("ignore", DeprecationWarning)
+        kinds = [spglib.get_spacegroup_type(hall) for hall in range(1, 531)]
+    for kind in kinds:
+        if kind is not None:
+            symbols.update(_normalise(getattr(kind, name)) for name in
+                           ("international_short", "international_full", "international"))
+    return frozenset(symbols)

@@ -78,7 +78,7 @@ def test_structure_relative_to_the_case(tmp_path):
     (GOOD.replace("[material]\ndensity = 1000\n", ""), r"missing section \[material\]"),
     (GOOD.replace("spacing = 0.5\n", ""), r"missing key \[net\] spacing"),
     (GOOD.replace('lattice = "hcp"', 'lattice = "hcp"\nstructure = "x.cif"'), "not both"),
-    (GOOD.replace('mass = "nominal"', "mass = 3"), r"\[particles\] mass must be a non-empty string"),
+    (GOOD.replace('mass = "nominal"', "mass = 3"), r"\[particles\] mass must be .consistent. or .nominal."),
     (GOOD.replace('mass = "nominal"', "periodic = 1"), r"\[particles\] periodic must be true or false"),
     (GOOD.replace("spacing = 0.5", "spacing = nan"), r"\[net\] spacing must be a finite number"),
 ])
@@ -87,10 +87,9 @@ def test_invalid_case_files_name_the_key(tmp_path, text, message):
         load_case(write(tmp_path, text))
 
 
-def test_values_checked_by_fill_are_named(tmp_path):
-    case = load_case(write(tmp_path, GOOD.replace("density = 1000", "density = -1")))
-    with pytest.raises(ValueError, match="density must be a positive"):
-        case.fill()
+def test_values_are_checked_at_load_and_named(tmp_path):
+    with pytest.raises(CaseError, match=r"\[material\] density must be a positive"):
+        load_case(write(tmp_path, GOOD.replace("density = 1000", "density = -1")))
 
 
 def test_cli_bad_case(tmp_path, capsys):

@@ -83,11 +83,24 @@ def test_info(capsys, tmp_path):
 
 
 def test_other_ase_format(capsys, tmp_path):
-    path = tmp_path / "s.traj"
+    # ASE's own extxyz keeps every array: written through ASE, read back whole.
+    path = tmp_path / "s.extxyz"
     code, _, err = run(capsys, "fill", "--lattice", "cubic", "--spacing", "1", "--box", "0", "0", "0",
-                       "3", "3", "3", "--density", "1", "-o", str(path))
+                       "3", "3", "3", "--density", "1", "-o", str(path), "--format", "extxyz")
     assert code == 0, err
     assert len(ase.io.read(path)) == 27
+
+
+@pytest.mark.parametrize("suffix, fragment", [
+    ("traj", "would drop the columns ['h', 'rho', 'volume', 'site', 'cell_index']"),
+    ("vasp", "writer cannot write this set"),
+])
+def test_an_ase_format_that_drops_columns_is_refused(capsys, tmp_path, suffix, fragment):
+    path = tmp_path / f"s.{suffix}"
+    code, _, err = run(capsys, "fill", "--lattice", "cubic", "--spacing", "1", "--box", "0", "0", "0",
+                       "3", "3", "3", "--density", "1", "-o", str(path))
+    assert code == 2 and fragment in err and len(err.splitlines()) == 1
+    assert not path.exists() and list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("argv, fragment", [

@@ -51,8 +51,10 @@ def test_fill_invariants(data, name, spacing, density):
     domain = data.draw(domains(spacing))
     atoms = net(name, spacing=spacing)
     ps = fill(domain, atoms, density=density)
-    # Every particle inside its domain.
-    assert domain.contains(ps.positions).all()
+    # Every particle inside its domain, by the boundary rule: on the boundary
+    # means within tol * spacing (1e-6) of it.
+    assert (domain.signed_distance(ps.positions) <= 1e-6 * spacing).all()
+    assert domain.contains(ps.positions[domain.signed_distance(ps.positions) < -1e-9]).all()
     # Mass is conserved exactly by the consistent mass.
     assert math.isclose(len(ps) * ps.consistent_mass, density * domain.volume, rel_tol=1e-12)
     assert math.isclose(ps.total_mass, density * domain.volume, rel_tol=1e-9)
@@ -78,3 +80,42 @@ def test_commensurate_boxes_give_nominal_equal_consistent(name, spacing, density
     ps = fill(box, atoms, density=density)
     assert len(ps) == len(atoms) * int(np.prod(multiples))
     assert math.isclose(ps.consistent_mass, ps.nominal_mass, rel_tol=1e-9)
+
+
+def _translated(domain, t):
+    """The same shape moved by t, built again from its description."""
+    from ase_sph.domains import from_spec
+
+    spec = domain.spec()
+    for key in ("lo", "hi", "center"):
+        if key in spec:
+            spec[key] = (np.asarray(spec[key]) + t).tolist()
+    return from_spec(spec)
+
+
+@SETTINGS
+@given(data=st.data(), name=NAMES, spacing=SPACING, density=DENSITY,
+       shift=st.lists(st.floats(-1e6, 1e6), min_size=3, max_size=3),
+       explicit=st.booleans())
+def test_counts_are_invariant_under_translation(data, name, spacing, density, shift, explicit):
+    domain = data.draw(domains(spacing))
+    atoms = net(name, spacing=spacing)
+    t = np.asarray(shift) * spacing
+    moved = _translated(domain, t)
+    origin = None
+    if explicit:
+        delta = np.array(data.draw(st.lists(st.floats(-3, 3), min_size=3, max_size=3))) * spacing
+        origin = domain.bounds[0] + delta
+    a = fill(domain, atoms, density=density, origin=origin)
+    b = fill(moved, atoms, density=density, origin=None if origin is None else origin + t)
+    # The same lattice points, wherever the domain sits.
+    assert len(a) == len(b)
+    np.testing.assert_array_equal(a.columns["site"], b.columns["site"])
+    np.testing.assert_allclose(b.positions - t, a.positions, rtol=0, atol=1e-8 * spacing
+                               + 4e-16 * float(np.abs(t).max()))
+    for ps, shape in ((a, domain), (b, moved)):
+        assert math.isclose(len(ps) * ps.consistent_mass, density * shape.volume, rel_tol=1e-12)
+        assert (shape.signed_distance(ps.positions) <= 1e-6 * spacing).all()
+        if len(ps) >= 2:
+            distances, _ = cKDTree(ps.positions).query(ps.positions, k=2)
+            assert distances[:, 1].min() >= spacing * (1 - 1e-9)

@@ -6,23 +6,32 @@
 - Anything else is a bug in ase_sph: one line "internal error: ... (rerun
   with --debug for the traceback)", exit code 1; ``--debug`` shows the
   traceback.
+- Warnings raised on the way are printed one line each after a successful
+  run; a failing run prints its error line alone.
+
+This module imports almost nothing at start-up, so that Ctrl-C during the
+imports of numpy and ASE ends quietly too.
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 import traceback
-from typing import Callable, Sequence
+import warnings
+from typing import Sequence
 
 from ..errors import AseSphError
-from .commands import UsageError
-from .parser import build_parser
 
-__all__ = ["EXIT_INTERNAL", "EXIT_USAGE", "build_parser", "main"]
+__all__ = ["EXIT_INTERNAL", "EXIT_USAGE", "UsageError", "main"]
 
 EXIT_USAGE = 2
 EXIT_INTERNAL = 1
+EXIT_INTERRUPTED = 130
+
+
+class UsageError(Exception):
+    """Raised instead of argparse's own exit, so that main() decides."""
+
 
 #: What bad input or a bad environment raises: one line, exit 2.
 USER_ERRORS = (UsageError, AseSphError, OSError, ImportError, MemoryError)
@@ -33,16 +42,26 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+def _run(argv: list[str]) -> int:
+    from .parser import build_parser
+
+    args = build_parser().parse_args(argv)
+    return int(args.run(args))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``ase-sph`` with ``argv`` (default: ``sys.argv[1:]``); return the exit code."""
-    argv = list(sys.argv[1:] if argv is None else argv)
+    words = list(sys.argv[1:] if argv is None else argv)
     # --debug anywhere on the line, before or after the subcommand.
-    debug = "--debug" in argv
-    argv = [word for word in argv if word != "--debug"]
+    debug = "--debug" in words
+    words = [word for word in words if word != "--debug"]
     try:
-        args = build_parser().parse_args(argv)
-        run: Callable[[argparse.Namespace], int] = args.run
-        return run(args)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            code = _run(words)
+        for warning in caught:
+            print(f"ase-sph: warning: {_one_line(Exception(warning.message))}", file=sys.stderr)
+        return code
     except SystemExit as exc:  # --help and --version
         return exc.code if isinstance(exc.code, int) else 0
     except USER_ERRORS as exc:
@@ -52,13 +71,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("ase-sph: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except Exception as exc:  # anything else is a bug: say so, in one line
         if debug:
             traceback.print_exc()
-            print(f"ase-sph: internal error: {type(exc).__name__}: {_one_line(exc)}",
-                  file=sys.stderr)
-        else:
-            print(f"ase-sph: internal error: {type(exc).__name__}: {_one_line(exc)} "
-                  "(rerun with --debug for the traceback)", file=sys.stderr)
+        hint = "" if debug else " (rerun with --debug for the traceback)"
+        print(f"ase-sph: internal error: {type(exc).__name__}: {_one_line(exc)}{hint}",
+              file=sys.stderr)
         return EXIT_INTERNAL
+
+
+def build_parser():
+    """The argument parser of ``ase-sph`` (see :mod:`ase_sph.cli.parser`)."""
+    from .parser import build_parser as build
+
+    return build()

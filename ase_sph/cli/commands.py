@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
 from ase import Atoms
 
 from ..case import Case, load_case
+from . import UsageError
 from ..domains import from_flat
 from ..errors import InputError, validate_positive
 from ..generate.fill import DEFAULT_MAX_PARTICLES, fill
@@ -26,10 +28,6 @@ from ..particles import ParticleSet
 from ..progress import progress_bar
 from ..shells import neighbour_shells
 from ..spacegroup import symmetry
-
-
-class UsageError(Exception):
-    """Raised instead of argparse's own exit, so that main() decides."""
 
 
 def add_net_arguments(parser: argparse.ArgumentParser, *, spacing_default: float | None = 1.0) -> None:
@@ -68,8 +66,19 @@ def _net_from_args(args: argparse.Namespace) -> Atoms:
     return net(read_net(args.structure), spacing=args.spacing)
 
 
+def _plain(value: Any) -> Any:
+    """JSON has no NaN or inf: an unknown number is null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
 def _print_json(payload: Any) -> None:
-    print(json.dumps(payload, indent=2))
+    print(json.dumps(_plain(payload), indent=2, allow_nan=False))
 
 
 def run_shells(args: argparse.Namespace) -> int:
@@ -174,9 +183,10 @@ def run_fill(args: argparse.Namespace) -> int:
                 max_particles=(DEFAULT_MAX_PARTICLES if args.max_particles is None
                                else args.max_particles),
             )
+        # Everything is computed before anything is written: a failure leaves no file.
+        summary = ps.summary(kernel=args.kernel or "cubic_spline")
         if writer is not None:
             writer(ps, force)
-    summary = ps.summary(kernel=args.kernel or "cubic_spline")
     if args.json:
         _print_json({"summary": summary.as_dict(), "output": output})
     else:
@@ -217,10 +227,22 @@ def _figure_format(path: str) -> str:
     return suffix
 
 
+#: A figure of 6.4 x 4 inches at this resolution is about 100 megapixels.
+MAX_DPI = 2400
+
+
+def _check_dpi(dpi: float) -> None:
+    validate_positive("--dpi", dpi)
+    if dpi > MAX_DPI:
+        raise InputError(f"--dpi must be at most {MAX_DPI} (a figure of about "
+                         f"{6.4 * 4.0 * dpi * dpi / 1e6:.3g} megapixels was asked for), got {dpi:g}")
+
+
 def run_plot(args: argparse.Namespace) -> int:
     from .. import plot
 
     image_format = _figure_format(args.output)
+    _check_dpi(args.dpi)
     if Path(args.output).exists() and not args.force:
         raise InputError(f"{args.output!r} exists; pass --force to replace it")
     if args.plot == "shells":
@@ -229,9 +251,12 @@ def run_plot(args: argparse.Namespace) -> int:
     elif args.plot == "h-scan":
         from ..sums import scan_h
 
-        if not (args.h_min > 0 and args.h_max >= args.h_min and args.steps >= 1):
+        validate_positive("--h-min", args.h_min)
+        validate_positive("--h-max", args.h_max)
+        if not (args.h_max >= args.h_min and 1 <= args.steps <= 10_000):
             raise InputError(
-                f"need 0 < --h-min <= --h-max and --steps >= 1, got {args.h_min}, {args.h_max}, {args.steps}"
+                f"need --h-min <= --h-max and 1 <= --steps <= 10000, got {args.h_min}, "
+                f"{args.h_max}, {args.steps}"
             )
         import numpy as np
 
@@ -243,6 +268,8 @@ def run_plot(args: argparse.Namespace) -> int:
         if args.plot == "histogram":
             fig, _ = plot.plot_neighbour_histogram(neighbour_statistics(ps, kernel=args.kernel))
         else:
+            if args.thickness is not None:
+                validate_positive("--thickness", args.thickness)
             fig, _ = plot.plot_slice(ps, axis=args.axis, at=args.at, thickness=args.thickness,
                                      color_by=args.color_by)
     atomic_write(args.output, lambda tmp: fig.savefig(tmp, format=image_format, dpi=args.dpi),

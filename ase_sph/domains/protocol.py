@@ -15,6 +15,9 @@ concrete class, so a user's shape gains a fast path by offering the method:
 - :class:`DescribedDomain`: ``spec()``, a JSON-able description from which
   :func:`ase_sph.domains.from_spec` builds the domain again (files keep it).
 
+Each capability is a protocol of its one method (or property) alone, so
+that a user's domain need not spell out ``dim`` to gain it.
+
 Lengths in any consistent unit; volumes in that unit cubed.
 """
 
@@ -72,11 +75,11 @@ class Domain(Protocol):
 
 
 @runtime_checkable
-class RowDomain(Domain, Protocol):
+class RowDomain(Protocol):
     """A domain that gives the inside stretches of straight rows."""
 
     def intervals(
-        self, origins: FloatArray, direction: FloatArray
+        self, origins: FloatArray, direction: FloatArray, pad: float = 0.0
     ) -> tuple[NDArray[np.int64], FloatArray, FloatArray]:
         """Inside stretches of the rows ``origins[i] + t * direction``.
 
@@ -86,6 +89,10 @@ class RowDomain(Domain, Protocol):
             One point of each row.
         direction : (3,) float64
             The rows' common direction (a lattice vector: not unit length).
+        pad : float
+            Give the stretches of the domain grown by ``pad`` (length unit),
+            so that a row that only grazes the boundary is not missed; fills
+            keep points within ``tol * spacing`` of the boundary.
 
         Returns
         -------
@@ -100,7 +107,7 @@ class RowDomain(Domain, Protocol):
 
 
 @runtime_checkable
-class DistanceDomain(Domain, Protocol):
+class DistanceDomain(Protocol):
     """A domain that knows the signed distance to its boundary."""
 
     def signed_distance(self, points: FloatArray) -> FloatArray:
@@ -109,7 +116,7 @@ class DistanceDomain(Domain, Protocol):
 
 
 @runtime_checkable
-class CentredDomain(Domain, Protocol):
+class CentredDomain(Protocol):
     """A domain with a centre of symmetry, where a fill puts a particle."""
 
     @property
@@ -119,7 +126,7 @@ class CentredDomain(Domain, Protocol):
 
 
 @runtime_checkable
-class AxisBoxDomain(Domain, Protocol):
+class AxisBoxDomain(Protocol):
     """A domain that is exactly the closed axis-aligned box ``lo <= x <= hi``."""
 
     def axis_box(self) -> tuple[FloatArray, FloatArray]:
@@ -145,6 +152,8 @@ def domain_dim(domain: object) -> int:
 
 
 def _corner(name: str, value: object) -> FloatArray:
+    if isinstance(value, (bool, np.bool_)):
+        raise DomainError(f"{name} must be three finite numbers, got {value!r}")
     try:
         array = np.array(value, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
@@ -174,7 +183,14 @@ def validate_domain(domain: object) -> tuple[float, FloatArray, FloatArray]:
         volume = validate_positive("domain volume", getattr(domain, "volume"))
     except InputError as exc:
         raise DomainError(str(exc)) from None
-    lo, hi = getattr(domain, "bounds")
+    bounds = getattr(domain, "bounds")
+    try:
+        lo, hi = bounds
+    except (TypeError, ValueError):
+        raise DomainError(
+            f"{type(domain).__name__}.bounds must be two corners (lo, hi) of 3 numbers each, "
+            f"got {bounds!r}"
+        ) from None
     lo, hi = _corner("domain bounds lo", lo), _corner("domain bounds hi", hi)
     if not (hi >= lo).all():
         raise DomainError(f"domain bounds need hi >= lo, got lo={lo.tolist()}, hi={hi.tolist()}")

@@ -48,7 +48,30 @@ def _ball_chord(q: np.ndarray, d: np.ndarray, radius: float):
     )
 
 
+def _finite_volume(shape: str, volume: float, values: str) -> None:
+    """Refuse a shape whose volume overflows or underflows float64."""
+    if not (math.isfinite(volume) and volume > 0.0):
+        raise DomainError(f"a {shape} with {values} has no finite, non-zero volume ({volume!r})")
+
+
+def _float_power(base: float, exponent: int) -> float:
+    # float ** int raises OverflowError; numpy gives inf, which is refused by name.
+    with np.errstate(over="ignore", under="ignore"):
+        return float(np.float64(base) ** exponent)
+
+
+def _has_bool(value: object) -> bool:
+    # numpy turns [True, False, True] into (1, 0, 1): a slip, not a point.
+    try:
+        items = np.asarray(value, dtype=object).reshape(-1)
+    except (TypeError, ValueError):
+        return False
+    return any(isinstance(v, (bool, np.bool_)) for v in items)
+
+
 def _vector(name: str, value: object) -> np.ndarray:
+    if _has_bool(value):
+        raise DomainError(f"{name} must be three finite numbers, got {value!r}")
     try:
         array = np.array(value, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
@@ -88,13 +111,13 @@ class _Shape:
 
     dim = 3
 
-    def chord(self, points: np.ndarray, direction: np.ndarray):  # pragma: no cover - abstract
-        raise NotImplementedError
+    def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
+        raise NotImplementedError  # pragma: no cover - every shape has its own
 
-    def intervals(self, origins: np.ndarray, direction: np.ndarray):
+    def intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         """Inside stretch of each row ``origins[i] + t * direction`` (see RowDomain)."""
         return _intervals_from_chord(*self.chord(np.asarray(origins, float),
-                                                 np.asarray(direction, float)))
+                                                 np.asarray(direction, float), pad))
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -130,6 +153,8 @@ class Box(_Shape):
             )
         object.__setattr__(self, "lo", lo)
         object.__setattr__(self, "hi", hi)
+        with np.errstate(over="ignore"):
+            _finite_volume("Box", float(np.prod(hi - lo)), f"lo={lo.tolist()}, hi={hi.tolist()}")
 
     @property
     def volume(self) -> float:
@@ -143,11 +168,11 @@ class Box(_Shape):
         points = _points(points)
         return np.asarray(((points >= self.lo) & (points <= self.hi)).all(axis=1))
 
-    def chord(self, points: np.ndarray, direction: np.ndarray):
-        """Interval of t for which ``points + t * direction`` lies in the box."""
+    def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
+        """Interval of t for which ``points + t * direction`` lies in the box grown by ``pad``."""
         t_lo, t_hi = np.full(len(points), -np.inf), np.full(len(points), np.inf)
         for k in range(3):
-            a, b = _slab(points[:, k], float(direction[k]), self.lo[k], self.hi[k])
+            a, b = _slab(points[:, k], float(direction[k]), self.lo[k] - pad, self.hi[k] + pad)
             t_lo, t_hi = np.maximum(t_lo, a), np.minimum(t_hi, b)
         return t_lo, t_hi
 
@@ -186,10 +211,11 @@ class Sphere(_Shape):
     def __post_init__(self) -> None:
         object.__setattr__(self, "center", _vector("center", self.center))
         object.__setattr__(self, "radius", validate_positive("radius", self.radius))
+        _finite_volume("Sphere", self.volume, f"radius={self.radius!r}")
 
     @property
     def volume(self) -> float:
-        return 4.0 / 3.0 * math.pi * self.radius**3
+        return 4.0 / 3.0 * math.pi * _float_power(self.radius, 3)
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -199,9 +225,9 @@ class Sphere(_Shape):
         offset = _points(points) - self.center
         return _dot(offset, offset) <= self.radius**2
 
-    def chord(self, points: np.ndarray, direction: np.ndarray):
-        """Interval of t for which ``points + t * direction`` lies in the ball."""
-        return _ball_chord(points - self.center, np.asarray(direction, float), self.radius)
+    def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
+        """Interval of t for which ``points + t * direction`` lies in the ball grown by ``pad``."""
+        return _ball_chord(points - self.center, np.asarray(direction, float), self.radius + pad)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the sphere, negative inside, (n,) float64."""
@@ -240,18 +266,23 @@ class Cylinder(_Shape):
     def __post_init__(self) -> None:
         object.__setattr__(self, "center", _vector("center", self.center))
         axis = _vector("axis", self.axis)
-        norm = float(np.linalg.norm(axis))
-        if norm == 0.0:
-            raise DomainError("axis must be a non-zero vector, got [0.0, 0.0, 0.0]")
-        unit = axis / norm
+        largest = float(np.abs(axis).max())
+        if largest == 0.0:
+            raise DomainError(f"axis must be a non-zero vector, got {self.axis!r}")
+        # Scaled first, so that the norm of a huge (or tiny) axis neither
+        # overflows to inf nor underflows to 0.
+        scaled = axis / largest
+        unit = scaled / float(np.linalg.norm(scaled))
         unit.flags.writeable = False
         object.__setattr__(self, "axis", unit)
         object.__setattr__(self, "radius", validate_positive("radius", self.radius))
         object.__setattr__(self, "length", validate_positive("length", self.length))
+        _finite_volume("Cylinder", self.volume, f"radius={self.radius!r}, length={self.length!r}")
 
     @property
     def volume(self) -> float:
-        return math.pi * self.radius**2 * self.length
+        with np.errstate(over="ignore", under="ignore"):
+            return float(math.pi * _float_power(self.radius, 2) * np.float64(self.length))
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -267,17 +298,17 @@ class Cylinder(_Shape):
         radial = _dot(offset, offset) - along * along
         return (np.abs(along) <= 0.5 * self.length) & (radial <= self.radius**2)
 
-    def chord(self, points: np.ndarray, direction: np.ndarray):
+    def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         """Interval of t for which ``points + t * direction`` lies in the cylinder."""
         direction = np.asarray(direction, dtype=np.float64)
         offset = points - self.center
         along = offset @ self.axis
         d_along = float(direction @ self.axis)
-        a_lo, a_hi = _slab(along, d_along, -0.5 * self.length, 0.5 * self.length)
+        a_lo, a_hi = _slab(along, d_along, -0.5 * self.length - pad, 0.5 * self.length + pad)
         # Radial part: components perpendicular to the axis.
         q = offset - along[:, None] * self.axis
         d = direction - d_along * self.axis
-        r_lo, r_hi = _ball_chord(q, d, self.radius)
+        r_lo, r_hi = _ball_chord(q, d, self.radius + pad)
         return np.maximum(a_lo, r_lo), np.minimum(a_hi, r_hi)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:

@@ -7,20 +7,22 @@ in kg/m^3, masses in kg, volumes in m^3.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from ase import Atoms
 
 from ..domains import AxisBoxDomain, describe, validate_domain
 from ..domains.shapes import _vector
-from ..errors import EmptyDomainError, InputError, MemoryLimitError
+from ..errors import EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
 from ..nets import CUSTOM_H_FACTOR, as_atoms, nearest_neighbour_distance, net_spec
 from ..particles import ParticleSet, uniform
 from ..provenance import Body, Net, Provenance
+from ..shells import DEFAULT_TOL
 from .placement import (
-    BYTES_PER_PARTICLE,
     check_commensurate,
+    check_count,
     default_origin,
     estimate_count,
     lattice_points,
@@ -58,6 +60,53 @@ def default_h_factor(net: Net) -> float:
     return net_spec(net.name).h_factor if net.name != "custom" else CUSTOM_H_FACTOR
 
 
+def _validate_tol(tol: object) -> float:
+    tol = validate_positive("tol", tol)
+    if tol >= 0.01:
+        raise InputError(f"tol must be below 0.01 (relative to the spacing), got {tol!r}")
+    return tol
+
+
+# Digits a float64 holds, and how many must be left between neighbours.
+_FLOAT_DIGITS = 15.95
+_MIN_DIGITS = 8.0
+_REFUSE_DIGITS = 4.0
+
+
+def _check_precision(lo: np.ndarray, hi: np.ndarray, origin: np.ndarray, spacing: float) -> None:
+    """Refuse, or warn, when coordinates are too large for the spacing.
+
+    A coordinate of size X holds float64 positions to about X * 1e-16; with
+    spacing s, log10(X / s) of the 16 digits are spent on the offset.
+    """
+    largest = float(np.abs(np.concatenate([lo, hi, origin])).max())
+    if largest == 0.0:
+        return
+    left = _FLOAT_DIGITS - math.log10(largest / spacing)
+    message = (f"coordinates up to {largest:.3g} at spacing {spacing:.3g} leave {left:.1f} "
+               "significant digits between neighbours")
+    if left < _REFUSE_DIGITS:
+        raise InputError(message + "; particles would coincide: move the domain near the origin")
+    if left < _MIN_DIGITS:
+        warnings.warn(message + " (fewer than 8): shells at exactly 2h become coin tosses; "
+                      "move the domain near the origin", stacklevel=3)
+
+
+def _masses(density: float, volume: float, v_p: float, n: int) -> tuple[float, float]:
+    """Nominal and consistent masses, refused unless positive and finite (with their volume)."""
+    with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
+        nominal = float(np.float64(density) * np.float64(v_p))
+        consistent = float(np.float64(density) * np.float64(volume) / n)
+    for name, mass in (("nominal", nominal), ("consistent", consistent)):
+        per_volume = mass / density if density else 0.0
+        if not (math.isfinite(mass) and mass > 0.0 and math.isfinite(per_volume) and per_volume > 0):
+            raise InputError(
+                f"density={density!r} gives a {name} mass of {mass!r} (volume {volume!r}, "
+                f"{n} particles): not a positive finite number"
+            )
+    return nominal, consistent
+
+
 def _required_columns(positions, mass: float, h: float, density: float, n: int) -> dict:
     return {
         "positions": positions,
@@ -79,6 +128,7 @@ def fill(
     origin: object = None,
     periodic: bool = False,
     max_particles: int = DEFAULT_MAX_PARTICLES,
+    tol: float = DEFAULT_TOL,
 ) -> ParticleSet:
     """Fill a domain with the lattice points of a net.
 
@@ -112,7 +162,14 @@ def fill(
         Make the set one cell of a periodic system (an axis-aligned box
         only, whose edges span whole lattice vectors).
     max_particles : int
-        Refuse, before allocating, a fill expected to make more particles.
+        Refuse, before allocating, a fill that would make more particles
+        (the count is bounded from the lattice rows, not estimated from the
+        volume).
+    tol : float
+        Boundary rule: the domain is closed, and a lattice point within
+        ``tol * spacing`` of its boundary lies on it and is kept, so that
+        rounding never decides and the count does not depend on where the
+        domain sits. The same relative tolerance as the shell tables.
 
     Returns
     -------
@@ -129,7 +186,7 @@ def fill(
     EmptyDomainError
         If no lattice point lies in the domain.
     MemoryLimitError
-        If the expected count exceeds ``max_particles``.
+        If the count exceeds ``max_particles`` or the machine's memory.
     NetError
         If ``net`` is not a valid periodic net.
     """
@@ -146,22 +203,21 @@ def fill(
         if not isinstance(domain, AxisBoxDomain):
             raise InputError(f"periodic=True needs an axis-aligned box, got {type(domain).__name__}")
         check_commensurate(atoms, domain)
-    expected = estimate_count(volume, v_p)
-    if expected > max_particles:
-        raise MemoryLimitError(
-            f"filling {domain!r} at spacing {nn:.6g} would make about {expected:.3g} "
-            f"particles ({expected * BYTES_PER_PARTICLE / 2**30:.3g} GiB), "
-            f"above max_particles={max_particles}; pass a larger max_particles"
-        )
+    tol = _validate_tol(tol)
+    what = f"filling {domain!r} at spacing {nn:.6g}"
+    # A quick refusal from the volume; the lattice rows bound the real count below.
+    check_count(estimate_count(volume, v_p), max_particles, what, exact=False)
     origin_vector = default_origin(domain, atoms) if origin is None else _vector("origin", origin)
-    points = lattice_points(atoms, domain, origin_vector, lo, hi)
+    _check_precision(lo, hi, origin_vector, nn)
+    eps = tol * nn
+    points = lattice_points(atoms, domain, origin_vector, lo, hi, eps=eps,
+                            max_particles=max_particles, what=what)
     cell = None
     if periodic and isinstance(domain, AxisBoxDomain):
-        box_lo, box_hi = domain.axis_box()
+        box_lo, box_hi = (np.asarray(v, dtype=np.float64) for v in domain.axis_box())
         # Faces are one plane of the periodic system: keep the lower one only.
-        keep = (points.positions < box_hi).all(axis=1)
-        points = type(points)(*(a[keep] for a in points))
-        cell = np.diag(np.asarray(box_hi) - np.asarray(box_lo))
+        points = points.select(np.asarray((points.positions < box_hi - eps).all(axis=1)))
+        cell = np.diag(box_hi - box_lo)
     n = points.positions.shape[0]
     if n == 0:
         raise EmptyDomainError(
@@ -169,8 +225,7 @@ def fill(
             f"{net_value.name} net at spacing {nn:.6g}; use a smaller spacing or "
             "another origin"
         )
-    nominal = density * v_p
-    consistent = density * volume / n
+    nominal, consistent = _masses(density, volume, v_p, n)
     chosen = consistent if mass == "consistent" else nominal
     for array in points:
         array.flags.writeable = False
@@ -219,7 +274,16 @@ def particles_from_atoms(
         raise InputError("particles_from_atoms needs an ase.Atoms with at least one atom")
     density = validate_positive("density", density)
     n = len(atoms)
-    periodic = bool(atoms.pbc.all())
+    pbc = np.asarray(atoms.pbc, dtype=bool)
+    if pbc.any() and not pbc.all():
+        raise InputError(
+            f"particles_from_atoms takes a cell periodic in all three directions or a finite "
+            f"cluster (pbc all False), got pbc={pbc.tolist()}"
+        )
+    if not np.isfinite(atoms.positions).all():
+        bad = int(np.flatnonzero(~np.isfinite(atoms.positions).all(axis=1))[0])
+        raise InputError(f"atom {bad} has a non-finite position {atoms.positions[bad].tolist()}")
+    periodic = bool(pbc.all())
     net_value: Net | None = None
     if periodic:
         net_value = Net.from_atoms(as_atoms(atoms))
@@ -254,11 +318,25 @@ def particles_from_atoms(
 
 
 def _cluster_spacing(positions: np.ndarray) -> float:
-    """Smallest pair distance of a finite set (inf for one particle)."""
+    """Smallest pair distance of a finite set (inf for one particle).
+
+    Raises
+    ------
+    InputError
+        If two atoms coincide: their smoothing length would be 0.
+    """
     if len(positions) < 2:
         return float("inf")
     from scipy.spatial import cKDTree
 
-    distances, _ = cKDTree(positions).query(positions, k=2)
-    return float(distances[:, 1].min())
+    distances, neighbours = cKDTree(positions).query(positions, k=2)
+    closest = int(np.argmin(distances[:, 1]))
+    if distances[closest, 1] == 0.0:
+        # Two points at distance 0: either may come first in the query.
+        other = next(int(j) for j in neighbours[closest] if j != closest)
+        raise InputError(
+            f"atoms {closest} and {other} coincide at "
+            f"{positions[closest].tolist()}; an SPH set needs distinct positions"
+        )
+    return float(distances[closest, 1])
 

@@ -4,19 +4,31 @@ Lattice points are ``origin + (n + f_b) @ cell`` for integer vectors ``n``
 (the *cell index*) and the net's basis particles ``b`` (the *site*) at
 fractional coordinates ``f_b`` in [0, 1). Every point comes with its integer
 key ``(n, b)``, so that later work can reason on the lattice exactly.
-No Python loop runs over particles or cells: a loop runs over the basis
-(a handful of particles) or over slabs of a few million candidates.
+
+Membership rule: domains are closed, and a lattice point within
+``tol * spacing`` of the boundary lies *on* it and belongs to the domain
+(decided by the signed distance where the domain has one, else by
+``contains``). Rounding then cannot decide a boundary point, so the count
+does not depend on where the domain sits.
+
+Memory: the count is bounded from the lattice rows before the positions are
+allocated, and candidates are made in chunks of about 2**18 points, so a
+fill takes memory in proportion to the particles it makes. No Python loop
+runs over particles: loops run over the basis, over chunks of rows, or over
+slabs of candidates.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import math
+import os
+from typing import Callable, NamedTuple
 
 import numpy as np
 from ase import Atoms
 
-from ..domains import AxisBoxDomain, CentredDomain, RowDomain
-from ..errors import InputError
+from ..domains import AxisBoxDomain, CentredDomain, DistanceDomain, RowDomain
+from ..errors import DomainError, InputError, MemoryLimitError
 from ..progress import report
 
 __all__ = ["BYTES_PER_PARTICLE", "LatticePoints", "default_origin", "estimate_count",
@@ -26,6 +38,12 @@ __all__ = ["BYTES_PER_PARTICLE", "LatticePoints", "default_origin", "estimate_co
 #: cell index, (n, 3) int32, and the site, int8. The other per-particle
 #: arrays of a filled set are broadcast views of scalars.
 BYTES_PER_PARTICLE = 24 + 12 + 1
+
+# Candidates generated at once: bounds the temporaries.
+_SLAB_POINTS = 262_144
+# Steps of slack beyond each interval a RowDomain returns: its promise is
+# "right to within one step", so the outermost candidate must be outside.
+_SLACK = 2
 
 
 class LatticePoints(NamedTuple):
@@ -45,8 +63,8 @@ class LatticePoints(NamedTuple):
             return cls.empty()
         return cls(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
 
-# Candidates generated at once in the general (filtering) path.
-_SLAB_POINTS = 262_144
+    def select(self, keep: np.ndarray) -> "LatticePoints":
+        return LatticePoints(*(a[keep] for a in self))
 
 
 def basis_fractions(net: Atoms) -> np.ndarray:
@@ -59,22 +77,53 @@ def basis_fractions(net: Atoms) -> np.ndarray:
     return fractions
 
 
-def _centring_shift(fractions: np.ndarray) -> np.ndarray:
-    """Fractional shift that centres the basis layers along each cell axis.
+# --- where the net goes -----------------------------------------------------
 
-    Along each axis the particles form layers at fractional positions u_j.
-    The shift puts the largest (cyclic) gap between layers astride the cell
-    faces, half on each side, so that for evenly spaced layers the outermost
-    layer sits half a layer spacing inside each face.
+
+def _largest_gap_shift(layers: np.ndarray, period: float) -> float:
+    """Shift that puts the widest cyclic gap between layers astride 0 and ``period``."""
+    layers = np.unique(np.round(np.mod(layers, period) / period, 12)) * period
+    gaps = np.diff(np.concatenate((layers, [layers[0] + period])))
+    widest = int(np.argmax(gaps))
+    after = layers[(widest + 1) % layers.size]
+    return 0.5 * gaps[widest] - after
+
+
+def _layer_period(values: np.ndarray, scale: float) -> float | None:
+    """Spacing d of the 1-d lattice the numbers ``values`` generate, if it is discrete.
+
+    The x_k coordinates of the lattice points are sums of integer multiples
+    of ``cell[:, k]``; they form evenly spaced layers only when those numbers
+    are commensurate, with d their greatest common divisor.
     """
+    nonzero = np.abs(values[np.abs(values) > 1e-12 * scale])
+    if nonzero.size == 0:
+        return None
+    smallest = float(nonzero.min())
+    for denominator in range(1, 25):
+        d = smallest / denominator
+        ratios = nonzero / d
+        if np.allclose(ratios, np.round(ratios), rtol=0, atol=1e-9 * ratios.max()):
+            return d
+    return None
+
+
+def _cartesian_centring(cell: np.ndarray, fractions: np.ndarray) -> np.ndarray | None:
+    """Cartesian shift that centres the net's layers normal to each axis, if it has them."""
+    scale = float(np.abs(cell).max())
+    basis = fractions @ cell
     shift = np.empty(3)
-    for axis in range(3):
-        layers = np.unique(np.round(fractions[:, axis], 12))
-        gaps = np.diff(np.concatenate((layers, [layers[0] + 1.0])))
-        widest = int(np.argmax(gaps))
-        after = layers[(widest + 1) % layers.size]
-        shift[axis] = 0.5 * gaps[widest] - after
+    for k in range(3):
+        period = _layer_period(cell[:, k], scale)
+        if period is None:
+            return None
+        shift[k] = _largest_gap_shift(basis[:, k], period)
     return shift
+
+
+def _centring_shift(fractions: np.ndarray) -> np.ndarray:
+    """Fractional shift that centres the basis layers along each cell axis."""
+    return np.array([_largest_gap_shift(fractions[:, axis], 1.0) for axis in range(3)])
 
 
 def default_origin(domain: object, net: Atoms) -> np.ndarray:
@@ -82,18 +131,61 @@ def default_origin(domain: object, net: Atoms) -> np.ndarray:
 
     - A domain with a ``center`` (Sphere, Cylinder): a particle sits at the
       centre, so that the set keeps the site symmetry of the net.
-    - Any other domain (Box, a user's shape): the basis layers are centred in
-      the cell along each axis and the cell starts at the domain's lower
-      bound. For a box whose sides are whole multiples of an axis-aligned
-      cell, the particles' cells then tile the box exactly (``n * V_p == V``)
-      and the outermost layers sit half a layer spacing inside each face.
+    - Any other domain (Box, a user's shape): the cell starts at the
+      domain's lower bound, shifted so that the net's layers normal to each
+      Cartesian axis sit half a layer spacing inside the lower faces (for
+      any cell whose layers are normal to the axes, primitive cells too);
+      for a box whose sides are whole multiples of the layer period the
+      particles' cells then tile the box exactly (``n * V_p == V``). A net
+      without such layers (a rotated cell) is centred along its own cell
+      axes instead.
     """
     cell = np.asarray(net.cell[:], dtype=np.float64)
     fractions = basis_fractions(net)
     if isinstance(domain, CentredDomain):
         return np.asarray(domain.center, dtype=np.float64) - fractions[0] @ cell
     lo = np.asarray(getattr(domain, "bounds")[0], dtype=np.float64)
-    return lo + _centring_shift(fractions) @ cell
+    shift = _cartesian_centring(cell, fractions)
+    return lo + (shift if shift is not None else _centring_shift(fractions) @ cell)
+
+
+# --- counting, and refusing before allocating ------------------------------
+
+
+def estimate_count(volume: float, volume_per_particle: float) -> float:
+    """The expected particle count of a domain, ``volume / V_p`` (may be inf)."""
+    with np.errstate(over="ignore"):
+        return float(np.ceil(np.float64(volume) / np.float64(volume_per_particle)))
+
+
+def _physical_memory() -> int | None:
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def check_count(count: float, max_particles: int, what: str, *, exact: bool) -> None:
+    """Refuse a fill of ``count`` particles above ``max_particles`` or the machine's memory.
+
+    Raises
+    ------
+    MemoryLimitError
+        Naming the count, its memory and the limit.
+    """
+    gib = count * BYTES_PER_PARTICLE / 2**30
+    size = f"{count:.0f}" if exact and math.isfinite(count) else f"about {count:.3g}"
+    if count > max_particles:
+        raise MemoryLimitError(
+            f"{what} would make {size} particles ({gib:.3g} GiB), above "
+            f"max_particles={max_particles}; pass a larger max_particles"
+        )
+    memory = _physical_memory()
+    if memory is not None and count * BYTES_PER_PARTICLE > 0.8 * memory:
+        raise MemoryLimitError(
+            f"{what} would make {size} particles ({gib:.3g} GiB), more than this "
+            f"machine's memory ({memory / 2**30:.3g} GiB) can hold"
+        )
 
 
 def _index_ranges(cell: np.ndarray, origin: np.ndarray, lo: np.ndarray, hi: np.ndarray):
@@ -102,17 +194,71 @@ def _index_ranges(cell: np.ndarray, origin: np.ndarray, lo: np.ndarray, hi: np.n
                         for z in (lo[2], hi[2])])
     fractions = np.linalg.solve(cell.T, (corners - origin).T).T
     # f_b lies in [0, 1), so a cell n holds points with fractions in [n, n + 1).
-    start = np.floor(fractions.min(axis=0)).astype(np.int64) - 1
-    stop = np.ceil(fractions.max(axis=0)).astype(np.int64) + 1
-    return start, stop
+    low, high = np.floor(fractions.min(axis=0)) - 1, np.ceil(fractions.max(axis=0)) + 1
+    if not (np.isfinite(low).all() and np.isfinite(high).all()) or np.abs(
+            np.concatenate([low, high])).max() > np.iinfo(np.int32).max:
+        raise DomainError(
+            "the domain spans more lattice cells than 32-bit cell indices hold "
+            f"(cell index range {low.tolist()} .. {high.tolist()}); use a larger spacing"
+        )
+    return low.astype(np.int64), high.astype(np.int64)
 
 
-def estimate_count(volume: float, volume_per_particle: float) -> int:
-    """Return the expected particle count of a domain, ``volume / V_p``."""
-    return int(np.ceil(volume / volume_per_particle))
+# --- what a domain says, checked -------------------------------------------
 
 
-def _aligned_box_points(cell, fractions, origin, lo, hi) -> LatticePoints:
+def _inside(domain: object, points: np.ndarray, eps: float) -> np.ndarray:
+    """Membership with the boundary rule: within ``eps`` of the boundary is inside."""
+    name = type(domain).__name__
+    if isinstance(domain, DistanceDomain):
+        distance = np.asarray(domain.signed_distance(points))
+        if distance.shape != (len(points),) or distance.dtype.kind != "f":
+            raise DomainError(
+                f"{name}.signed_distance() returned {_describe(distance)}; it must return "
+                f"a ({len(points)},) float array"
+            )
+        if np.isnan(distance).any():
+            raise DomainError(f"{name}.signed_distance() returned NaN")
+        return distance <= eps
+    inside = np.asarray(getattr(domain, "contains")(points))
+    if inside.shape != (len(points),) or inside.dtype != np.bool_:
+        raise DomainError(
+            f"{name}.contains() returned {_describe(inside)}; it must return a "
+            f"({len(points)},) bool array"
+        )
+    return inside
+
+
+def _describe(value: np.ndarray) -> str:
+    return f"shape {value.shape} dtype {value.dtype}" if value.ndim else f"the scalar {value.item()!r}"
+
+
+def _checked_intervals(domain: RowDomain, bases: np.ndarray, direction: np.ndarray,
+                       pad: float):
+    name = type(domain).__name__
+    result = domain.intervals(bases, direction, pad)
+    try:
+        row, t_lo, t_hi = (np.asarray(part) for part in result)
+    except (TypeError, ValueError):
+        raise DomainError(
+            f"{name}.intervals() returned {result!r:.80}; it must return three arrays "
+            "(row, t_lo, t_hi)"
+        ) from None
+    if not (row.ndim == t_lo.ndim == t_hi.ndim == 1 and row.size == t_lo.size == t_hi.size):
+        raise DomainError(f"{name}.intervals() returned arrays of shapes "
+                          f"{row.shape}, {t_lo.shape}, {t_hi.shape}; they must be (k,) each")
+    if row.size and (row.dtype.kind not in "iu" or row.min() < 0 or row.max() >= len(bases)):
+        raise DomainError(f"{name}.intervals() returned row numbers outside 0..{len(bases) - 1}")
+    if np.isnan(t_lo).any() or np.isnan(t_hi).any():
+        raise DomainError(f"{name}.intervals() returned NaN")
+    return row.astype(np.int64), t_lo.astype(np.float64), t_hi.astype(np.float64)
+
+
+# --- the three ways to make points ------------------------------------------
+
+
+def _aligned_box_points(cell, fractions, origin, lo, hi, eps: float,
+                        bound: Callable[[float], None]) -> LatticePoints:
     """Exact fill of a box by an axis-aligned cell: per-axis ranges, no filter."""
     lengths = np.diag(cell)
     blocks = []
@@ -123,12 +269,13 @@ def _aligned_box_points(cell, fractions, origin, lo, hi) -> LatticePoints:
             last = np.floor((hi[k] - origin[k]) / lengths[k] - f[k]) + 1
             n = np.arange(first, last + 1)
             x = origin[k] + (n + f[k]) * lengths[k]
-            # The same closed comparisons as Box.contains, on the final values.
-            keep = (x >= lo[k]) & (x <= hi[k])
+            # The closed box with the boundary rule, on the final values.
+            keep = (x >= lo[k] - eps) & (x <= hi[k] + eps)
             axes.append(x[keep])
             indices.append(n[keep].astype(np.int32))
         blocks.append((axes, indices))
     total = sum(a[0].size * a[1].size * a[2].size for a, _ in blocks)
+    bound(total)
     points = np.empty((total, 3))
     cell_index = np.empty((total, 3), dtype=np.int32)
     site = np.empty(total, dtype=np.int8)
@@ -139,8 +286,8 @@ def _aligned_box_points(cell, fractions, origin, lo, hi) -> LatticePoints:
         view = points[start : start + size].reshape(*shape, 3)
         keys = cell_index[start : start + size].reshape(*shape, 3)
         for k in range(3):
-            expand = [None, None, None]
-            expand[k] = slice(None)  # type: ignore[call-overload]
+            expand: list[slice | None] = [None, None, None]
+            expand[k] = slice(None)
             view[..., k] = axes[k][tuple(expand)]
             keys[..., k] = indices[k][tuple(expand)]
         site[start : start + size] = b
@@ -148,57 +295,65 @@ def _aligned_box_points(cell, fractions, origin, lo, hi) -> LatticePoints:
     return LatticePoints(points, cell_index, site)
 
 
-def _filtered_points(cell, fractions, origin, domain, lo, hi) -> LatticePoints:
-    """General fill: candidates slab by slab, kept where the domain contains them."""
+def _filtered_points(cell, fractions, origin, domain, lo, hi, eps: float = 0.0,
+                     bound: Callable[[float], None] | None = None) -> LatticePoints:
+    """General fill: candidates block by block, kept where the domain holds them.
+
+    Blocks of (n0, n1) pairs, each with its whole n2 range, bound the
+    temporaries whatever the bounding box; the count is checked as it grows.
+    """
     start, stop = _index_ranges(cell, origin, lo, hi)
-    n1 = np.arange(start[1], stop[1] + 1)
     n2 = np.arange(start[2], stop[2] + 1)
     sites = np.arange(len(fractions))
     basis = fractions @ cell
-    plane = (
-        n1[:, None, None, None] * cell[1]
-        + n2[None, :, None, None] * cell[2]
-        + basis[None, None, :, :]
-    ).reshape(-1, 3) + origin
-    # The integer keys of the plane, in the same order as its points.
-    plane_keys = np.stack(np.meshgrid(n1, n2, sites, indexing="ij"), axis=-1).reshape(-1, 3)
-    per_slab = max(1, _SLAB_POINTS // plane.shape[0])
-    kept = []
-    for first in range(int(start[0]), int(stop[0]) + 1, per_slab):
-        n0 = np.arange(first, min(first + per_slab, int(stop[0]) + 1))
-        candidates = (n0[:, None, None] * cell[0] + plane[None, :, :]).reshape(-1, 3)
+    column = (n2[:, None, None] * cell[2] + basis[None, :, :]).reshape(-1, 3)
+    column_keys = np.stack(np.meshgrid(n2, sites, indexing="ij"), axis=-1).reshape(-1, 2)
+    pairs_n0 = np.arange(start[0], stop[0] + 1)
+    pairs_n1 = np.arange(start[1], stop[1] + 1)
+    n_pairs = pairs_n0.size * pairs_n1.size
+    per_block = max(1, _SLAB_POINTS // column.shape[0])
+    kept, found = [], 0
+    for first in range(0, n_pairs, per_block):
+        pair = np.arange(first, min(first + per_block, n_pairs))
+        k0, k1 = pairs_n0[pair // pairs_n1.size], pairs_n1[pair % pairs_n1.size]
+        shift = k0[:, None] * cell[0] + k1[:, None] * cell[1] + origin
+        candidates = (shift[:, None, :] + column[None, :, :]).reshape(-1, 3)
         # A cheap bounding-box cut first: contains() may be costly for user shapes.
-        near = np.flatnonzero(((candidates >= lo) & (candidates <= hi)).all(axis=1))
-        inside = near[np.asarray(domain.contains(candidates[near]), dtype=bool)]
-        slab, in_plane = np.divmod(inside, plane.shape[0])
-        keys = np.column_stack([n0[slab], plane_keys[in_plane, :2]]).astype(np.int32)
-        kept.append(LatticePoints(candidates[inside], keys,
-                                  plane_keys[in_plane, 2].astype(np.int8)))
-        report("filling", int(n0[-1] - start[0]) + 1, int(stop[0] - start[0]) + 1)
+        near = np.flatnonzero(((candidates >= lo - eps) & (candidates <= hi + eps)).all(axis=1))
+        inside = near[_inside(domain, candidates[near], eps)]
+        owner, in_column = np.divmod(inside, column.shape[0])
+        keys = np.column_stack([k0[owner], k1[owner], column_keys[in_column, 0]])
+        kept.append(LatticePoints(candidates[inside], keys.astype(np.int32),
+                                  column_keys[in_column, 1].astype(np.int8)))
+        found += inside.size
+        if bound is not None:
+            bound(found)
+        report("filling", int(pair[-1]) + 1, n_pairs)
     return LatticePoints.join(kept)
 
 
 def _merge_row_intervals(row, first, last, span):
     """Clip each interval to start after the previous one of its row ends.
 
-    The one-step slack on each side could make two stretches of a
-    non-convex row overlap; a point must be made once.
+    The slack on each side could make two stretches of a non-convex row
+    overlap; a point must be made once. Returns also which interval starts
+    are a true edge of the domain (not joined to the stretch before).
     """
     order = np.lexsort((first, row))
     row, first, last = row[order], first[order], last[order]
-    width = int(span) + 8
-    key = row * width + (last - last.min() + 1)
-    running = np.maximum.accumulate(key) - row * width + last.min() - 1
+    width = int(span) + 4 * _SLACK + 8
+    base = last.min() - 1
+    key = row * width + (last - base)
+    running = np.maximum.accumulate(key) - row * width + base
     same_row = np.concatenate(([False], row[1:] == row[:-1]))
     previous_end = np.concatenate(([0], running[:-1]))
+    joined = same_row & (first <= previous_end + 1)
     first = np.where(same_row, np.maximum(first, previous_end + 1), first)
-    return row, first, last
+    return row, first, last, ~joined
 
 
-def _row_bases(cell, fractions, origin, start, stop):
+def _row_bases(cell, fractions, origin, n0, n1):
     """One point of every lattice row along cell[2], with its (n0, n1, site)."""
-    n0 = np.arange(start[0], stop[0] + 1)
-    n1 = np.arange(start[1], stop[1] + 1)
     sites = np.arange(len(fractions))
     bases = (
         n0[:, None, None, None] * cell[0]
@@ -209,66 +364,125 @@ def _row_bases(cell, fractions, origin, start, stop):
     return bases, keys
 
 
-def _row_points(cell, fractions, origin, domain, lo, hi) -> LatticePoints:
+class _Rows(NamedTuple):
+    """The candidate stretches of the rows that meet a domain."""
+
+    bases: np.ndarray  # (k, 3) a point of each stretch's row
+    keys: np.ndarray  # (k, 3) int64 (n0, n1, site)
+    first: np.ndarray  # (k,) int64 first n2 of the stretch
+    lengths: np.ndarray  # (k,) int64
+    edge_start: np.ndarray  # (k,) bool: the first candidate must be outside
+    edge_end: np.ndarray  # (k,) bool: the last candidate must be outside
+
+
+def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> _Rows:
+    """Intervals of every row, chunk by chunk of n0, so memory follows the rows that meet it."""
+    n0_all = np.arange(start[0], stop[0] + 1)
+    n1 = np.arange(start[1], stop[1] + 1)
+    per_chunk = max(1, _SLAB_POINTS // max(1, n1.size * len(fractions)))
+    parts = []
+    for first_n0 in range(0, n0_all.size, per_chunk):
+        bases, keys = _row_bases(cell, fractions, origin, n0_all[first_n0 : first_n0 + per_chunk], n1)
+        # Twice the boundary rule's reach: a row grazing the boundary is kept.
+        row, t_lo, t_hi = _checked_intervals(domain, bases, cell[2], 2.0 * eps)
+        lo_t, hi_t = start[2] - _SLACK, stop[2] + _SLACK
+        with np.errstate(invalid="ignore"):
+            first = np.ceil(np.clip(t_lo, lo_t, hi_t)).astype(np.int64) - _SLACK
+            last = np.floor(np.clip(t_hi, lo_t, hi_t)).astype(np.int64) + _SLACK
+        edge_end = np.ones(row.size, dtype=bool)
+        if row.size > 1:
+            row, first, last, edge_start = _merge_row_intervals(row, first, last,
+                                                                stop[2] - start[2])
+            edge_end = np.concatenate((row[1:] != row[:-1], [True])) | (
+                np.concatenate((first[1:], [0])) > last + 1)
+        else:
+            edge_start = np.ones(row.size, dtype=bool)
+        lengths = np.maximum(last - first + 1, 0)
+        keep = np.flatnonzero(lengths)
+        parts.append(_Rows(bases[row[keep]], keys[row[keep]], first[keep], lengths[keep],
+                           edge_start[keep], edge_end[keep]))
+    return _Rows(*(np.concatenate([p[k] for p in parts]) for k in range(6)))
+
+
+def _row_groups(rows: _Rows):
+    """Slices of rows holding about _SLAB_POINTS candidates each."""
+    ends = np.cumsum(rows.lengths)
+    start = 0
+    while start < rows.lengths.size:
+        stop = int(np.searchsorted(ends, ends[start] - rows.lengths[start] + _SLAB_POINTS, "right"))
+        stop = max(stop, start + 1)
+        yield slice(start, stop)
+        start = stop
+
+
+def _candidates(cell, rows: _Rows, group: slice):
+    counts = rows.lengths[group]
+    total = int(counts.sum())
+    steps = np.arange(total, dtype=np.int64) + np.repeat(
+        rows.first[group] - (np.cumsum(counts) - counts), counts
+    )
+    fsteps = steps.astype(np.float64)
+    # Components as rows of a (3, m) array: numpy runs long inner loops
+    # over m instead of millions of loops of length 3.
+    columns = np.empty((3, total))
+    for k in range(3):
+        np.multiply(fsteps, cell[2, k], out=columns[k])
+        columns[k] += np.repeat(rows.bases[group, k], counts)
+    return columns, steps, counts
+
+
+def _check_row_ends(domain, mask: np.ndarray, counts: np.ndarray, rows: _Rows, group: slice):
+    starts = np.cumsum(counts) - counts
+    ends = starts + counts - 1
+    if (mask[starts] & rows.edge_start[group]).any() or (mask[ends] & rows.edge_end[group]).any():
+        raise DomainError(
+            f"{type(domain).__name__}.intervals() misses points that the domain holds: a "
+            f"candidate {_SLACK} steps beyond a returned interval is inside; intervals must be "
+            "right to within one step"
+        )
+
+
+def _row_points(cell, fractions, origin, domain, lo, hi, eps: float = 0.0,
+                bound: Callable[[float], None] | None = None) -> LatticePoints:
     """Row fill: each lattice row along cell[2] keeps the stretches its intervals allow."""
     start, stop = _index_ranges(cell, origin, lo, hi)
-    bases, keys = _row_bases(cell, fractions, origin, start, stop)
-    row, t_lo, t_hi = domain.intervals(bases, cell[2])
-    row = np.asarray(row, dtype=np.int64)
-    # One step of slack each way: the interval is a float estimate and
-    # contains() decides. Unbounded intervals stop at the index range.
-    first = np.ceil(np.clip(t_lo, start[2] - 1, stop[2] + 1)).astype(np.int64) - 1
-    last = np.floor(np.clip(t_hi, start[2] - 1, stop[2] + 1)).astype(np.int64) + 1
-    if row.size > 1:
-        row, first, last = _merge_row_intervals(row, first, last, stop[2] - start[2])
-    lengths = np.maximum(last - first + 1, 0)
-    keep = np.flatnonzero(lengths)
-    bases, keys = bases[row[keep]], keys[row[keep]]
-    first, lengths = first[keep], lengths[keep]
-    ends = np.cumsum(lengths)
-    # Every inside point is among the candidates, so their count bounds the
-    # result: write straight into buffers instead of concatenating.
-    size = int(ends[-1]) if ends.size else 0
-    out = LatticePoints(np.empty((size, 3)), np.empty((size, 3), np.int32),
-                        np.empty(size, np.int8))
+    rows = _row_stretches(cell, fractions, origin, domain, start, stop, eps)
+    upper = int(rows.lengths.sum())
+    if bound is not None:
+        try:
+            bound(upper)
+        except MemoryLimitError:
+            # The candidates over-count by the slack: count exactly before refusing.
+            bound(_count_rows(cell, domain, rows, eps))
+    out = LatticePoints(np.empty((upper, 3)), np.empty((upper, 3), np.int32),
+                        np.empty(upper, np.int8))
     filled = 0
-    group_start = 0
-    while group_start < keep.size:
-        # Rows in groups of about _SLAB_POINTS points, to bound the temporaries.
-        group_stop = int(np.searchsorted(
-            ends, ends[group_start] - lengths[group_start] + _SLAB_POINTS, "right"))
-        group = slice(group_start, max(group_stop, group_start + 1))
-        counts = lengths[group]
-        total = int(counts.sum())
-        steps = np.arange(total, dtype=np.int64) + np.repeat(
-            first[group] - (np.cumsum(counts) - counts), counts
-        )
-        fsteps = steps.astype(np.float64)
-        # Components as rows of a (3, m) array: numpy runs long inner loops
-        # over m instead of millions of loops of length 3.
-        columns = np.empty((3, total))
-        for k in range(3):
-            np.multiply(fsteps, cell[2, k], out=columns[k])
-            columns[k] += np.repeat(bases[group, k], counts)
-        mask = np.asarray(domain.contains(columns.T), dtype=bool)
+    for group in _row_groups(rows):
+        columns, steps, counts = _candidates(cell, rows, group)
+        mask = _inside(domain, columns.T, eps)
+        _check_row_ends(domain, mask, counts, rows, group)
         inside = np.flatnonzero(mask)
-        kept = inside.size
-        target = slice(filled, filled + kept)
+        target = slice(filled, filled + inside.size)
         out.positions[target] = columns[:, inside].T
         # The row's (n0, n1, site) is shared by its points: repeat it per kept point.
         per_row = np.add.reduceat(mask, np.cumsum(counts) - counts)
-        row_keys = keys[group]
+        row_keys = rows.keys[group]
         out.cell_index[target, 0] = np.repeat(row_keys[:, 0], per_row)
         out.cell_index[target, 1] = np.repeat(row_keys[:, 1], per_row)
         out.cell_index[target, 2] = steps[inside]
         out.site[target] = np.repeat(row_keys[:, 2], per_row)
-        filled += kept
-        group_start = group.stop
-        report("filling", group_start, keep.size)
-    # A few slack candidates per row were left out: copy only if that wasted much.
-    if filled > 0.9 * size:
-        return LatticePoints(*(a[:filled] for a in out))
-    return LatticePoints(*(a[:filled].copy() for a in out))
+        filled += inside.size
+        report("filling", group.stop, rows.lengths.size)
+    # The slack candidates of each row were left out: give their memory back
+    # in place (the buffers are ours alone), not by a copy that doubles the peak.
+    for array in out:
+        array.resize((filled, *array.shape[1:]), refcheck=False)
+    return out
+
+
+def _count_rows(cell, domain, rows: _Rows, eps: float) -> int:
+    return sum(int(np.count_nonzero(_inside(domain, _candidates(cell, rows, g)[0].T, eps)))
+               for g in _row_groups(rows))
 
 
 def _is_axis_aligned(cell: np.ndarray) -> bool:
@@ -279,7 +493,8 @@ def _is_axis_aligned(cell: np.ndarray) -> bool:
 
 
 def lattice_points(
-    net: Atoms, domain: object, origin: np.ndarray, lo: np.ndarray, hi: np.ndarray
+    net: Atoms, domain: object, origin: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+    *, eps: float = 0.0, max_particles: int | None = None, what: str = "this fill",
 ) -> LatticePoints:
     """Return the lattice points of ``net`` inside ``domain`` with their keys.
 
@@ -291,20 +506,41 @@ def lattice_points(
         Validated domain; ``lo``, ``hi`` its bounds.
     origin : (3,) float64
         Where the net's cell origin goes (length unit).
+    eps : float
+        Points within this distance of the boundary are inside (length unit).
+    max_particles : int, optional
+        Refuse, before allocating the positions, to make more points.
+    what : str
+        The fill in words, for the refusal.
+
+    Raises
+    ------
+    MemoryLimitError
+        If the count exceeds ``max_particles`` or the machine's memory.
+    DomainError
+        If a user's domain returns something malformed from ``contains``,
+        ``signed_distance`` or ``intervals``, or intervals that miss points.
     """
     cell = np.asarray(net.cell[:], dtype=np.float64)
     fractions = basis_fractions(net)
+
+    def bound(count: float) -> None:
+        if max_particles is not None:
+            check_count(count, max_particles, what, exact=True)
+
     if isinstance(domain, AxisBoxDomain) and _is_axis_aligned(cell):
-        box_lo, box_hi = domain.axis_box()
-        return _aligned_box_points(cell, fractions, origin, np.asarray(box_lo, float),
-                                   np.asarray(box_hi, float))
+        box_lo, box_hi = (np.asarray(v, dtype=np.float64) for v in domain.axis_box())
+        return _aligned_box_points(cell, fractions, origin, box_lo, box_hi, eps, bound)
     if isinstance(domain, RowDomain):
-        return _row_points(cell, fractions, origin, domain, lo, hi)
-    return _filtered_points(cell, fractions, origin, domain, lo, hi)
+        return _row_points(cell, fractions, origin, domain, lo, hi, eps, bound)
+    return _filtered_points(cell, fractions, origin, domain, lo, hi, eps, bound)
 
 
 def check_commensurate(net: Atoms, box: AxisBoxDomain) -> None:
     """Raise unless the box's edges are whole numbers of the net's lattice vectors.
+
+    The tolerance is relative: the edges ``hi - lo`` carry the rounding of
+    the corners, which grows with their distance from the origin.
 
     Raises
     ------
@@ -312,13 +548,17 @@ def check_commensurate(net: Atoms, box: AxisBoxDomain) -> None:
         If a periodic box would break the lattice at its faces.
     """
     cell = np.asarray(net.cell[:], dtype=np.float64)
-    lo, hi = box.axis_box()
-    edges = np.diag(np.asarray(hi) - np.asarray(lo))
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in box.axis_box())
+    edges = np.diag(hi - lo)
     multiples = np.linalg.solve(cell.T, edges.T).T
-    if not np.allclose(multiples, np.round(multiples), rtol=0, atol=1e-9):
+    rounding = 8 * np.finfo(float).eps * float(np.abs(np.concatenate([lo, hi])).max())
+    tolerance = 1e-9 + rounding / float(np.linalg.norm(cell, axis=1).min())
+    deviation = float(np.abs(multiples - np.round(multiples)).max())
+    if deviation > tolerance:
         raise InputError(
             "a periodic box must span whole lattice vectors of the net; box edges "
-            f"{(np.asarray(hi) - np.asarray(lo)).tolist()} are {np.round(multiples, 6).tolist()} cells"
+            f"{(hi - lo).tolist()} are {np.round(multiples, 6).tolist()} cells, "
+            f"{deviation:.3g} cells off a whole number"
         )
 
 

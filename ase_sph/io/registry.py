@@ -25,9 +25,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from ..errors import InputError
+from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from .atomic import atomic_write, atomic_write_files
+from .atoms import array_key
 
 __all__ = ["FORMATS", "Format", "format_names", "read", "resolve_format", "write", "writer_for"]
 
@@ -154,13 +155,40 @@ def writer_for(path: str | os.PathLike, format: str | None = None,
         raise InputError(f"ASE's format {name!r} takes no ase_sph options {sorted(options)}")
 
     def write_with_ase(ps: ParticleSet, force: bool) -> list[Path]:
-        import ase.io
-
         atoms = ps.to_atoms()
-        return [atomic_write(path, lambda tmp: ase.io.write(tmp, atoms, format=name),
-                             force=force)]
+        return [atomic_write(path, lambda tmp: _write_checked(tmp, atoms, name, ps), force=force)]
 
     return name, write_with_ase
+
+
+def _write_checked(temporary: str, atoms, name: str, ps: ParticleSet) -> None:
+    """Write with ASE, read the file back, and refuse it if a column was dropped.
+
+    Many of ASE's formats keep positions only; a set written short is worse
+    than no file.
+    """
+    import ase.io
+    from ase.io.formats import ioformats
+
+    try:
+        ase.io.write(temporary, atoms, format=name)
+    except Exception as exc:  # ASE's writers raise many types for what they cannot hold
+        raise FormatError(f"ASE's {name!r} writer cannot write this set: {exc}") from None
+    if not ioformats[name].can_read:
+        raise FormatError(f"ASE cannot read {name!r} back, so ase_sph cannot tell what it "
+                          f"keeps; write one of {', '.join(FORMATS)}")
+    try:
+        back = ase.io.read(temporary, format=name)
+    except Exception as exc:  # as above, for ASE's readers
+        raise FormatError(f"ASE cannot read back the {name!r} file it wrote: {exc}") from None
+    back = back[-1] if isinstance(back, list) else back
+    dropped = [column for column in ps.columns
+               if column not in ("positions", "masses") and array_key(column) not in back.arrays]
+    if "masses" not in back.arrays:
+        dropped.insert(0, "masses")
+    if dropped:
+        raise FormatError(f"ASE's format {name!r} would drop the columns {dropped}; write one "
+                          f"of {', '.join(FORMATS)} (extxyz keeps everything)")
 
 
 def write(path: str | os.PathLike, ps: ParticleSet, *, format: str | None = None,
