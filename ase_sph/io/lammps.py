@@ -1,47 +1,71 @@
 """LAMMPS data files for ``atom_style sph``, with an input file beside them.
 
 The data file holds ``Atoms # sph`` lines ``id type rho esph cv x y z``
-(esph = 0, cv = 1), box bounds (the periodic cell, or the set's bounds padded
-by the largest support radius with ``boundary f f f``) and one atom type per
-distinct (type, mass, h) triple. The input file ``<stem>.in`` reads it and
-sums the density with ``pair_style sph/rhosum``.
+(esph = 0, cv = 1), box bounds and one atom type per distinct (type, mass, h)
+triple. A periodic set's box is its own cell, placed where the set is (the
+fill box's lower corner, when known): no particle is moved. A finite set's box
+is its bounds padded by the largest support radius, with ``boundary f f f``.
+The input file ``<stem>.in`` reads it (naming it in quotes) and sums the
+density with ``pair_style sph/rhosum``.
 
 Conventions: LAMMPS's SPH "h" is the kernel's support radius, here
-``kernel.support * h`` (``2 h`` for the default cubic spline; the kernel is
-recorded in the header). ``pair_style sph/rhosum`` sums the *quadric*
-kernel ``(1 - r^2/H^2)^4`` in 2d and 3d (ase_sph's ``lammps_quadric``), not
-Lucy's kernel, which the SPH package uses for forces.
+``kernel.support * h`` (``2 h`` for the default cubic spline; the kernel and
+its support are recorded in the header). ``pair_style sph/rhosum`` sums the
+*quadric* kernel ``(1 - r^2/H^2)^4`` in 2d and 3d (ase_sph's
+``lammps_quadric``), not Lucy's kernel, which the SPH package uses for forces.
+
+Units: any consistent system; ``units=`` names the LAMMPS unit style the
+numbers are in (default ``si``). It is written to the input script and
+recorded in the header; the set itself has no units, so reading checks the
+two agree and keeps nothing.
 
 What a data file holds: positions, masses and h (per atom type), rho, ids
 (the atom IDs) and the ``type`` column (through the atom types). ``volume``
 is ``mass / rho``; ``site`` and ``cell_index`` are found again from the
 positions and the net. A set with other columns, or a volume that is not
-``mass / rho``, is refused rather than written short.
+``mass / rho``, is refused rather than written short; a file holding more
+than that (a non-zero esph, another section) is refused rather than read short.
 """
 
 from __future__ import annotations
 
 import ctypes
 import glob
+import math
 import os
 import sys
+import warnings
 from pathlib import Path
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from ..domains.protocol import AxisBoxDomain
 from ..errors import FormatError, InputError, LammpsExportError
 from ..kernels import get_kernel
 from ..particles import ParticleSet
+from ..provenance import decode_json
 from ._text import FLOAT, metadata_from_json, metadata_to_json, write_rows
 
-__all__ = ["MAX_TYPES", "LammpsExportError", "LammpsResult", "files", "input_path", "read",
-           "run_lammps"]
+__all__ = ["MAX_TYPES", "UNIT_STYLES", "LammpsExportError", "LammpsResult", "files",
+           "input_path", "read", "run_lammps"]
 
 #: More (type, mass, h) triples than this cannot sensibly become atom types.
 MAX_TYPES = 100
+#: LAMMPS unit styles an SPH set can be in. ``electron`` (Hartree atomic
+#: units, for electron force fields) is left out: it has no use in SPH.
+UNIT_STYLES = ("si", "cgs", "metal", "real", "lj", "micro", "nano")
 _MAGIC = "ase_sph particle set "
 #: Columns a data file holds, or that are found again on reading.
 _CARRIED = ("positions", "masses", "h", "rho", "volume", "ids", "type", "site", "cell_index")
+#: The Atoms columns of ``atom_style sph``.
+_ATOM_COLUMNS = ("id", "type", "rho", "esph", "cv", "x", "y", "z")
+#: Header lines a data file from :func:`files` has: keyword and number of values.
+_HEADER_KEYWORDS = {"atoms": 1, "atom types": 1, "xlo xhi": 2, "ylo yhi": 2, "zlo zhi": 2}
+#: The header, the Masses section (at most MAX_TYPES lines) and the Atoms keyword fit in this.
+_HEAD_LINES = MAX_TYPES + 64
+#: The unit style of files written before ``units=`` existed, and LAMMPS's own default.
+_UNITS_BEFORE_OPTION, _LAMMPS_DEFAULT_UNITS = "si", "lj"
 
 
 def input_path(target: str | os.PathLike) -> Path:
@@ -52,7 +76,14 @@ def input_path(target: str | os.PathLike) -> Path:
     return target.with_suffix(".in")
 
 
+# --- writing -------------------------------------------------------------
+
+
 def _check_carried(ps: ParticleSet) -> None:
+    if len(ps) == 0:
+        # LAMMPS reads a data file of 0 atoms, but there is no h for a cut-off
+        # and no box to put around nothing.
+        raise LammpsExportError("this set has no particles; a LAMMPS data file needs at least one")
     extra = [name for name in ps.columns if name not in _CARRIED]
     if extra:
         raise LammpsExportError(
@@ -67,7 +98,39 @@ def _check_carried(ps: ParticleSet) -> None:
         )
 
 
-def _types(ps: ParticleSet):
+def _unit_style(units: object) -> str:
+    """``units`` if it is one of :data:`UNIT_STYLES`."""
+    if not isinstance(units, str) or units not in UNIT_STYLES:
+        raise InputError(f"units must be a LAMMPS unit style for SPH, one of "
+                         f"{', '.join(UNIT_STYLES)}; got {units!r}")
+    return units
+
+
+def _quoted_name(name: str) -> str:
+    """The data file's name quoted for a LAMMPS input script.
+
+    Quotes keep spaces, ``#`` and ``$`` in the name from splitting it, starting
+    a comment or naming a variable.
+    """
+    if not name.isascii():
+        # LAMMPS swaps the UTF-8 it knows for ASCII look-alikes and mangles the
+        # rest, so read_data would look for another file.
+        raise LammpsExportError(f"LAMMPS cannot read a data file with a non-ASCII name, got "
+                                f"{name!r}; choose an ASCII name")
+    # A tab inside quotes is kept; a newline or other control character ends or breaks the line.
+    if not name.replace("\t", " ").isprintable():
+        raise LammpsExportError(f"a LAMMPS input script cannot name a data file with a control "
+                                f"character (newline ...), got {name!r}")
+    if '"' not in name:
+        return f'"{name}"'
+    if "'" not in name:
+        return f"'{name}'"
+    raise LammpsExportError(f"a LAMMPS input script cannot quote a name with both single and "
+                            f"double quotes, got {name!r}; rename the data file")
+
+
+def _types(ps: ParticleSet) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct (type, mass, h) triples (k, 3) and each particle's atom type (1..k)."""
     body_type = ps.columns.get("type")
     kinds = np.zeros(len(ps)) if body_type is None else np.asarray(body_type, dtype=np.float64)
     triples = np.column_stack([kinds, np.asarray(ps.masses), np.asarray(ps.h)])
@@ -80,40 +143,96 @@ def _types(ps: ParticleSet):
     return unique, np.asarray(inverse).reshape(-1) + 1
 
 
-def _box(ps: ParticleSet, support: float):
-    if ps.periodic:
-        cell = np.asarray(ps.cell)
-        if np.abs(cell - np.diag(np.diag(cell))).max() > 1e-12 * np.abs(cell).max():
-            raise LammpsExportError(
-                "ase_sph writes periodic LAMMPS boxes for orthogonal, axis-aligned cells only; "
-                f"this cell is {cell.tolist()}"
-            )
-        lengths = np.diag(cell)
-        positions = np.mod(np.asarray(ps.positions), lengths)
-        return np.zeros(3), lengths, positions, "p p p"
+def _cell_lengths(ps: ParticleSet) -> np.ndarray:
+    """Edge lengths (3,) of an orthogonal, axis-aligned cell (length unit)."""
+    cell = np.asarray(ps.cell)
+    lengths = np.diag(cell)
+    if (np.abs(cell - np.diag(lengths)).max() > 1e-12 * np.abs(cell).max()
+            or (lengths <= 0).any()):
+        raise LammpsExportError(
+            "ase_sph writes periodic LAMMPS boxes for orthogonal, axis-aligned cells only; "
+            f"this cell is {cell.tolist()}"
+        )
+    return lengths
+
+
+def _periodic_origin(ps: ParticleSet, lengths: np.ndarray) -> np.ndarray:
+    """The cell's lower corner (3,): every position in ``[lo, lo + L)``, none moved.
+
+    Candidates per axis, first that fits: the fill box's lower corner (the
+    cell the set was made as), a whole number of cell lengths, the lowest
+    position.
+    """
     positions = np.asarray(ps.positions)
-    return positions.min(axis=0) - support, positions.max(axis=0) + support, positions, "f f f"
+    low, high = positions.min(axis=0), positions.max(axis=0)
+    candidates = [np.floor(low / lengths) * lengths, low]
+    domain = ps.domain
+    if isinstance(domain, AxisBoxDomain):
+        candidates.insert(0, np.asarray(domain.axis_box()[0], dtype=np.float64))
+    los = np.array(candidates)
+    # Compare with hi as it is written: the rounded lo + L.
+    fits = (los <= low) & (high < los + lengths)
+    wide = ~fits.any(axis=0)
+    if wide.any():
+        axis = int(np.argmax(wide))
+        raise LammpsExportError(
+            f"this periodic set spans {high[axis] - low[axis]:.6g} along {'xyz'[axis]}, more than "
+            f"its cell ({lengths[axis]:.6g}): no box holds it without moving particles; wrap "
+            "the positions into one cell first"
+        )
+    return los[np.argmax(fits, axis=0), np.arange(3)]
 
 
-def files(ps: ParticleSet, target, *, kernel: str = "cubic_spline"):
+def _box(ps: ParticleSet, support: float) -> tuple[np.ndarray, np.ndarray, str]:
+    """Box bounds ``lo``, ``hi`` (3,) (length unit) and the LAMMPS boundary."""
+    if ps.periodic:
+        lengths = _cell_lengths(ps)
+        lo = _periodic_origin(ps, lengths)
+        return lo, lo + lengths, "p p p"
+    positions = np.asarray(ps.positions)
+    return positions.min(axis=0) - support, positions.max(axis=0) + support, "f f f"
+
+
+def files(ps: ParticleSet, target: str | os.PathLike, *, kernel: str = "cubic_spline",
+          units: str = "si") -> dict[Path, Callable[[str], None]]:
     """The data file and its input script: ``{target: write, target.in: write}``.
 
-    ``kernel`` sets LAMMPS's cut-off, ``kernel.support * h``.
+    Parameters
+    ----------
+    ps : ParticleSet
+        The set; it must have particles and no column a data file cannot hold.
+    target : path-like
+        The data file; the input script is :func:`input_path` of it.
+    kernel : str
+        Sets LAMMPS's cut-off, ``kernel.support * h`` (length unit).
+    units : str
+        The LAMMPS unit style the set's numbers are in, one of
+        :data:`UNIT_STYLES`.
+
+    Raises
+    ------
+    LammpsExportError
+        For an empty set, a column or cell a data file cannot hold, too many
+        atom types, or a file name LAMMPS cannot read.
+    InputError
+        For an unknown kernel or unit style.
     """
     _check_carried(ps)
     kern = get_kernel(kernel)
+    units = _unit_style(units)
     target = Path(target)
     script = input_path(target)
+    quoted = _quoted_name(target.name)
     unique, types = _types(ps)
     support = kern.support * float(np.max(ps.h))
-    lo, hi, positions, boundary = _box(ps, support)
+    lo, hi, boundary = _box(ps, support)
     ids = ps.columns.get("ids")
     atom_ids = np.arange(1, len(ps) + 1) if ids is None else np.asarray(ids)
     header = {**ps.metadata(), "sph_kernel": kern.name, "sph_kernel_support": kern.support,
-              "sph_lammps_types": unique.tolist()}
+              "sph_lammps_types": unique.tolist(), "sph_lammps_units": units}
 
     def write_data(temporary: str) -> None:
-        with open(temporary, "w", encoding="ascii") as handle:
+        with open(temporary, "w", encoding="utf-8") as handle:
             # LAMMPS ignores the first line: it carries the metadata.
             handle.write(_MAGIC + metadata_to_json(header) + "\n\n")
             handle.write(f"{len(ps)} atoms\n{len(unique)} atom types\n\n")
@@ -125,21 +244,22 @@ def files(ps: ParticleSet, target, *, kernel: str = "cubic_spline"):
             handle.write("\nAtoms # sph\n\n")
             table = np.column_stack([
                 atom_ids, types, np.asarray(ps.density),
-                np.zeros(len(ps)), np.ones(len(ps)), positions,
+                np.zeros(len(ps)), np.ones(len(ps)), np.asarray(ps.positions),
             ])
             write_rows(handle, table, "%d %d " + " ".join([FLOAT] * 6) + "\n")
 
     def write_input(temporary: str) -> None:
         lines = [
-            f"# LAMMPS input written by ase_sph for {target.name}: summation density.",
+            # No file name in the comments: a comment cannot quote one.
+            "# LAMMPS input written by ase_sph: summation density of the data file below.",
             f"# LAMMPS's SPH 'h' is the kernel support radius, {kern.support:g}h in ase_sph "
             f"({kern.name}).",
             "# sph/rhosum sums the quadric kernel (ase_sph kernel 'lammps_quadric').",
-            "units           si",
+            f"units           {units}",
             "dimension       3",
             f"boundary        {boundary}",
             "atom_style      sph",
-            f"read_data       {target.name}",
+            f"read_data       {quoted}",
             "pair_style      sph/rhosum 1",
         ]
         for i in range(len(unique)):
@@ -151,83 +271,436 @@ def files(ps: ParticleSet, target, *, kernel: str = "cubic_spline"):
             "compute         rho all sph/rho/atom",
             "run             0",
         ]
-        with open(temporary, "w", encoding="ascii") as handle:
+        with open(temporary, "w", encoding="utf-8") as handle:
             handle.write("\n".join(lines) + "\n")
 
     return {target: write_data, script: write_input}
 
 
-def _section(lines: list[str], name: str, path: str) -> int:
-    for k, line in enumerate(lines):
-        if line.split("#")[0].strip() == name:
-            return k
-    raise FormatError(f"{path!r}: no {name} section")
+# --- reading the data file ------------------------------------------------
 
 
-def read(path) -> ParticleSet:
-    """Read a data file written by :func:`files`, with h from its input script."""
-    name = str(path)
-    with open(path, encoding="ascii", errors="replace") as handle:
-        head = [next(handle, "") for _ in range(MAX_TYPES + 40)]
-    metadata = metadata_from_json(head[0][len(_MAGIC):], name) if head[0].startswith(_MAGIC) else {}
+def _content(line: str) -> str:
+    """A line without its comment and surrounding blanks."""
+    return line.split("#", 1)[0].strip()
+
+
+def _number(text: str, what: str, path: str) -> float:
+    """``text`` as a finite float; a FormatError naming ``path`` and ``what`` if not."""
     try:
-        n = int(next(line.split()[0] for line in head if line.strip().endswith(" atoms")))
-        n_types = int(next(line.split()[0] for line in head if line.strip().endswith("atom types")))
-    except (StopIteration, ValueError):
-        raise FormatError(f"{name!r}: no 'atoms' and 'atom types' counts in the header") from None
-    masses_at = _section(head, "Masses", name)
-    type_mass = {}
-    for line in head[masses_at + 2 : masses_at + 2 + n_types]:
-        fields = line.split()
-        if len(fields) < 2:
-            raise FormatError(f"{name!r}: the Masses section is truncated")
-        type_mass[int(fields[0])] = float(fields[1])
-    atoms_at = _section(head, "Atoms", name)
+        value = float(text)
+    except ValueError:
+        raise FormatError(f"{path!r}: {what} must be a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise FormatError(f"{path!r}: {what} must be finite, got {text!r}")
+    return value
+
+
+def _whole(text: str, what: str, path: str) -> int:
+    """``text`` as a whole number; a FormatError naming ``path`` and ``what`` if not."""
+    value = _number(text, what, path)
+    if value != round(value):
+        raise FormatError(f"{path!r}: {what} must be a whole number, got {text!r}")
+    return int(value)
+
+
+def _check_ends_with_newline(path: str | os.PathLike, name: str) -> None:
+    """Refuse a file cut short: ase_sph ends both files with a newline.
+
+    A file cut inside its last line can still parse, one number shorter
+    (``2.5`` read as ``2.``); the missing newline gives it away.
+    """
+    with open(path, "rb") as handle:
+        last = b""
+        if handle.seek(0, os.SEEK_END) > 0:
+            handle.seek(-1, os.SEEK_END)
+            last = handle.read(1)
+    if last != b"\n":
+        raise FormatError(f"{name!r}: does not end with a newline, so it was cut short "
+                          "(or edited by a tool that dropped the last newline)")
+
+
+def _head(path: str | os.PathLike, name: str) -> list[str]:
+    """The data file's lines up to and including the ``Atoms`` keyword."""
+    head: list[str] = []
+    with open(path, encoding="utf-8", errors="replace") as handle:
+        for line in handle:
+            head.append(line)
+            # The first line is a title that LAMMPS skips, whatever it says.
+            if len(head) > 1 and _content(line) == "Atoms":
+                return head
+            if len(head) >= _HEAD_LINES:
+                raise FormatError(f"{name!r}: no Atoms section in its first {_HEAD_LINES} "
+                                  "lines (header and Masses)")
+    raise FormatError(f"{name!r}: no Atoms section")
+
+
+def _check_atom_style(keyword_line: str, name: str) -> None:
+    """The Atoms keyword's style hint, where given, must be ``sph``."""
+    style = keyword_line.partition("#")[2].strip()
+    if style and style != "sph":
+        raise FormatError(f"{name!r}: its Atoms section is for atom_style {style!r}; "
+                          "ase_sph reads atom_style sph")
+
+
+def _metadata(title: str, name: str) -> dict[str, Any]:
+    """The header JSON of the title line; empty for a data file not from ase_sph."""
+    return metadata_from_json(title[len(_MAGIC):], name) if title.startswith(_MAGIC) else {}
+
+
+def _header(head: list[str], name: str) -> tuple[dict[str, list[str]], int]:
+    """The header's ``{keyword: values}`` and the index of the first section keyword."""
+    found: dict[str, list[str]] = {}
+    for k in range(1, len(head)):
+        fields = _content(head[k]).split()
+        if not fields:
+            continue
+        keyword = next((key for key, count in _HEADER_KEYWORDS.items()
+                        if " ".join(fields[count:]) == key), None)
+        if keyword is not None:
+            found[keyword] = fields[:_HEADER_KEYWORDS[keyword]]
+        elif fields[0][0].isalpha():
+            return found, k
+        else:
+            raise FormatError(f"{name!r}: header line {' '.join(fields)!r} is not one of "
+                              f"ase_sph's ({', '.join(_HEADER_KEYWORDS)})")
+    raise AssertionError("the head ends with the Atoms keyword")  # pragma: no cover
+
+
+def _counts(found: Mapping[str, list[str]], name: str) -> tuple[int, int]:
+    """The number of atoms and of atom types, each at least 1."""
+    counts = []
+    for keyword in ("atoms", "atom types"):
+        if keyword not in found:
+            raise FormatError(f"{name!r}: no '{keyword}' count in the header")
+        count = _whole(found[keyword][0], f"the '{keyword}' count", name)
+        if count < 1:
+            what = "no particles" if keyword == "atoms" else "no atom types"
+            raise FormatError(f"{name!r}: holds {what} ({count} {keyword})")
+        counts.append(count)
+    return counts[0], counts[1]
+
+
+def _box_bounds(found: Mapping[str, list[str]], name: str) -> np.ndarray:
+    """The box bounds (3, 2) ``[[xlo, xhi], ...]`` (length unit)."""
+    bounds = np.empty((3, 2))
+    for axis, keyword in enumerate(("xlo xhi", "ylo yhi", "zlo zhi")):
+        if keyword not in found:
+            raise FormatError(f"{name!r}: no '{keyword}' box bounds in the header")
+        bounds[axis] = [_number(value, f"'{keyword}'", name) for value in found[keyword]]
+        if bounds[axis, 0] >= bounds[axis, 1]:
+            raise FormatError(f"{name!r}: '{keyword}' bounds {found[keyword]} enclose nothing")
+    return bounds
+
+
+def _masses(head: list[str], start: int, n_types: int, name: str) -> np.ndarray:
+    """The mass of each atom type 1..n_types from the Masses section (mass unit)."""
+    body = [text for text in map(_content, head[start:-1]) if text]
+    if not body:
+        raise FormatError(f"{name!r}: no Masses section before Atoms")
+    # A line starting with a letter is a section keyword (numbers start the others).
+    other = next((text for text in body if text[0].isalpha() and text != "Masses"), None)
+    if body[0] != "Masses" or other is not None:
+        raise FormatError(f"{name!r}: a {other or body[0]!r} section, which ase_sph does not "
+                          "read; it reads Masses and Atoms only")
+    rows = body[1:]
+    if len(rows) != n_types:
+        raise FormatError(f"{name!r}: the Masses section has {len(rows)} lines for "
+                          f"{n_types} atom types")
+    masses = np.full(n_types, np.nan)
+    for row in rows:  # one line per atom type, not per particle
+        fields = row.split()
+        if len(fields) != 2:
+            raise FormatError(f"{name!r}: Masses line {row!r} is not 'type mass'")
+        t = _whole(fields[0], "a Masses type", name)
+        if not 1 <= t <= n_types or not np.isnan(masses[t - 1]):
+            raise FormatError(f"{name!r}: Masses lists type {fields[0]!r}; it needs each of "
+                              f"1..{n_types} once")
+        masses[t - 1] = _number(fields[1], f"the mass of type {t}", name)
+        if masses[t - 1] <= 0:
+            raise FormatError(f"{name!r}: the mass of type {t} must be positive, got "
+                              f"{fields[1]!r}")
+    return masses
+
+
+def _atoms(path: str | os.PathLike, skip: int, n: int, name: str) -> np.ndarray:
+    """The Atoms table (n, 8), which must be the file's last section."""
     try:
-        table = np.loadtxt(path, skiprows=atoms_at + 2, max_rows=n, ndmin=2)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # numpy's "no data": checked below
+            # Read to the end: a section after Atoms would be left unread.
+            table = np.loadtxt(path, skiprows=skip, ndmin=2, comments="#")
     except ValueError as exc:
-        raise FormatError(f"{name!r}: malformed Atoms line ({exc})") from None
-    if table.shape != (n, 8):
-        raise FormatError(f"{name!r}: expected {n} Atoms lines of 8 columns, got shape {table.shape}")
-    types = table[:, 1].astype(int)
-    support = float(metadata.get("sph_kernel_support", 2.0))
-    h_of_type = _type_h(input_path(path), n_types, name, support)
-    recorded = np.asarray(metadata.get("sph_lammps_types", []), dtype=np.float64)
-    if recorded.shape == (n_types, 3):
-        # The header's JSON keeps every bit of h; H / support may not.
-        h_of_type = recorded[:, 2]
+        detail = str(exc).split(";")[0]  # numpy's advice on usecols does not apply
+        raise FormatError(f"{name!r}: an Atoms line is malformed, or a section follows Atoms "
+                          f"(ase_sph reads none after it): {detail}") from None
+    if table.shape != (n, len(_ATOM_COLUMNS)):
+        raise FormatError(f"{name!r}: expected {n} Atoms lines of {len(_ATOM_COLUMNS)} columns "
+                          f"({' '.join(_ATOM_COLUMNS)}), got shape {table.shape}")
+    _check_values(table, name)
+    return table
+
+
+def _check_values(table: np.ndarray, name: str) -> None:
+    """Every Atoms value finite, every rho positive."""
+    bad = ~np.isfinite(table)
+    bad[:, 2] |= ~(table[:, 2] > 0)
+    if bad.any():
+        row, column = np.argwhere(bad)[0]
+        value = float(table[row, column])
+        need = "finite" if not math.isfinite(value) else "positive"
+        raise FormatError(f"{name!r}: atom {row + 1} of the Atoms section has "
+                          f"{_ATOM_COLUMNS[column]} = {value!r}; it must be {need}")
+
+
+def _atom_types(table: np.ndarray, n_types: int, name: str) -> np.ndarray:
+    """Each atom's type, 1..n_types."""
+    types = table[:, 1]
+    bad = (types != np.round(types)) | (types < 1) | (types > n_types)
+    if bad.any():
+        row = int(np.argmax(bad))
+        raise FormatError(f"{name!r}: atom {row + 1} has type {types[row]:g}; the types are "
+                          f"1..{n_types}")
+    return types.astype(np.int64)
+
+
+def _atom_ids(table: np.ndarray, name: str) -> np.ndarray:
+    """The atom IDs: whole, at least 1 and unique, as LAMMPS needs them."""
+    ids = table[:, 0]
+    bad = (ids != np.round(ids)) | (ids < 1)
+    if bad.any():
+        row = int(np.argmax(bad))
+        raise FormatError(f"{name!r}: atom {row + 1} has atom id {ids[row]:g}; ids are whole "
+                          "numbers of at least 1")
+    unique, counts = np.unique(ids, return_counts=True)
+    if (counts > 1).any():
+        raise FormatError(f"{name!r}: duplicate atom id {unique[np.argmax(counts > 1)]:g}")
+    return ids.astype(np.int64)
+
+
+def _check_esph_cv(table: np.ndarray, name: str) -> None:
+    # A set has no column for LAMMPS's esph and cv: refuse rather than drop them.
+    altered = (table[:, 3] != 0) | (table[:, 4] != 1)
+    if altered.any():
+        row = int(np.argmax(altered))
+        raise FormatError(f"{name!r}: atom {row + 1} has esph = {table[row, 3]:g}, "
+                          f"cv = {table[row, 4]:g}; ase_sph reads esph = 0, cv = 1 only")
+
+
+# --- reading what the header recorded -------------------------------------
+
+
+def _support(metadata: Mapping[str, Any], name: str) -> float:
+    """The kernel support (h units) the cut-offs were written with."""
+    value = metadata.get("sph_kernel_support")
+    if value is None:
+        kernel = metadata.get("sph_kernel")
+        try:
+            # LAMMPS's own convention, H = 2h, for files that record no kernel.
+            return 2.0 if kernel is None else get_kernel(kernel).support
+        except InputError as exc:
+            raise FormatError(f"{name!r}: {exc}") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or value <= 0:
+        raise FormatError(f"{name!r}: sph_kernel_support must be a positive number, got {value!r}")
+    return float(value)
+
+
+def _recorded_types(metadata: Mapping[str, Any], n_types: int, name: str) -> np.ndarray | None:
+    """The header's (type, mass, h) per atom type (n_types, 3), or None if not recorded."""
+    if "sph_lammps_types" not in metadata:
+        return None
     try:
-        masses = np.array([type_mass[t] for t in range(1, n_types + 1)])[types - 1]
-        h = h_of_type[types - 1]
-    except (KeyError, IndexError):
-        raise FormatError(f"{name!r}: an atom has a type without a mass or an h") from None
-    columns = {"positions": table[:, 5:8], "masses": masses, "h": h, "rho": table[:, 2]}
-    listed = metadata.get("sph_columns", "")
-    if '"ids"' in listed:
-        columns["ids"] = table[:, 0].astype(np.int64)
-    if '"type"' in listed and "sph_lammps_types" in metadata:
-        body_types = np.asarray(metadata["sph_lammps_types"], dtype=np.float64)[:, 0]
-        columns["type"] = body_types[types - 1].astype(np.int64)
-    ps = ParticleSet.from_metadata(columns, metadata, path=name)
-    if '"site"' in listed or '"cell_index"' in listed:
+        recorded = np.asarray(metadata["sph_lammps_types"], dtype=np.float64)
+    except (TypeError, ValueError):
+        recorded = np.empty(0)
+    if recorded.shape != (n_types, 3) or not np.isfinite(recorded).all():
+        raise FormatError(f"{name!r}: sph_lammps_types must hold (type, mass, h) for each of "
+                          f"its {n_types} atom types, got {metadata['sph_lammps_types']!r}")
+    return recorded
+
+
+def _listed_columns(metadata: Mapping[str, Any], name: str) -> list[str]:
+    """The columns the header lists, each one a data file carries."""
+    if "sph_columns" not in metadata:
+        return []
+    text = metadata["sph_columns"]
+    kinds = decode_json(text, name) if isinstance(text, str) else None
+    if not isinstance(kinds, dict):
+        raise FormatError(f"{name!r}: sph_columns must name the set's columns, got {text!r}")
+    listed = list(kinds)
+    extra = [column for column in listed if column not in _CARRIED]
+    if extra:
+        raise FormatError(f"{name!r}: its header lists the columns {extra}, which a LAMMPS data "
+                          "file cannot hold; it was not written by ase_sph as it is")
+    return listed
+
+
+def _h_of_type(cut_offs: np.ndarray, support: float, recorded: np.ndarray | None) -> np.ndarray:
+    """h of each atom type (length unit) from the cut-offs and the recorded h."""
+    from_script = cut_offs / support
+    if recorded is None:
+        return from_script
+    # The header keeps every bit of h; H / support may be an ulp off. A
+    # cut-off further off was edited after writing, and the edit wins.
+    edited = ~np.isclose(from_script, recorded[:, 2], rtol=1e-14, atol=0.0)
+    return np.where(edited, from_script, recorded[:, 2])
+
+
+def _check_cell(metadata: Mapping[str, Any], bounds: np.ndarray, name: str) -> None:
+    """A periodic set's box must be its recorded cell."""
+    if metadata.get("sph_cell") is None:
+        return
+    try:
+        cell = np.reshape(np.asarray(metadata["sph_cell"], dtype=np.float64), (3, 3))
+    except (TypeError, ValueError):
+        raise FormatError(f"{name!r}: sph_cell must be 9 numbers, got "
+                          f"{metadata['sph_cell']!r}") from None
+    lengths = bounds[:, 1] - bounds[:, 0]
+    slack = 4 * np.spacing(np.abs(bounds).max(axis=1))  # hi - lo rounds once or twice
+    if (np.abs(lengths - np.diag(cell)) > slack).any():
+        raise FormatError(f"{name!r}: its box edges {lengths.tolist()} are not its periodic "
+                          f"cell's {np.diag(cell).tolist()}")
+
+
+# --- reading the input script ---------------------------------------------
+
+
+def _script_lines(script: Path, name: str) -> list[list[str]]:
+    """The words of each ``units`` and ``pair_coeff`` command of the input script."""
+    if not script.exists():
+        raise FormatError(f"{name!r}: its input script {str(script)!r}, which holds h, is missing")
+    _check_ends_with_newline(script, str(script))
+    try:
+        text = script.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise FormatError(f"{str(script)!r}: not UTF-8 text ({exc.reason})") from None
+    commands = (_content(line).split() for line in text.splitlines())
+    return [words for words in commands if words and words[0] in ("units", "pair_coeff")]
+
+
+def _script_units(commands: list[list[str]], script: str) -> str:
+    """The unit style the input script sets (LAMMPS's default ``lj`` if none)."""
+    units = _LAMMPS_DEFAULT_UNITS
+    for words in commands:
+        if words[0] == "units":
+            if len(words) != 2 or words[1] not in UNIT_STYLES:
+                raise FormatError(f"{script!r}: units {' '.join(words[1:])!r} is not one of "
+                                  f"{', '.join(UNIT_STYLES)}")
+            units = words[1]
+    return units
+
+
+def _pair_type(word: str, n_types: int, script: str) -> int:
+    """An atom type of a pair_coeff command, 1..n_types."""
+    try:
+        t = int(word)
+    except ValueError:
+        t = 0
+    if not 1 <= t <= n_types:
+        raise FormatError(f"{script!r}: pair_coeff names type {word!r}; ase_sph reads explicit "
+                          f"types 1..{n_types} (no wildcards)")
+    return t
+
+
+def _cut_offs(commands: list[list[str]], n_types: int, script: str) -> np.ndarray:
+    """The cut-off ``H`` of each atom type from ``pair_coeff I I H`` (length unit)."""
+    cut = np.full(n_types, np.nan)
+    for words in commands:  # one line per pair of atom types, not per particle
+        if words[0] != "pair_coeff":
+            continue
+        if len(words) != 4:
+            raise FormatError(f"{script!r}: {' '.join(words)!r} is not 'pair_coeff I J cut-off'")
+        i, j = (_pair_type(word, n_types, script) for word in words[1:3])
+        value = _number(words[3], f"the cut-off of types {i} {j}", script)
+        if value <= 0:
+            raise FormatError(f"{script!r}: the cut-off of types {i} {j} must be positive, "
+                              f"got {words[3]!r}")
+        if i == j:
+            cut[i - 1] = value
+    missing = (np.flatnonzero(np.isnan(cut)) + 1).tolist()
+    if missing:
+        raise FormatError(f"{script!r}: no pair_coeff I I for the atom types {missing}")
+    return cut
+
+
+def _check_units(metadata: Mapping[str, Any], units: str, script: str, name: str) -> None:
+    recorded = metadata.get("sph_lammps_units", _UNITS_BEFORE_OPTION if metadata else units)
+    if recorded not in UNIT_STYLES:
+        raise FormatError(f"{name!r}: sph_lammps_units {recorded!r} is not one of "
+                          f"{', '.join(UNIT_STYLES)}")
+    if recorded != units:
+        raise FormatError(f"{script!r}: sets units {units!r}, but the data file {name!r} was "
+                          f"written in {recorded!r}")
+
+
+# --- reading, all together ------------------------------------------------
+
+
+def read(path: str | os.PathLike) -> ParticleSet:
+    """Read a data file written by :func:`files`, with h from its input script.
+
+    The header's recorded h (full precision) is used where the input
+    script's cut-off agrees with it; an edited cut-off wins.
+
+    Raises
+    ------
+    FormatError
+        For a malformed, truncated or inconsistent data file or input script,
+        or one holding more than a set can (naming the file).
+    """
+    name = str(path)
+    _check_ends_with_newline(path, name)
+    head = _head(path, name)
+    _check_atom_style(head[-1], name)
+    metadata = _metadata(head[0], name)
+    found, sections = _header(head, name)
+    n, n_types = _counts(found, name)
+    bounds = _box_bounds(found, name)
+    _check_cell(metadata, bounds, name)
+    type_mass = _masses(head, sections, n_types, name)
+    table = _atoms(path, len(head), n, name)
+    types = _atom_types(table, n_types, name)
+    ids = _atom_ids(table, name)
+    _check_esph_cv(table, name)
+    listed = _listed_columns(metadata, name)
+    recorded = _recorded_types(metadata, n_types, name)
+
+    script = input_path(path)
+    commands = _script_lines(script, name)
+    _check_units(metadata, _script_units(commands, str(script)), str(script), name)
+    h_of_type = _h_of_type(_cut_offs(commands, n_types, str(script)), _support(metadata, name),
+                           recorded)
+
+    columns = {"positions": table[:, 5:8], "masses": type_mass[types - 1],
+               "h": h_of_type[types - 1], "rho": table[:, 2]}
+    if "ids" in listed:
+        columns["ids"] = ids
+    if "type" in listed:
+        if recorded is None:
+            raise FormatError(f"{name!r}: lists a type column but records no sph_lammps_types")
+        columns["type"] = recorded[types - 1, 0].astype(np.int64)
+    return _particle_set(columns, metadata, listed, name)
+
+
+def _particle_set(columns: dict[str, np.ndarray], metadata: Mapping[str, Any],
+                  listed: list[str], name: str) -> ParticleSet:
+    """The set, with its lattice keys found again; every error names the file."""
+    try:
+        ps = ParticleSet.from_metadata(columns, metadata, path=name)
+    except FormatError:
+        raise
+    except (ValueError, TypeError, KeyError) as exc:
+        raise FormatError(f"{name!r}: {exc}") from None
+    keys = [key for key in ("site", "cell_index") if key in listed]
+    if keys:
         from ..generate.placement import with_lattice_keys
 
         ps = with_lattice_keys(ps)
+        if any(key not in ps.columns for key in keys):
+            raise FormatError(f"{name!r}: lists the columns {keys}, but its positions are not "
+                              "on the recorded net, so they cannot be found again")
     return ps
-
-
-def _type_h(script: Path, n_types: int, name: str, support: float) -> np.ndarray:
-    """h of each type from the input script's ``pair_coeff I I H`` (h = H / support)."""
-    if not script.exists():
-        raise FormatError(f"{name!r}: its input script {str(script)!r}, which holds h, is missing")
-    h = np.full(n_types, np.nan)
-    for line in script.read_text(encoding="ascii", errors="replace").splitlines():
-        fields = line.split()
-        if len(fields) == 4 and fields[0] == "pair_coeff" and fields[1] == fields[2]:
-            h[int(fields[1]) - 1] = float(fields[3]) / support
-    if np.isnan(h).any():
-        raise FormatError(f"{str(script)!r}: no pair_coeff I I for every atom type")
-    return h
 
 
 # --- running LAMMPS -----------------------------------------------------
