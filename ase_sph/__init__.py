@@ -80,6 +80,14 @@ if TYPE_CHECKING:
         fill,
         particles_from_atoms,
     )
+    from .generate.walls import (
+        walls,
+    )
+    from .generate.bodies import (
+        bodies,
+        hydrostatic,
+        with_fields,
+    )
     from .neighbours import (
         NeighbourStatistics,
         neighbour_counts,
@@ -142,6 +150,7 @@ __all__ = [
     "SymmetryError",
     "SymmetryReport",
     "bcc_net",
+    "bodies",
     "check_symmetry",
     "concat",
     "consistency",
@@ -150,6 +159,7 @@ __all__ = [
     "fill",
     "get_kernel",
     "hcp_net",
+    "hydrostatic",
     "kernel_names",
     "nearest_neighbour_distance",
     "neighbour_counts",
@@ -164,6 +174,8 @@ __all__ = [
     "summation_density",
     "symmetry",
     "volume_per_particle",
+    "walls",
+    "with_fields",
     "write",
     "write_extxyz",
     "__version__",
@@ -216,6 +228,10 @@ _EXPORTS = {
     "DEFAULT_MAX_PARTICLES": "generate.fill",
     "fill": "generate.fill",
     "particles_from_atoms": "generate.fill",
+    "walls": "generate.walls",
+    "bodies": "generate.bodies",
+    "hydrostatic": "generate.bodies",
+    "with_fields": "generate.bodies",
     "NeighbourStatistics": "neighbours",
     "neighbour_counts": "neighbours",
     "neighbour_statistics": "neighbours",

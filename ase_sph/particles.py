@@ -71,12 +71,13 @@ class Summary:
     net_neighbours_strict: int | None
     net_note: str = ""
     neighbour_note: str = ""
-    bodies: tuple[tuple[str, int, int], ...] = ()
+    bodies: tuple[tuple[str, int, int, str, float], ...] = ()
 
     def as_dict(self) -> dict:
         """Return the summary as plain Python types."""
         data = dict(self.__dict__)
-        data["bodies"] = [{"name": b, "type": t, "count": c} for b, t, c in self.bodies]
+        data["bodies"] = [{"name": b, "type": t, "count": c, "mass_rule": r, "total_mass": m}
+                          for b, t, c, r, m in self.bodies]
         return data
 
     def __str__(self) -> str:
@@ -109,8 +110,9 @@ class Summary:
         if self.neighbour_note:
             lines.append(f"                     {self.neighbour_note}")
         if len(self.bodies) > 1:
-            lines.append("bodies               " + ", ".join(
-                f"{name} (type {t}): {count}" for name, t, count in self.bodies))
+            lines.append("bodies               name, type, particles, mass rule, total mass")
+            lines += [f"                     {name}, {t}, {count}, {rule}, {total:.6g}"
+                      for name, t, count, rule, total in self.bodies]
         return "\n".join(lines)
 
 
@@ -378,7 +380,9 @@ class ParticleSet:
             n=len(self),
             lattice=self.lattice,
             spacing=self.spacing,
-            domain="unknown" if body is None else body.domain_text,
+            domain=(body.domain_text if body is not None else
+                    f"{len(self.provenance.bodies)} bodies" if self.provenance.bodies
+                    else "unknown"),
             domain_volume=self.domain_volume,
             density=float(self.density[0]) if is_uniform(self.density) else None,
             mass_rule=self.mass_rule,
@@ -398,13 +402,28 @@ class ParticleSet:
             bodies=self._body_counts(),
         )
 
-    def _body_counts(self) -> tuple[tuple[str, int, int], ...]:
+    def body_table(self) -> list[dict[str, Any]]:
+        """One row per body: name, type, count, density, mass rule, both masses, total mass.
+
+        A body's particles are those whose ``type`` is the body's type (all
+        particles when the set has no type column).
+        """
         types = self.columns.get("type")
-        counts = []
+        rows = []
         for body in self.provenance.bodies:
-            count = len(self) if types is None else int(np.count_nonzero(types == body.type))
-            counts.append((body.name, body.type, count))
-        return tuple(counts)
+            mask = slice(None) if types is None else np.asarray(types) == body.type
+            masses = np.asarray(self.masses)[mask]
+            rows.append({
+                "name": body.name, "type": body.type, "count": int(masses.size),
+                "density": body.density, "mass_rule": body.mass_rule,
+                "nominal_mass": body.nominal_mass, "consistent_mass": body.consistent_mass,
+                "total_mass": float(masses.sum()),
+            })
+        return rows
+
+    def _body_counts(self) -> tuple[tuple[str, int, int, str, float], ...]:
+        return tuple((row["name"], row["type"], row["count"], row["mass_rule"], row["total_mass"])
+                     for row in self.body_table())
 
     def __repr__(self) -> str:
         extra = [c for c in self.columns if c not in REQUIRED]
@@ -559,14 +578,19 @@ def _format1_body(info: Mapping[str, Any]) -> Body:
                 consistent_mass=number("sph_consistent_mass"))
 
 
+#: Columns a part of a concat may lack: it gets zeros (at rest, no normal).
+_ZERO_BY_DEFAULT = ("velocity", "internal_energy", "pressure", "normal")
+
+
 def concat(*sets: ParticleSet) -> ParticleSet:
     """Join particle sets into one.
 
     Every part keeps its ``type`` column (a part without one takes its
     body's type, 0 by default) and its bodies; ``ids``, where any part has
     them, are renumbered part by part so that they stay unique (a part
-    without ids gets 1..n first). Other optional columns must be in every
-    part.
+    without ids gets 1..n first). A part without ``velocity``,
+    ``internal_energy``, ``pressure`` or ``normal`` gets zeros; other optional columns
+    must be in every part.
 
     Raises
     ------
@@ -599,6 +623,10 @@ def _part_column(ps: ParticleSet, name: str) -> np.ndarray:
         return np.full(len(ps), 0 if body is None else body.type, dtype=COLUMNS["type"].dtype)
     if name == "ids":
         return np.arange(1, len(ps) + 1, dtype=np.int64)
+    if name in _ZERO_BY_DEFAULT:
+        # A fluid at rest with no normals beside a wall that has them.
+        spec = COLUMNS[name]
+        return np.zeros((len(ps), *spec.shape), dtype=spec.dtype)
     raise ColumnError(f"column {name!r} is in some of the sets only; add it to every set "
                       "with with_columns() first")
 

@@ -93,6 +93,8 @@ COLOR_BY: dict[str, tuple[str, Callable]] = {
     "neighbours": ("neighbours within the support (cubic spline, 2h)", _neighbours),
     "mass": ("mass", lambda ps: np.asarray(ps.masses)),
     "h": ("smoothing length h", lambda ps: np.asarray(ps.h)),
+    "type": ("body type", lambda ps: np.asarray(ps.columns["type"]) if "type" in ps.columns
+             else np.zeros(len(ps))),
     "density": ("density", lambda ps: np.asarray(ps.density)),
     "summation_density": ("summation density (cubic spline)", _summation_density),
 }

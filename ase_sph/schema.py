@@ -84,6 +84,7 @@ COLUMNS: dict[str, Column] = {
         _spec("velocity", "float64", 3, "length/time", "velocity", ("vx", "vy", "vz")),
         _spec("internal_energy", "float64", 1, "length^2/time^2",
               "specific internal energy", ("u",)),
+        _spec("pressure", "float64", 1, "mass/(length time^2)", "initial pressure"),
         _spec("normal", "float64", 3, "1", "unit normal (walls)", ("nx", "ny", "nz")),
         _spec("site", "int8", 1, "1", "basis site of the net that made the particle"),
         _spec("cell_index", "int32", 3, "1", "integer lattice cell of the particle",

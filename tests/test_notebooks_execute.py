@@ -11,6 +11,7 @@ NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
 def test_the_four_notebooks_are_there():
     assert [p.stem for p in NOTEBOOKS] == [
         "01_nets_and_shells", "02_fill_and_mass_consistency", "03_kernels_and_h", "04_export",
+        "05_dam_break",
     ]
 
 

@@ -137,9 +137,13 @@ def test_concat_keeps_types_and_makes_ids_unique():
 
 
 def test_concat_refuses_a_column_in_some_parts_only():
-    a = ParticleSet(_columns()).with_columns(velocity=np.zeros((4, 3)))
-    with pytest.raises(ColumnError, match="velocity"):
+    a = ParticleSet(_columns()).with_columns(tracer=np.zeros(4))
+    with pytest.raises(ColumnError, match="tracer"):
         concat(a, ParticleSet(_columns()))
+    # A part at rest gets zero velocity.
+    moving = ParticleSet(_columns()).with_columns(velocity=np.ones((4, 3)))
+    both = concat(moving, ParticleSet(_columns()))
+    np.testing.assert_array_equal(both.columns["velocity"][4:], 0.0)
 
 
 def test_provenance_keeps_the_domain_object_and_the_lattice_keys():

@@ -160,6 +160,37 @@ def fmt_takes_no_kernel(output: str, fmt: str | None) -> bool:
 
 def run_fill(args: argparse.Namespace) -> int:
     case, output, fmt, force = _fill_from_args(args)
+
+    def make() -> ParticleSet:
+        if case is not None:
+            return case.fill()
+        return fill(
+            _domain_from_args(args),
+            _net_from_args(args),
+            density=args.density,
+            mass=args.mass or "consistent",
+            h=args.h,
+            h_factor=args.h_factor,
+            origin=args.origin,
+            periodic=args.periodic,
+            max_particles=(DEFAULT_MAX_PARTICLES if args.max_particles is None
+                           else args.max_particles),
+        )
+
+    return _make_and_write(make, output, fmt, force, args)
+
+
+def run_case(args: argparse.Namespace) -> int:
+    case = load_case(args.file)
+    output = args.output or (None if case.output is None else str(case.output))
+    fmt = args.format or case.get("output", "format")
+    force = args.force or case.get("output", "force", False)
+    return _make_and_write(case.fill, output, fmt, force, args)
+
+
+def _make_and_write(make, output: str | None, fmt: str | None, force: bool,
+                    args: argparse.Namespace) -> int:
+    """Resolve the output, make the set, summarise it, then (only then) write it."""
     writer = None
     if output is not None:
         options = {} if args.kernel is None or fmt_takes_no_kernel(output, fmt) else {
@@ -168,21 +199,10 @@ def run_fill(args: argparse.Namespace) -> int:
         if Path(output).exists() and not force:
             raise InputError(f"{output!r} exists; pass --force to replace it")
     with progress_bar():
-        if case is not None:
-            ps = case.fill()
-        else:
-            ps = fill(
-                _domain_from_args(args),
-                _net_from_args(args),
-                density=args.density,
-                mass=args.mass or "consistent",
-                h=args.h,
-                h_factor=args.h_factor,
-                origin=args.origin,
-                periodic=args.periodic,
-                max_particles=(DEFAULT_MAX_PARTICLES if args.max_particles is None
-                               else args.max_particles),
-            )
+        ps = make()
+        drop = getattr(args, "drop", None)
+        if drop:
+            ps = ps.without_columns(*drop)
         # Everything is computed before anything is written: a failure leaves no file.
         summary = ps.summary(kernel=args.kernel or "cubic_spline")
         if writer is not None:

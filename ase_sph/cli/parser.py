@@ -71,7 +71,8 @@ def _add_plot_parsers(commands) -> None:
             sub.add_argument("--at", type=float, help="slab centre (default: the middle layer)")
             sub.add_argument("--thickness", type=float, help="slab thickness (default: spacing / 2)")
             sub.add_argument("--color-by", default="neighbours",
-                             choices=("neighbours", "mass", "h", "density", "summation_density"))
+                             choices=("neighbours", "mass", "h", "density", "summation_density",
+                                      "type"))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -159,6 +160,29 @@ def build_parser() -> argparse.ArgumentParser:
                                "cut-off (default: cubic_spline)")
     fill_cmd.add_argument("--json", action="store_true", help="print JSON")
     fill_cmd.set_defaults(run=cmd.run_fill)
+
+    case_cmd = commands.add_parser(
+        "case",
+        help="make a whole case (fluid, walls, bodies) from a TOML file",
+        description="Make every body a TOML case file describes ([bodies.fluid], "
+        "[bodies.wall], ...) on one lattice, print the summary and, with -o or the "
+        "file's [output], write the set (atomically).",
+        epilog="examples:\n  ase-sph case examples/dambreak.toml -o dambreak.lmp --drop normal pressure\n"
+        "  ase-sph case examples/pipe.toml -o pipe.vtu",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    case_cmd.add_argument("file", help="a TOML case file")
+    case_cmd.add_argument("-o", "--output", metavar="FILE", help="write the set here")
+    case_cmd.add_argument("--format", help="output format (default: from the extension)")
+    case_cmd.add_argument("--force", action="store_true", help="replace an existing output")
+    case_cmd.add_argument("--kernel", default=None, choices=kernel_names(), metavar="NAME",
+                          help="kernel whose support the summary counts in, and LAMMPS's "
+                               "cut-off (default: cubic_spline)")
+    case_cmd.add_argument("--drop", nargs="+", metavar="COLUMN",
+                          help="leave these optional columns out of the output "
+                               "(a LAMMPS data file holds no normal or pressure)")
+    case_cmd.add_argument("--json", action="store_true", help="print JSON")
+    case_cmd.set_defaults(run=cmd.run_case)
 
     info = commands.add_parser(
         "info",

@@ -694,7 +694,7 @@ def _particle_set(columns: dict[str, np.ndarray], metadata: Mapping[str, Any],
         raise FormatError(f"{name!r}: {exc}") from None
     keys = [key for key in ("site", "cell_index") if key in listed]
     if keys:
-        from ..generate.placement import with_lattice_keys
+        from ..generate.keys import with_lattice_keys
 
         ps = with_lattice_keys(ps)
         if any(key not in ps.columns for key in keys):
@@ -707,10 +707,11 @@ def _particle_set(columns: dict[str, np.ndarray], metadata: Mapping[str, Any],
 
 
 class LammpsResult:
-    """What LAMMPS saw: particle count, total mass and per-particle density (by id)."""
+    """What LAMMPS saw: particle count, total mass, and per particle (by id) density and type."""
 
-    def __init__(self, n: int, total_mass: float, ids: np.ndarray, rho: np.ndarray):
-        self.n, self.total_mass, self.ids, self.rho = n, total_mass, ids, rho
+    def __init__(self, n: int, total_mass: float, ids: np.ndarray, rho: np.ndarray,
+                 types: np.ndarray):
+        self.n, self.total_mass, self.ids, self.rho, self.types = n, total_mass, ids, rho, types
 
     def __repr__(self) -> str:
         return f"LammpsResult(n={self.n}, total_mass={self.total_mass:.6g})"
@@ -763,4 +764,4 @@ def run_lammps(data_file: str | os.PathLike) -> LammpsResult:
         os.chdir(cwd)
         lmp.close()
     order = np.argsort(ids)
-    return LammpsResult(n, float(type_mass[types].sum()), ids[order], rho[order])
+    return LammpsResult(n, float(type_mass[types].sum()), ids[order], rho[order], types[order])

@@ -1,0 +1,273 @@
+"""Wall particles cut from the same lattice as the fluid, layers thick.
+
+``walls(domain, net, ...)`` returns the lattice points *outside* a domain and
+within a wall thickness of it, on the same net and origin as
+``fill(domain, net)`` uses, so that walls and fluid interlock with no gap
+and no overlap: a point within ``tol * spacing`` of the boundary belongs to
+the fluid (the fill's boundary rule), every other point within the
+thickness to the wall.
+
+Units: any consistent system (SI in the examples).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+from ase import Atoms
+
+from ..domains import AxisBoxDomain, Box, Cylinder, DistanceDomain, Sphere, validate_domain
+from ..domains.shapes import _vector
+from ..errors import DomainError, EmptyDomainError, InputError
+from ..errors import validate_positive, validate_positive_int
+from ..kernels import Kernel, get_kernel
+from ..nets import as_atoms
+from ..particles import ParticleSet, uniform
+from ..provenance import Body, Net, Provenance
+from ..shells import DEFAULT_TOL
+from .fill import DEFAULT_MAX_PARTICLES, default_h_factor
+from .placement import check_count, default_origin, lattice_points
+
+__all__ = ["WallRegion", "walls"]
+
+_BOX_SIDES = ("-x", "+x", "-y", "+y", "-z", "+z")
+_CYLINDER_SIDES = ("-axis", "+axis")
+
+
+@dataclass(frozen=True, eq=False)
+class WallRegion:
+    """The points outside ``inner`` and inside ``outer``: where wall particles go.
+
+    Membership follows the fill's boundary rule: a point within ``eps`` of
+    the inner boundary belongs to the fluid, not to the wall; a point within
+    ``eps`` of the outer boundary belongs to the wall.
+
+    Attributes
+    ----------
+    inner : DistanceDomain
+        The fluid's domain.
+    outer_distance : callable
+        Signed distance (negative inside) of the region's outer boundary.
+    lo, hi : (3,) float64
+        Bounds of the outer boundary (length unit).
+    exact_volume : float or None
+        The region's exact volume (length unit cubed), where it follows.
+    eps : float
+        The boundary rule's reach (length unit).
+    """
+
+    inner: Any
+    outer_distance: Callable[[np.ndarray], np.ndarray]
+    lo: np.ndarray
+    hi: np.ndarray
+    exact_volume: float | None
+    eps: float
+    dim = 3
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.lo, self.hi
+
+    @property
+    def volume(self) -> float:
+        # validate_domain needs a positive number; the bounding box bounds it.
+        return self.exact_volume if self.exact_volume is not None else float(
+            np.prod(self.hi - self.lo))
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        points = np.asarray(points, dtype=np.float64)
+        beyond_fluid = np.asarray(self.inner.signed_distance(points)) > self.eps
+        return beyond_fluid & (np.asarray(self.outer_distance(points)) <= self.eps)
+
+
+def _open_sides(domain: object, open_sides: object) -> tuple[str, ...]:
+    sides = (open_sides,) if isinstance(open_sides, str) else tuple(open_sides)  # type: ignore[arg-type]
+    known = (_BOX_SIDES if isinstance(domain, AxisBoxDomain)
+             else _CYLINDER_SIDES if isinstance(domain, Cylinder) else ())
+    bad = [side for side in sides if side not in known]
+    if bad:
+        kinds = f"one of {', '.join(known)}" if known else "none for this domain"
+        raise InputError(f"open_sides {bad} are not sides of {type(domain).__name__} ({kinds})")
+    return sides
+
+
+def _outer(domain: object, thickness: float, sides: tuple[str, ...]):
+    """The outer boundary: square-edged for boxes and cylinders, an offset otherwise."""
+    if isinstance(domain, AxisBoxDomain):
+        lo, hi = (np.asarray(v, dtype=np.float64) for v in domain.axis_box())
+        grow_lo = np.array([0.0 if f"-{a}" in sides else thickness for a in "xyz"])
+        grow_hi = np.array([0.0 if f"+{a}" in sides else thickness for a in "xyz"])
+        box = Box(lo - grow_lo, hi + grow_hi)
+        return box.signed_distance, box.lo, box.hi, box.volume - float(np.prod(hi - lo))
+    if isinstance(domain, Cylinder):
+        minus, plus = ("-axis" not in sides) * thickness, ("+axis" not in sides) * thickness
+        outer = Cylinder(domain.center + 0.5 * (plus - minus) * domain.axis, domain.axis,
+                         domain.radius + thickness, domain.length + plus + minus)
+        return outer.signed_distance, *outer.bounds, outer.volume - domain.volume
+    if not isinstance(domain, DistanceDomain):
+        raise DomainError(
+            f"walls need the domain's signed distance; {type(domain).__name__} has no "
+            "signed_distance()"
+        )
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in getattr(domain, "bounds"))
+
+    def offset(points: np.ndarray) -> np.ndarray:
+        return np.asarray(domain.signed_distance(points)) - thickness
+
+    exact = None
+    if isinstance(domain, Sphere):
+        exact = 4.0 / 3.0 * math.pi * ((domain.radius + thickness) ** 3 - domain.radius**3)
+    return offset, lo - thickness, hi + thickness, exact
+
+
+def _normals(domain: Any, points: np.ndarray, step: float) -> np.ndarray:
+    """Unit normals into the fluid: minus the gradient of the domain's signed distance."""
+    gradient = np.empty_like(points)
+    for k in range(3):
+        shift = np.zeros(3)
+        shift[k] = step
+        gradient[:, k] = (np.asarray(domain.signed_distance(points + shift))
+                          - np.asarray(domain.signed_distance(points - shift))) / (2 * step)
+    norm = np.linalg.norm(gradient, axis=1, keepdims=True)
+    # On a medial line (a box corner's diagonal) the gradient still has a length.
+    return -gradient / np.where(norm > 0, norm, 1.0)
+
+
+def _wall_thickness(thickness, n_layers, kern: Kernel, h: float, spacing: float) -> float:
+    if thickness is not None and n_layers is not None:
+        raise InputError("pass thickness= or n_layers=, not both")
+    if thickness is not None:
+        return validate_positive("thickness", thickness)
+    if n_layers is not None:
+        return validate_positive_int("n_layers", n_layers) * spacing
+    # Every fluid particle's support reaches at most support * h past the boundary.
+    return kern.support * h
+
+
+def walls(
+    domain: object,
+    net: Atoms,
+    *,
+    density: float,
+    n_layers: int | None = None,
+    thickness: float | None = None,
+    open_sides: tuple[str, ...] | str = (),
+    kernel: str | Kernel = "cubic_spline",
+    h: float | None = None,
+    h_factor: float | None = None,
+    mass: str = "nominal",
+    origin: object = None,
+    normals: bool = True,
+    name: str = "wall",
+    tol: float = DEFAULT_TOL,
+    max_particles: int = DEFAULT_MAX_PARTICLES,
+) -> ParticleSet:
+    """Wall particles around a domain, on the lattice a fill of the domain uses.
+
+    Parameters
+    ----------
+    domain : Domain
+        The fluid's domain; needs ``signed_distance`` (Box, Sphere, Cylinder
+        and any :class:`~ase_sph.domains.DistanceDomain`).
+    net : ase.Atoms or Net
+        The fluid's net.
+    density : float
+        The wall material's density rho_wall (mass / length**3).
+    n_layers : int, optional
+        Wall thickness as a number of net spacings (nearest-neighbour
+        distances).
+    thickness : float, optional
+        Wall thickness (length unit). Default: the kernel support
+        ``kernel.support * h``, so that the support of every fluid particle
+        lies inside fluid or wall.
+    open_sides : tuple of str
+        Faces left open: for a box ``'-x'``, ``'+x'``, ... (a tank is a box
+        with ``open_sides=('+z',)``); for a cylinder ``'-axis'``, ``'+axis'``
+        (a pipe has both open).
+    kernel : str or Kernel
+        Its support sets the default thickness.
+    h, h_factor : float, optional
+        The particles' smoothing length, as in :func:`ase_sph.fill`.
+    mass : {'nominal', 'consistent'}
+        ``'nominal'`` (default): ``m = rho_wall * V_p``, the mass most
+        solvers' boundary conditions expect. ``'consistent'``: the wall
+        region's exact volume shared among its particles (boxes, spheres and
+        cylinders only).
+    origin : (3,) float, optional
+        The net's origin; default: the one ``fill(domain, net)`` uses.
+    normals : bool
+        Add a ``normal`` column: unit vectors into the fluid, from the
+        gradient of the domain's signed distance.
+    name : str
+        The body's name in the provenance.
+    tol : float
+        The boundary rule's tolerance relative to the spacing, as in fill.
+    max_particles : int
+        Refuse, before allocating, to make more particles.
+
+    Returns
+    -------
+    ParticleSet
+        One body named ``name``, with ``site``, ``cell_index`` and (with
+        ``normals``) ``normal``.
+
+    Raises
+    ------
+    InputError
+        For bad parameters, open sides the domain does not have, or a
+        consistent mass where the wall's volume is not exact.
+    DomainError
+        If the domain has no signed distance.
+    EmptyDomainError
+        If the wall holds no lattice point.
+    """
+    atoms = as_atoms(net)
+    net_value = Net.from_atoms(atoms)
+    validate_domain(domain)
+    density = validate_positive("density", density)
+    spacing = net_value.spacing
+    h_value = (validate_positive("h", h) if h is not None else
+               validate_positive("h_factor", h_factor) * spacing if h_factor is not None else
+               default_h_factor(net_value) * spacing)
+    kern = get_kernel(kernel)
+    wall = _wall_thickness(thickness, n_layers, kern, h_value, spacing)
+    sides = _open_sides(domain, open_sides)
+    if mass not in ("nominal", "consistent"):
+        raise InputError(f"mass must be 'nominal' or 'consistent', got {mass!r}")
+    eps = validate_positive("tol", tol) * spacing
+    outer, lo, hi, exact = _outer(domain, wall, sides)
+    if mass == "consistent" and exact is None:
+        raise InputError(f"the wall around {type(domain).__name__} has no exact volume; "
+                         "use mass='nominal'")
+    region = WallRegion(domain, outer, np.asarray(lo), np.asarray(hi), exact, eps)
+    origin_vector = default_origin(domain, atoms) if origin is None else _vector("origin", origin)
+    what = f"walls of thickness {wall:.6g} around {domain!r}"
+    v_p = net_value.volume_per_particle
+    check_count(region.volume / v_p, max_particles, what, exact=False)
+    points = lattice_points(atoms, region, origin_vector, region.lo - eps, region.hi + eps,
+                            eps=eps, max_particles=max_particles, what=what)
+    n = len(points.positions)
+    if n == 0:
+        raise EmptyDomainError(f"{what} holds no particle of the {net_value.name} net")
+    nominal = density * v_p
+    consistent = density * exact / n if exact is not None else None
+    chosen = nominal if mass == "nominal" else float(consistent)  # type: ignore[arg-type]
+    columns: dict[str, Any] = {
+        "positions": points.positions, "masses": uniform(chosen, n), "h": uniform(h_value, n),
+        "rho": uniform(density, n), "volume": uniform(chosen / density, n),
+        "site": points.site, "cell_index": points.cell_index,
+    }
+    if normals:
+        columns["normal"] = _normals(domain, points.positions, 1e-3 * spacing)
+    body = Body(
+        # The region is described in words only: no spec rebuilds it from a file.
+        name=name, net=net_value, domain=region, domain_spec=None,
+        domain_text=f"wall of {wall:.6g} around {domain!r}"
+                    + (f", open {', '.join(sides)}" if sides else ""),
+        domain_volume=exact, origin=origin_vector, density=density, mass_rule=mass,
+        nominal_mass=nominal, consistent_mass=consistent,
+    )
+    return ParticleSet(columns, provenance=Provenance((body,)))
