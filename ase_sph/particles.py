@@ -477,6 +477,10 @@ class ParticleSet:
         """
         info = dict(metadata)
         kinds = decode_json(info["sph_columns"], path) if "sph_columns" in info else {}
+        if not isinstance(kinds, dict):
+            from .errors import FormatError
+
+            raise FormatError(f"{path!r}: sph_columns must be a JSON object, got {kinds!r:.60}")
         typed = {}
         for name, array in columns.items():
             dtype = kinds.get(name, [None])[0]
@@ -552,7 +556,7 @@ def _provenance_from_metadata(info: Mapping[str, Any], path: str) -> Provenance:
     if "sph_provenance" in info:
         try:
             return Provenance.from_dict(decode_json(str(info["sph_provenance"]), path))
-        except (KeyError, TypeError, ValueError) as exc:
+        except (AttributeError, KeyError, TypeError, ValueError) as exc:
             from .errors import FormatError
 
             raise FormatError(f"{path!r}: bad sph_provenance ({exc})") from None

@@ -272,7 +272,11 @@ def encode_json(value: object) -> str:
     """
     text = json.dumps(value, separators=(",", ":"), allow_nan=False, default=_plain)
     if "\\" in text:
-        return _BASE64 + base64.b64encode(text.encode()).decode("ascii")
+        data = text.encode()
+        # Spaces to a multiple of 3 bytes: no '=' padding, which ASE's extxyz
+        # header parser would take for a key-value separator.
+        data += b" " * (-len(data) % 3)
+        return _BASE64 + base64.b64encode(data).decode("ascii")
     return text
 
 

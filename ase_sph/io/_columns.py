@@ -1,13 +1,20 @@
-"""Columns as the flat, named 1-d arrays that tables and HDF5 files hold.
+"""Columns as flat, named 1-d arrays, and the checks every format makes of its metadata.
 
 A (n, k) column becomes k flat arrays named by the schema (``x``, ``y``,
 ``z`` for positions; ``name_0`` ... for a user's vector column); the
 metadata's ``sph_columns`` says how to put them together again.
+
+A file's metadata is read from text or attributes that anyone may have
+edited, so :func:`checked_metadata` checks the type of every ``sph_*`` value
+before :meth:`ParticleSet.from_metadata` sees it, and :func:`build_set`
+turns what the set itself refuses (a NaN column, a bad cell) into a
+:class:`~ase_sph.errors.FormatError` that names the file.
 """
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from numbers import Integral, Real
+from typing import Any, Mapping, cast
 
 import numpy as np
 
@@ -16,7 +23,24 @@ from ..particles import ParticleSet
 from ..provenance import decode_json
 from ..schema import REQUIRED, flat_names
 
-__all__ = ["column_layout", "flatten", "unflatten"]
+__all__ = [
+    "COUNT_KEY",
+    "build_set",
+    "check_count",
+    "checked_metadata",
+    "column_layout",
+    "file_metadata",
+    "flatten",
+    "row_count",
+    "unflatten",
+]
+
+#: Metadata key holding the number of particles a file was written with.
+COUNT_KEY = "sph_count"
+
+# Keys whose value is JSON text (see ase_sph.provenance.encode_json).
+_JSON_KEYS = ("sph_provenance", "sph_columns", "sph_uniform")
+_INTEGER_KEYS = {"sph_format": 1, COUNT_KEY: 0}  # key: smallest allowed value
 
 
 def flatten(ps: ParticleSet) -> dict[str, np.ndarray]:
@@ -30,14 +54,190 @@ def flatten(ps: ParticleSet) -> dict[str, np.ndarray]:
     return flat
 
 
-def column_layout(metadata: Mapping[str, Any], path: str) -> dict[str, int]:
-    """``{column: width}`` that a file holds: from ``sph_columns``, else the required five."""
-    if "sph_columns" in metadata:
-        kinds = decode_json(str(metadata["sph_columns"]), path)
+def file_metadata(ps: ParticleSet) -> dict[str, Any]:
+    """:meth:`ParticleSet.metadata` plus ``sph_count``, the number of particles.
+
+    The count lets a reader tell a file cut short at a line (or dataset)
+    boundary from a smaller set.
+    """
+    return {**ps.metadata(), COUNT_KEY: len(ps)}
+
+
+# --- checking metadata read from a file -----------------------------------
+
+def _bad(path: str, key: str, expected: str, value: object) -> FormatError:
+    shown = repr(value)
+    if len(shown) > 80:
+        shown = shown[:77] + "..."
+    return FormatError(f"{path!r}: metadata {key} must be {expected}, got "
+                       f"{type(value).__name__} {shown}")
+
+
+def _is_integer(value: object) -> bool:
+    # bool is an Integral; a count of True is a slip, not a number.
+    return isinstance(value, Integral) and not isinstance(value, (bool, np.bool_))
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _check_integer(metadata: Mapping[str, Any], key: str, path: str) -> None:
+    value = metadata[key]
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value[()]
+    smallest = _INTEGER_KEYS[key]
+    if not _is_integer(value) or int(cast(Integral, value)) < smallest:
+        raise _bad(path, key, f"a whole number of at least {smallest}", metadata[key])
+
+
+def _json_value(metadata: Mapping[str, Any], key: str, path: str) -> Any:
+    text = metadata[key]
+    if not isinstance(text, str):
+        raise _bad(path, key, "JSON text (a string)", text)
+    return decode_json(text, path)
+
+
+def _check_columns(kinds: object, path: str) -> None:
+    if not isinstance(kinds, dict):
+        raise _bad(path, "sph_columns", "a JSON object {name: [dtype, width]}", kinds)
+    for name, kind in kinds.items():
+        if (not isinstance(kind, list) or len(kind) != 2 or not isinstance(kind[0], str)
+                or not _is_integer(kind[1]) or kind[1] < 1):
+            raise _bad(path, f"sph_columns[{name!r}]", "[dtype, width >= 1]", kind)
         try:
-            return {str(name): int(kind[1]) for name, kind in kinds.items()}
-        except (AttributeError, IndexError, TypeError, ValueError):
-            raise FormatError(f"{path!r}: malformed sph_columns {kinds!r}") from None
+            dtype = np.dtype(kind[0])
+        except (TypeError, ValueError):
+            raise _bad(path, f"sph_columns[{name!r}]", "a numpy dtype", kind[0]) from None
+        if dtype.kind not in "biuf":
+            raise _bad(path, f"sph_columns[{name!r}]", "a number or boolean dtype", kind[0])
+
+
+def _check_uniform(values: object, path: str) -> None:
+    if not isinstance(values, dict) or not all(_is_number(v) for v in values.values()):
+        raise _bad(path, "sph_uniform", "a JSON object {name: number}", values)
+
+
+def _check_provenance(data: object, path: str) -> None:
+    # Deeper values (numbers, the net's cell, the domain) are checked by
+    # Provenance.from_dict itself; these are the levels it takes as mappings.
+    if not isinstance(data, dict):
+        raise _bad(path, "sph_provenance", 'a JSON object {"bodies": [...]}', data)
+    bodies = data.get("bodies", [])
+    if not isinstance(bodies, list) or not all(isinstance(b, dict) for b in bodies):
+        raise _bad(path, "sph_provenance bodies", "a list of JSON objects", bodies)
+    for body in bodies:
+        if not isinstance(body.get("net"), (dict, type(None))):
+            raise _bad(path, "sph_provenance net", "a JSON object or null", body["net"])
+
+
+def _check_cell(value: object, path: str) -> None:
+    array = None
+    if isinstance(value, (list, tuple, np.ndarray)):
+        try:
+            array = np.asarray(value)
+        except ValueError:  # a ragged list
+            pass
+    if array is None or array.dtype.kind not in "iuf" or array.size != 9:
+        raise _bad(path, "sph_cell", "9 numbers (the cell vectors, flat)", value)
+
+
+_JSON_CHECKS = {"sph_columns": _check_columns, "sph_uniform": _check_uniform,
+                "sph_provenance": _check_provenance}
+
+
+def checked_metadata(metadata: Mapping[str, Any], path: str) -> dict[str, Any]:
+    """Check the type of every ``sph_*`` value that ase_sph reads back.
+
+    ``sph_format`` and ``sph_count`` must be whole numbers; ``sph_columns``,
+    ``sph_uniform`` and ``sph_provenance`` JSON text of an object of the
+    right shape; ``sph_cell`` nine numbers. Other keys are passed on.
+
+    Parameters
+    ----------
+    metadata : mapping
+        The metadata as the file gave it.
+    path : str
+        The file, named in every message.
+
+    Returns
+    -------
+    dict
+        A copy of ``metadata``.
+
+    Raises
+    ------
+    FormatError
+        For a value of the wrong type or shape; names the file, the key and
+        the value.
+    """
+    info = dict(metadata)
+    for key in _INTEGER_KEYS:
+        if key in info:
+            _check_integer(info, key, path)
+    for key in _JSON_KEYS:
+        if key in info:
+            _JSON_CHECKS[key](_json_value(info, key, path), path)
+    if info.get("sph_cell") is not None:
+        _check_cell(info["sph_cell"], path)
+    return info
+
+
+def check_count(metadata: Mapping[str, Any], n: int, path: str) -> None:
+    """Refuse a file whose ``sph_count`` is not the ``n`` particles it holds.
+
+    Files written before ``sph_count`` existed are taken as they are.
+
+    Raises
+    ------
+    FormatError
+        Naming the file and both counts.
+    """
+    if COUNT_KEY in metadata and int(metadata[COUNT_KEY]) != n:
+        raise FormatError(f"{path!r}: holds {n} particles but was written with "
+                          f"{int(metadata[COUNT_KEY])} ({COUNT_KEY}); the file is truncated "
+                          "or was edited")
+
+
+def build_set(columns: Mapping[str, np.ndarray], metadata: Mapping[str, Any],
+              path: str) -> ParticleSet:
+    """:meth:`ParticleSet.from_metadata`, with every complaint naming the file.
+
+    The set refuses non-finite or non-positive values with ColumnError and
+    a bad cell with InputError; read from a file, those are the file's
+    faults. ``metadata`` should have passed :func:`checked_metadata`.
+
+    Raises
+    ------
+    FormatError
+        For a bad column or metadata value; names the file.
+    """
+    try:
+        return ParticleSet.from_metadata(columns, metadata, path=path)
+    except FormatError:
+        raise  # names the file already
+    except ValueError as exc:
+        raise FormatError(f"{path!r}: {exc}") from exc
+    except (TypeError, KeyError) as exc:
+        # checked_metadata should have caught these; keep the cause chained
+        # so that a slip in ase_sph itself still shows where it happened.
+        raise FormatError(f"{path!r}: malformed metadata ({type(exc).__name__}: {exc})") from exc
+
+
+# --- flat arrays back to columns ------------------------------------------
+
+def column_layout(metadata: Mapping[str, Any], path: str) -> dict[str, int]:
+    """``{column: width}`` that a file holds: from ``sph_columns``, else the required five.
+
+    Raises
+    ------
+    FormatError
+        If ``sph_columns`` is not JSON text of ``{name: [dtype, width]}``.
+    """
+    if "sph_columns" in metadata:
+        kinds = _json_value(metadata, "sph_columns", path)
+        _check_columns(kinds, path)
+        return {str(name): int(kind[1]) for name, kind in kinds.items()}
     return {name: (3 if name == "positions" else 1) for name in REQUIRED}
 
 
@@ -48,8 +248,8 @@ def unflatten(flat: Mapping[str, np.ndarray], layout: Mapping[str, int], path: s
     Raises
     ------
     FormatError
-        If a column's flat array is missing (except those in ``optional``)
-        or the arrays differ in length; names ``path``.
+        If a column's flat array is missing (except those in ``optional``),
+        is not one-dimensional, or the arrays differ in length; names ``path``.
     """
     columns: dict[str, np.ndarray] = {}
     for name, width in layout.items():
@@ -60,8 +260,16 @@ def unflatten(flat: Mapping[str, np.ndarray], layout: Mapping[str, int], path: s
                 continue
             raise FormatError(f"{path!r}: column {name!r} lacks {missing}")
         parts = [np.asarray(flat[flat_name]) for flat_name in names]
+        shapes = {flat_name: part.shape for flat_name, part in zip(names, parts) if part.ndim != 1}
+        if shapes:
+            raise FormatError(f"{path!r}: column {name!r} must be flat arrays, got shapes {shapes}")
         columns[name] = parts[0] if width == 1 else np.column_stack(parts)
     lengths = {name: len(array) for name, array in columns.items()}
     if len(set(lengths.values())) > 1:
         raise FormatError(f"{path!r}: columns of different lengths {lengths}")
     return columns
+
+
+def row_count(columns: Mapping[str, np.ndarray]) -> int:
+    """Number of rows of the columns :func:`unflatten` made (0 for none)."""
+    return len(next(iter(columns.values()))) if columns else 0

@@ -10,7 +10,8 @@ import numpy as np
 from ..errors import FormatError
 from ..progress import report
 
-__all__ = ["FormatError", "write_rows", "metadata_to_json", "metadata_from_json", "FLOAT"]
+__all__ = ["FormatError", "ends_with_newline", "write_rows", "metadata_to_json",
+           "metadata_from_json", "FLOAT"]
 
 #: Enough digits for every float64 to read back bit for bit.
 FLOAT = "%.17g"
@@ -28,14 +29,38 @@ def write_rows(handle: TextIO, table: np.ndarray, row: str) -> None:
         report("writing", start + len(block), len(table))
 
 
+def ends_with_newline(path) -> bool:
+    """True when the file's last byte is a newline (as every text file ase_sph writes).
+
+    A file cut inside its last line can still parse, one number shorter;
+    the missing newline is what gives it away.
+    """
+    with open(path, "rb") as handle:
+        handle.seek(0, 2)
+        if handle.tell() == 0:
+            return False
+        handle.seek(-1, 2)
+        return handle.read(1) == b"\n"
+
+
 def metadata_to_json(metadata: dict) -> str:
-    """One line of JSON; arrays become lists."""
+    """One line of ASCII JSON; arrays become lists.
+
+    ``json.dumps`` escapes newlines and every non-ASCII character, so any
+    string travels in an ASCII file on one line.
+    """
     plain = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in metadata.items()}
     return json.dumps(plain, separators=(",", ":"))
 
 
 def metadata_from_json(text: str, path: str) -> dict:
-    """Parse metadata written by :func:`metadata_to_json`."""
+    """Parse metadata written by :func:`metadata_to_json`.
+
+    Raises
+    ------
+    FormatError
+        If ``text`` is not JSON of an object; names ``path``.
+    """
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:

@@ -14,13 +14,16 @@ velocity, ``name_0`` ... for a user's vector column).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..errors import FormatError
 from ..particles import ParticleSet
 from ..schema import column_spec, flat_names
-from ._columns import column_layout, flatten, unflatten
-from ._text import FLOAT, metadata_from_json, metadata_to_json, write_rows
+from ._columns import (COUNT_KEY, build_set, check_count, checked_metadata, column_layout,
+                       file_metadata, flatten, unflatten)
+from ._text import FLOAT, ends_with_newline, metadata_from_json, metadata_to_json, write_rows
 
 __all__ = ["files", "read"]
 
@@ -37,11 +40,18 @@ def _units_line(ps: ParticleSet) -> str:
 
 
 def files(ps: ParticleSet, target):
+    """The one file this format writes: ``{target: write}``.
+
+    The metadata line holds ``sph_count``, so that a file cut short at a
+    line boundary is refused on reading; an empty set is a header without rows.
+    """
+
     def write(temporary: str) -> None:
         flat = flatten(ps)
         table = np.column_stack([np.asarray(a, dtype=np.float64) for a in flat.values()])
         with open(temporary, "w", encoding="ascii") as handle:
-            handle.write(_MAGIC + metadata_to_json(ps.metadata()) + "\n")
+            # metadata_to_json escapes every non-ASCII character and newline.
+            handle.write(_MAGIC + metadata_to_json(file_metadata(ps)) + "\n")
             handle.write(_units_line(ps))
             handle.write(",".join(flat) + "\n")
             write_rows(handle, table, ",".join([FLOAT] * len(flat)) + "\n")
@@ -49,28 +59,67 @@ def files(ps: ParticleSet, target):
     return {target: write}
 
 
-def read(path) -> ParticleSet:
-    name = str(path)
+def _read_header(path, name: str) -> tuple[dict, list[str], int]:
+    """The metadata (checked), the column names and the number of lines before the rows."""
     metadata: dict = {}
     header_lines = 0
-    header: list[str] | None = None
+    # errors="replace": a binary file shows up as a bad header, not a UnicodeDecodeError.
     with open(path, encoding="ascii", errors="replace") as handle:
         for line in handle:
             header_lines += 1
             if line.startswith(_MAGIC):
-                metadata = metadata_from_json(line[len(_MAGIC):], name)
+                metadata = checked_metadata(metadata_from_json(line[len(_MAGIC):], name), name)
             elif not line.startswith("#"):
-                header = line.strip().split(",")
-                break
-    if header is None:
-        raise FormatError(f"{name!r}: no column header; not an ase_sph csv file")
-    layout = column_layout(metadata, name)
-    try:
-        table = np.loadtxt(path, delimiter=",", skiprows=header_lines, ndmin=2)
-    except ValueError as exc:
-        raise FormatError(f"{name!r}: malformed row ({exc})") from None
-    if table.shape[0] == 0 or table.shape[1] != len(header):
+                return metadata, _column_names(line, name), header_lines
+    raise FormatError(f"{name!r}: no column header; not an ase_sph csv file")
+
+
+def _column_names(line: str, name: str) -> list[str]:
+    header = line.strip().split(",")
+    repeated = sorted({column for column in header if header.count(column) > 1})
+    if repeated:
+        raise FormatError(f"{name!r}: the column header names {repeated} more than once")
+    return header
+
+
+def _read_table(path, name: str, header: list[str], skip: int, metadata: dict) -> np.ndarray:
+    """The (n, len(header)) float64 rows after the header."""
+    with warnings.catch_warnings():
+        # An empty set has no rows; sph_count tells it from a truncated file.
+        warnings.filterwarnings("ignore", message="loadtxt: input contained no data")
+        try:
+            table = np.loadtxt(path, delimiter=",", skiprows=skip, ndmin=2, dtype=np.float64)
+        except ValueError as exc:  # also UnicodeDecodeError, for binary rows
+            raise FormatError(f"{name!r}: malformed row ({exc})") from None
+    if table.size == 0:
+        table = np.empty((0, len(header)))
+        if COUNT_KEY not in metadata:
+            # Without a count, no rows means a file cut short after its header.
+            raise FormatError(f"{name!r}: no rows, and no {COUNT_KEY} that says the set is empty")
+    if table.shape[1] != len(header):
         raise FormatError(f"{name!r}: expected {len(header)} columns (as the header "
-                          f"{','.join(header)[:80]!r}) and at least one row, got shape {table.shape}")
+                          f"{','.join(header)[:80]!r}), got {table.shape[1]}")
+    return table
+
+
+def read(path) -> ParticleSet:
+    """Read a set written by :func:`files` (or a csv with the same header).
+
+    Raises
+    ------
+    FormatError
+        If the file is not such a csv, is truncated (its row count differs
+        from ``sph_count``, or its last line is cut), holds a malformed or
+        non-finite value, or its metadata is malformed; names the file.
+    """
+    name = str(path)
+    metadata, header, skip = _read_header(path, name)
+    if COUNT_KEY in metadata and not ends_with_newline(path):
+        # A cut inside the last row's last number would still parse.
+        raise FormatError(f"{name!r}: the last row does not end with a newline; "
+                          "the file is truncated")
+    layout = column_layout(metadata, name)
+    table = _read_table(path, name, header, skip, metadata)
+    check_count(metadata, len(table), name)
     flat = {column: table[:, k] for k, column in enumerate(header)}
-    return ParticleSet.from_metadata(unflatten(flat, layout, name), metadata, path=name)
+    return build_set(unflatten(flat, layout, name), metadata, name)

@@ -11,11 +11,17 @@ adapter (:mod:`ase_sph.io.atoms`).
 
 from __future__ import annotations
 
+import base64
+import json
+from typing import Any, Mapping
+
 import numpy as np
 
 from ..errors import FormatError
 from ..particles import ParticleSet
-from ._text import FLOAT, write_rows
+from ..provenance import decode_json
+from ._columns import check_count, checked_metadata, column_layout
+from ._text import FLOAT, ends_with_newline, write_rows
 from .atoms import ASE_FLOAT_FORMAT, array_key, from_atoms
 
 __all__ = ["DIGITS_KEY", "files", "read", "read_with_ase", "write_extxyz", "write_extxyz_stream"]
@@ -24,6 +30,8 @@ __all__ = ["DIGITS_KEY", "files", "read", "read_with_ase", "write_extxyz", "writ
 DIGITS_KEY = "sph_digits"
 
 _INT = "%d"
+# The prefix ase_sph.provenance.decode_json reads.
+_BASE64 = "base64:"
 
 
 def _properties(ps: ParticleSet) -> list[tuple[str, str, int, np.ndarray]]:
@@ -31,18 +39,77 @@ def _properties(ps: ParticleSet) -> list[tuple[str, str, int, np.ndarray]]:
     found = []
     for name, array in ps.columns.items():
         key = {"positions": "pos", "masses": "masses"}.get(name, array_key(name))
-        values = np.asarray(array).reshape(len(ps), -1)
+        array = np.asarray(array)
+        # The width from the shape, not reshape(n, -1): that fails for n = 0.
+        width = 1 if array.ndim == 1 else int(np.prod(array.shape[1:]))
+        values = array.reshape(len(ps), width)
         # Booleans as integers: sph_columns gives them their dtype back.
         letter = "R" if values.dtype.kind == "f" else "I"
-        found.append((key, letter, values.shape[1], values))
+        found.append((key, letter, width, values))
     return found
+
+
+def _ase_reads_back(key: str, text: str) -> bool:
+    """True when ASE's header parser gives ``text`` back as the same string.
+
+    A key follows, because a value can swallow the next pair (one that
+    ends with ``=``, as base64 padding does).
+    """
+    from ase.io.extxyz import key_val_dict_to_str, key_val_str_to_dict
+
+    if not text.isascii() or not text.isprintable():
+        return False  # the file is ASCII, the header one line
+    probe = {key: text, "sph_probe": 1}
+    back = key_val_str_to_dict(key_val_dict_to_str(probe))
+    return list(back) == list(probe) and isinstance(back[key], str) and back[key] == text
+
+
+def header_value(key: str, value: Any) -> Any:
+    """A metadata value as the header carries it, so that ASE reads it back unchanged.
+
+    Every string of :meth:`ParticleSet.metadata` is JSON text (see
+    :func:`ase_sph.provenance.encode_json`). ASE's writer leaves
+    backslashes, newlines and non-ASCII letters as they are; its reader
+    drops backslashes, makes ``T`` a boolean and lets a value that ends
+    with ``=`` swallow the next key. A text ASE would not give back travels
+    as ``base64:`` of its UTF-8, padded with JSON's insignificant trailing
+    spaces to a multiple of three bytes so that the base64 needs no ``=``:
+    :func:`~ase_sph.provenance.decode_json` reads it as it is, also where
+    ``ase.io.read`` and ``ParticleSet.from_atoms`` read the file.
+
+    Raises
+    ------
+    FormatError
+        If a string is not JSON text (a slip of the metadata's maker).
+    """
+    if not isinstance(value, str) or _ase_reads_back(key, value):
+        return value
+    text = json.dumps(decode_json(value, f"metadata {key}"), ensure_ascii=False,
+                      separators=(",", ":"))
+    data = text.encode("utf-8")
+    data += b" " * (-len(data) % 3)
+    return _BASE64 + base64.b64encode(data).decode("ascii")
+
+
+def _check_arrays(atoms, metadata: Mapping[str, Any], name: str) -> None:
+    """Refuse Atoms that lack an array of a column ``sph_columns`` lists.
+
+    ASE ignores the fields of a row beyond its ``Properties``, so a column
+    dropped from that list would otherwise vanish without a word.
+    """
+    listed = column_layout(metadata, name) if "sph_columns" in metadata else {}
+    keys = {column: {"positions": "positions", "masses": "masses"}.get(column, array_key(column))
+            for column in listed if column != "volume"}
+    missing = sorted(column for column, key in keys.items() if key not in atoms.arrays)
+    if missing:
+        raise FormatError(f"{name!r}: lacks the columns {missing} that sph_columns lists")
 
 
 def _header(ps: ParticleSet, properties) -> str:
     from ase.io.extxyz import key_val_dict_to_str
 
     # metadata(), not to_atoms().info: that would copy every array to read a dict.
-    info = ps.metadata()
+    info = {key: header_value(key, value) for key, value in ps.metadata().items()}
     info.pop("sph_cell", None)  # Lattice and pbc carry it
     info[DIGITS_KEY] = 17
     if ps.periodic:
@@ -53,7 +120,7 @@ def _header(ps: ParticleSet, properties) -> str:
 
 
 def write_extxyz_stream(handle, ps: ParticleSet) -> None:
-    """Write ``ps`` to an open text file in extended XYZ."""
+    """Write ``ps`` to an open text file in extended XYZ (line 1: the particle count)."""
     properties = _properties(ps)
     handle.write(f"{len(ps)}\n{_header(ps, properties)}\n")
     fields = []
@@ -74,6 +141,18 @@ def files(ps: ParticleSet, target):
     return {target: write}
 
 
+def _read_atoms(path, format: str | None):
+    import ase.io
+
+    try:
+        atoms = ase.io.read(path, format=format)
+    except Exception as exc:  # ASE raises many types for malformed files
+        as_format = "" if format is None else f" as {format}"
+        raise FormatError(f"cannot read {str(path)!r}{as_format}: "
+                          f"{str(exc) or type(exc).__name__}") from None
+    return atoms[-1] if isinstance(atoms, list) else atoms
+
+
 def read_with_ase(path, format: str | None = None) -> ParticleSet:
     """Read a set that ``ase.io.read`` can read (an Atoms made by ``to_atoms()``).
 
@@ -84,28 +163,43 @@ def read_with_ase(path, format: str | None = None) -> ParticleSet:
     Raises
     ------
     FormatError
-        If ASE cannot read the file or it holds no particle set; names the file.
+        If ASE cannot read the file, it holds no particle set, lacks a
+        column its metadata lists, holds a non-finite value or malformed
+        metadata; names the file.
     """
-    import ase.io
-
-    try:
-        atoms = ase.io.read(path, format=format)
-    except Exception as exc:  # ASE raises many types for malformed files
-        as_format = "" if format is None else f" as {format}"
-        raise FormatError(f"cannot read {str(path)!r}{as_format}: {exc}") from None
-    if isinstance(atoms, list):
-        atoms = atoms[-1]
+    name = str(path)
+    atoms = _read_atoms(path, format)
+    metadata = checked_metadata(atoms.info, name)
+    check_count(metadata, len(atoms), name)
+    _check_arrays(atoms, metadata, name)
     # ASE's own extxyz writer rounds; ours (DIGITS_KEY) does not.
-    rounded = format == "extxyz" and DIGITS_KEY not in atoms.info
+    rounded = format == "extxyz" and DIGITS_KEY not in metadata
     try:
         return from_atoms(atoms, rounded_by=ASE_FLOAT_FORMAT if rounded else None)
-    except ValueError as exc:
-        raise FormatError(f"{str(path)!r}: {exc}") from None
+    except ValueError as exc:  # a FormatError names 'Atoms.info', not the file
+        raise FormatError(f"{name!r}: {exc}") from exc
+    except (TypeError, KeyError) as exc:
+        # checked_metadata should have caught these; the cause stays chained.
+        raise FormatError(f"{name!r}: malformed metadata ({type(exc).__name__}: {exc})") from exc
 
 
 def read(path) -> ParticleSet:
-    """Read an extxyz particle set (ours or ASE's)."""
-    return read_with_ase(path, "extxyz")
+    """Read an extxyz particle set (ours or ASE's).
+
+    ASE itself refuses a file with fewer rows than its first line counts;
+    a file ase_sph wrote must also end with a newline, so that one cut
+    inside its last number is refused too.
+
+    Raises
+    ------
+    FormatError
+        If the file is malformed or truncated; names the file.
+    """
+    ps = read_with_ase(path, "extxyz")
+    if not ends_with_newline(path):
+        raise FormatError(f"{str(path)!r}: the last line does not end with a newline; "
+                          "the file is truncated")
+    return ps
 
 
 def write_extxyz(path, ps: ParticleSet, *, force: bool = False) -> None:
