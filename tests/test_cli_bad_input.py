@@ -120,3 +120,10 @@ def test_the_installed_command_prints_one_line(tmp_path):
     )
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "spacing 1e+308" in result.stderr
+
+
+def test_bare_command_lists_the_commands(capsys):
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    for command in ("shells", "symmetry", "fill", "case", "info", "plot"):
+        assert f"    {command}" in out

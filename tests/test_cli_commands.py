@@ -62,7 +62,6 @@ def test_help_exits_zero(capsys):
 @pytest.mark.parametrize(
     "argv, fragment",
     [
-        ([], "required"),
         (["shells", "--lattice", "diamond"], "unknown net 'diamond'"),
         (["shells", "--spacing", "nan"], "spacing must be a positive"),
         (["shells", "--spacing", "-1"], "spacing must be a positive"),

@@ -45,7 +45,12 @@ def _one_line(exc: BaseException) -> str:
 def _run(argv: list[str]) -> int:
     from .parser import build_parser
 
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    if not argv:
+        # Bare ase-sph: what it can do, not a usage error.
+        parser.print_help()
+        return 0
+    args = parser.parse_args(argv)
     return int(args.run(args))
 
 
