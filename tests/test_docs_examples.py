@@ -1,0 +1,38 @@
+"""The README and the user guide: their Python examples run, their tables parse."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parent.parent
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs" / "guide").glob("*.md"))]
+BLOCK = re.compile(r"```python\n(.*?)```", re.S)
+
+
+@pytest.mark.parametrize("page", PAGES, ids=[p.stem for p in PAGES])
+def test_python_examples_run(page, tmp_path, monkeypatch):
+    blocks = BLOCK.findall(page.read_text())
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    for block in blocks:
+        exec(compile(block, f"{page.name} example", "exec"), namespace)  # noqa: S102
+
+
+def _tables(text: str):
+    """Markdown tables as lists of rows; a row is split on pipes not escaped by a backslash."""
+    table: list[list[str]] = []
+    for line in text.splitlines() + [""]:
+        if line.startswith("|"):
+            table.append([cell.strip() for cell in re.split(r"(?<!\\)\|", line.strip())[1:-1]])
+        elif table:
+            yield table
+            table = []
+
+
+@pytest.mark.parametrize("page", PAGES, ids=[p.stem for p in PAGES])
+def test_tables_have_one_width(page):
+    for table in _tables(page.read_text()):
+        widths = {len(row) for row in table}
+        assert len(widths) == 1, f"{page.name}: a table with rows of {sorted(widths)} cells: {table[0]}"
+        assert set(table[1][0]) <= set("-: "), f"{page.name}: no header separator in {table[0]}"
