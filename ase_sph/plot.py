@@ -13,7 +13,8 @@ import numpy as np
 from .errors import InputError
 from .io._optional import require
 
-__all__ = ["COLOR_BY", "plot_h_scan", "plot_neighbour_histogram", "plot_shells", "plot_slice"]
+__all__ = ["COLOR_BY", "plot_3d", "plot_h_scan", "plot_neighbour_histogram", "plot_shells",
+           "plot_slice"]
 
 
 def _axes(ax):
@@ -23,6 +24,12 @@ def _axes(ax):
     import matplotlib.pyplot as plt
 
     return plt.subplots(figsize=(6.4, 4.0))
+
+
+def _legend_outside(ax) -> None:
+    """The legend beside the axes, where it can hide no data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+              fontsize="small", frameon=False)
 
 
 def plot_shells(table, *, ax=None):
@@ -40,10 +47,10 @@ def plot_shells(table, *, ax=None):
     ax.plot(ratios, table.count_within, "o-", color="C1", label="particles within distance d")
     ax.set_xticks(ratios)
     ax.set_xticklabels(table.distance_labels(), rotation=45, ha="right")
-    ax.set_xlabel(f"distance d ({table.symbol} = {table.nn_distance:.6g})")
-    ax.set_ylabel("particles")
+    ax.set_xlabel(f"distance d (in {table.symbol} = {table.nn_distance:.6g} length units)")
+    ax.set_ylabel("particles (count)")
     ax.set_title(f"neighbour shells of the {table.lattice} net")
-    ax.legend()
+    _legend_outside(ax)
     fig.tight_layout()
     return fig, ax
 
@@ -69,9 +76,10 @@ def plot_neighbour_histogram(counts, *, expected: int | None = None, ax=None):
     ax.bar(values, frequencies, width=0.8, label="particles")
     if expected is not None:
         ax.axvline(expected, color="C3", linestyle="--", label=f"infinite net: {expected}")
-    ax.set_xlabel("neighbours within the support")
-    ax.set_ylabel("particles")
-    ax.legend()
+    ax.set_xlabel("neighbours within the support (count)")
+    ax.set_ylabel("particles (count)")
+    ax.set_title("neighbour counts of a particle set")
+    _legend_outside(ax)
     fig.tight_layout()
     return fig, ax
 
@@ -140,8 +148,8 @@ def plot_slice(ps, *, axis: str = "z", at: float | None = None, thickness: float
     points = ax.scatter(positions[selected, u], positions[selected, v], c=values, s=12, cmap="viridis")
     fig.colorbar(points, ax=ax, label=label)
     ax.set_aspect("equal")
-    ax.set_xlabel("xyz"[u])
-    ax.set_ylabel("xyz"[v])
+    ax.set_xlabel(f"{'xyz'[u]} (length unit)")
+    ax.set_ylabel(f"{'xyz'[v]} (length unit)")
     ax.set_title(f"slice {axis} = {at:.6g} ({int(selected.sum())} particles)")
     fig.tight_layout()
     return fig, ax
@@ -163,16 +171,59 @@ def plot_h_scan(scan, *, ax=None, marks: dict[str, float] | None = None):
     ax.plot(x, scan.zeroth_error, "o-", label="|sum V W - 1|")
     ax.plot(x, scan.gradient_error, "s-", label="max |B - I|")
     ax.set_yscale("log")
-    ax.set_xlabel("h / spacing")
-    ax.set_ylabel("consistency error")
+    ax.set_xlabel("h / spacing (1)")
+    ax.set_ylabel("consistency error (1)")
     twin = ax.twinx()
     twin.step(x, scan.strict, where="mid", color="C2", alpha=0.6, label="neighbours (strict)")
-    twin.set_ylabel("neighbours in the support")
+    twin.set_ylabel("neighbours in the support (count)")
     for label, value in (marks or {}).items():
         ax.axvline(value, color="C3", linestyle=":", label=label)
     lines, labels = ax.get_legend_handles_labels()
     more, more_labels = twin.get_legend_handles_labels()
-    ax.legend(lines + more, labels + more_labels, fontsize="small")
+    ax.legend(lines + more, labels + more_labels, fontsize="small", frameon=False,
+              loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2)
     ax.set_title(f"{scan.lattice} net, {scan.kernel}")
     fig.tight_layout()
     return fig, ax
+
+
+#: plot_3d draws at most this many particles (an even subsample beyond).
+MAX_3D_POINTS = 200_000
+
+
+def plot_3d(ps, *, color_by: str = "type", max_points: int = MAX_3D_POINTS, ax=None):
+    """A 3D view of a set (matplotlib's mplot3d): works in a notebook and writes PNGs headless.
+
+    Parameters
+    ----------
+    ps : ParticleSet
+    color_by : str
+        One of :data:`COLOR_BY`.
+    max_points : int
+        Draw an even subsample of a larger set (every k-th particle).
+    ax : Axes3D, optional
+        Draw here (``fig.add_subplot(projection="3d")``).
+    """
+    if color_by not in COLOR_BY:
+        raise InputError(f"color_by must be one of {', '.join(map(repr, COLOR_BY))}, got {color_by!r}")
+    require("matplotlib", "plotting")
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        fig = plt.figure(figsize=(6.4, 5.0))
+        ax = fig.add_subplot(projection="3d")
+    fig = ax.figure
+    step = max(1, -(-len(ps) // int(max_points)))
+    positions = np.asarray(ps.positions)[::step]
+    label, quantity = COLOR_BY[color_by]
+    values = np.asarray(quantity(ps))[::step]
+    points = ax.scatter(positions[:, 0], positions[:, 1], positions[:, 2], c=values, s=4,
+                        cmap="viridis", depthshade=True)
+    fig.colorbar(points, ax=ax, label=label, shrink=0.7, pad=0.12)
+    for axis, name in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), "xyz"):
+        axis(f"{name} (length unit)")
+    ax.set_box_aspect(np.ptp(positions, axis=0) + 1e-300)
+    shown = "" if step == 1 else f", every {step}th shown"
+    ax.set_title(f"{len(ps)} particles{shown}")
+    return fig, ax
+
