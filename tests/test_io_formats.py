@@ -12,7 +12,8 @@ from ase_sph import FormatError
 from ase_sph import FileExistsInputError
 from ase_sph.particles import ParticleSet
 
-NEEDS = {"sph-vtu": "meshio", "sph-h5part": "h5py"}
+NEEDS = {"sph-vtu": "meshio", "sph-h5part": "h5py", "swift-ic": "h5py", "phantom": "sarracen",
+         "pysph-hdf5": "h5py"}
 
 
 @pytest.fixture
@@ -175,6 +176,12 @@ def test_an_edited_column_survives_every_format(ps, tmp_path, name, column):
     if name == "lammps-sph" and column == "masses":
         # LAMMPS's volume is mass / rho by definition: edit them together.
         edited = edited.with_columns(volume=edited.masses / edited.density)
+    if name == "phantom" and column == "masses":
+        # A dump holds one mass per particle type: refused, not written short.
+        with pytest.raises(InputError, match="one mass per particle type"):
+            edited.write(target)
+        assert not target.exists()
+        return
     if name == "lammps-sph" and column == "volume":
         # A data file holds no volume: refused, not written short.
         with pytest.raises(InputError, match="holds no volume"):

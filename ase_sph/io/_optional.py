@@ -5,7 +5,9 @@ from __future__ import annotations
 import importlib
 import importlib.util
 
-EXTRAS = {"meshio": "vtk", "h5py": "hdf5", "matplotlib": "plot", "lammps": "lammps"}
+EXTRAS = {"meshio": "vtk", "h5py": "hdf5", "matplotlib": "plot", "lammps": "lammps",
+          "swiftsimio": "swift", "sarracen": "phantom", "sklearn": "phantom",
+          "pysph": "pysph"}
 
 
 def require(module: str, purpose: str):

@@ -9,6 +9,7 @@ from ase.utils.plugins import ExternalIOFormat
 _MODULE = "ase_sph.io.ase_plugin"
 
 # No extension ASE already owns (.vtu, .data): those need format= explicitly.
+# swift-ic claims no extension in ASE: .hdf5 is HDF5 of any kind there.
 lammps_sph = ExternalIOFormat(desc="LAMMPS data file, atom_style sph (ase_sph)", code="1S",
                               module=_MODULE, ext="lmp")
 sph_vtu = ExternalIOFormat(desc="SPH particles as VTK XML points (ase_sph)", code="1S",
@@ -17,3 +18,9 @@ sph_h5part = ExternalIOFormat(desc="SPH particles as H5Part / HDF5 (ase_sph)", c
                               module=_MODULE, ext="h5part")
 sph_csv = ExternalIOFormat(desc="SPH particles as comma-separated columns (ase_sph)", code="1S",
                            module=_MODULE)
+swift_ic = ExternalIOFormat(desc="SWIFT / GADGET-4 HDF5 initial conditions (ase_sph)",
+                            code="1S", module=_MODULE)
+phantom = ExternalIOFormat(desc="Phantom dump through sarracen, metadata beside it (ase_sph)",
+                           code="1S", module=_MODULE, ext="phantom")
+pysph_hdf5 = ExternalIOFormat(desc="PySPH HDF5 output, one particle array a body (ase_sph)",
+                              code="1S", module=_MODULE, ext="pysph-hdf5")

@@ -8,6 +8,9 @@ lammps-sph      .lmp .data     (lammps) LAMMPS data file for atom_style sph + in
 sph-vtu         .vtu           vtk      VTK XML points for ParaView (meshio)
 sph-h5part      .h5part        hdf5     H5Part / HDF5 for ParaView (h5py)
 sph-csv         .csv                    comma-separated columns with a commented header
+swift-ic        .hdf5          swift    SWIFT / GADGET-4 HDF5 initial conditions (h5py)
+phantom         .phantom       phantom  Phantom dump (sarracen) + ``<dump>.sph.json``
+pysph-hdf5      .pysph-hdf5    pysph    PySPH HDF5 output, one particle array a body
 =============== ============== ======== =============================================
 
 Any other format ASE reads or writes works too, through the Atoms adapter
@@ -74,6 +77,9 @@ FORMATS: dict[str, Format] = {
         Format("sph-vtu", "vtu", ("vtu",), "VTK XML unstructured grid for ParaView"),
         Format("sph-h5part", "h5part", ("h5part",), "H5Part / HDF5 for ParaView"),
         Format("sph-csv", "csvfile", ("csv",), "comma-separated columns"),
+        Format("swift-ic", "swift", ("hdf5",), "SWIFT / GADGET-4 HDF5 initial conditions"),
+        Format("phantom", "phantom", ("phantom",), "Phantom dump (sarracen) + metadata"),
+        Format("pysph-hdf5", "pysph", ("pysph-hdf5",), "PySPH HDF5 output, one array a body"),
     )
 }
 
