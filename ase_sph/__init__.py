@@ -80,6 +80,11 @@ if TYPE_CHECKING:
         fill,
         particles_from_atoms,
     )
+    from .pointgroup import (
+        PointGroupReport,
+        expected_point_group,
+        point_group,
+    )
     from .generate.walls import (
         walls,
     )
@@ -141,6 +146,7 @@ __all__ = [
     "Net",
     "NetError",
     "ParticleSet",
+    "PointGroupReport",
     "Provenance",
     "RowDomain",
     "ShellError",
@@ -155,6 +161,7 @@ __all__ = [
     "concat",
     "consistency",
     "cubic_net",
+    "expected_point_group",
     "fcc_net",
     "fill",
     "get_kernel",
@@ -168,6 +175,7 @@ __all__ = [
     "net",
     "net_names",
     "particles_from_atoms",
+    "point_group",
     "read",
     "read_net",
     "scan_h",
@@ -229,6 +237,9 @@ _EXPORTS = {
     "fill": "generate.fill",
     "particles_from_atoms": "generate.fill",
     "walls": "generate.walls",
+    "PointGroupReport": "pointgroup",
+    "expected_point_group": "pointgroup",
+    "point_group": "pointgroup",
     "bodies": "generate.bodies",
     "hydrostatic": "generate.bodies",
     "with_fields": "generate.bodies",

@@ -1,6 +1,8 @@
 """Symmetry of nets, found by spglib.
 
-This is the only module of ase_sph that imports spglib.
+This module and :mod:`ase_sph.pointgroup` (the point group a filled set
+keeps, from the net's space-group operations) are the ones that import
+spglib.
 """
 
 from __future__ import annotations

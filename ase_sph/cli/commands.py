@@ -109,11 +109,52 @@ def run_shells(args: argparse.Namespace) -> int:
 
 
 def run_symmetry(args: argparse.Namespace) -> int:
+    if args.file is not None:
+        return _run_point_group(args)
+    given = ["--expected"] if args.expected else []
+    given += [flag for flag, value in (("--center", args.center), ("--tol", args.tol),
+                                       ("--format", args.format)) if value is not None]
+    if given:
+        raise UsageError(f"{', '.join(given)} {'needs' if len(given) == 1 else 'need'} a "
+                         "SET_FILE (the point group of a set)")
     report = symmetry(_net_from_args(args), symprec=args.symprec)
     if args.json:
         _print_json(report.as_dict())
     else:
         print(report)
+    return 0
+
+
+def _run_point_group(args: argparse.Namespace) -> int:
+    """``ase-sph symmetry SET_FILE``: the point group of a set, and what its domain allows."""
+    from ..pointgroup import DEFAULT_TOL, expected_point_group, point_group
+
+    net_flags = [flag for flag, value in (("--lattice", args.lattice),
+                                          ("--structure", args.structure),
+                                          ("--spacing", args.spacing)) if value is not None]
+    if net_flags:
+        raise UsageError(f"a SET_FILE carries its own net; drop {', '.join(net_flags)}")
+    ps = read_set(args.file, format=args.format)
+    report = point_group(ps, center=args.center, tol=DEFAULT_TOL if args.tol is None else args.tol,
+                         symprec=args.symprec)
+    expected = None
+    if args.expected:
+        net_value = ps.net()
+        if ps.domain is None or net_value is None:
+            raise InputError(f"{args.file!r} does not record the one domain and net it was cut "
+                             "from; drop --expected")
+        expected = expected_point_group(ps.domain, net_value, center=report.center,
+                                        symprec=args.symprec)
+    if args.json:
+        _print_json({"file": args.file, "point_group": report.as_dict(),
+                     "expected": None if expected is None else expected.as_dict()})
+        return 0
+    print(report)
+    if expected is not None:
+        agrees = "the set keeps all of it" if expected.order == report.order and \
+            expected.symbol == report.symbol else "the set keeps less"
+        print(f"expected from the domain {expected.symbol} (order {expected.order}, "
+              f"{expected.method} test): {agrees}")
     return 0
 
 

@@ -107,13 +107,29 @@ def build_parser() -> argparse.ArgumentParser:
 
     sym = commands.add_parser(
         "symmetry",
-        help="space group of a net (spglib)",
-        description="Print the space group of a net, found by spglib.",
-        epilog="example: ase-sph symmetry --lattice hcp --spacing 0.001",
+        help="space group of a net (spglib), or point group of a particle set",
+        description="Print the space group of a net, found by spglib; or, given a particle\n"
+        "set file, the point group the set keeps about its centre: the operations of\n"
+        "its net's point group that map every particle onto one of equal mass and type.",
+        epilog="examples:\n  ase-sph symmetry --lattice hcp --spacing 0.001\n"
+        "  ase-sph symmetry ball.extxyz --expected",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    sym.add_argument("file", nargs="?", metavar="SET_FILE",
+                     help="a particle set file: report its point group instead")
     cmd.add_net_arguments(sym)
     sym.add_argument("--symprec", type=float, default=1e-5,
                      help="tolerance relative to the nearest-neighbour distance (default: 1e-5)")
+    point = sym.add_argument_group("point group of a SET_FILE")
+    point.add_argument("--format", help="input format (default: from the extension)")
+    point.add_argument("--expected", action="store_true",
+                       help="also print the group the set's domain allows")
+    point.add_argument("--center", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                       help="centre of the operations (default: the domain's centre, else "
+                            "the centre of mass)")
+    point.add_argument("--tol", type=float, default=None,
+                       help="distance within which an image meets a particle, relative to "
+                            "the spacing (default: 1e-6)")
     sym.add_argument("--json", action="store_true", help="print JSON")
     sym.set_defaults(run=cmd.run_symmetry)
 
