@@ -80,6 +80,16 @@ if TYPE_CHECKING:
         fill,
         particles_from_atoms,
     )
+    from .generate.chunks import (
+        count,
+        iter_chunks,
+    )
+    from .store import (
+        StoredSet,
+        fill_to_store,
+        open_store,
+        write_h5part,
+    )
     from .pointgroup import (
         PointGroupReport,
         expected_point_group,
@@ -152,6 +162,7 @@ __all__ = [
     "ShellError",
     "ShellTable",
     "Sphere",
+    "StoredSet",
     "Summary",
     "SymmetryError",
     "SymmetryReport",
@@ -160,13 +171,16 @@ __all__ = [
     "check_symmetry",
     "concat",
     "consistency",
+    "count",
     "cubic_net",
     "expected_point_group",
     "fcc_net",
     "fill",
+    "fill_to_store",
     "get_kernel",
     "hcp_net",
     "hydrostatic",
+    "iter_chunks",
     "kernel_names",
     "nearest_neighbour_distance",
     "neighbour_counts",
@@ -174,6 +188,7 @@ __all__ = [
     "neighbour_statistics",
     "net",
     "net_names",
+    "open_store",
     "particles_from_atoms",
     "point_group",
     "read",
@@ -186,6 +201,7 @@ __all__ = [
     "with_fields",
     "write",
     "write_extxyz",
+    "write_h5part",
     "__version__",
 ]
 
@@ -237,6 +253,12 @@ _EXPORTS = {
     "fill": "generate.fill",
     "particles_from_atoms": "generate.fill",
     "walls": "generate.walls",
+    "count": "generate.chunks",
+    "iter_chunks": "generate.chunks",
+    "StoredSet": "store",
+    "fill_to_store": "store",
+    "open_store": "store",
+    "write_h5part": "store",
     "PointGroupReport": "pointgroup",
     "expected_point_group": "pointgroup",
     "point_group": "pointgroup",

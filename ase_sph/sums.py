@@ -17,7 +17,7 @@ Conventions
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterator
+from typing import Any, Iterator
 
 import numpy as np
 from ase import Atoms
@@ -29,6 +29,7 @@ from .kernels import Kernel, get_kernel
 from .nets import nearest_neighbour_distance, net_name, validate_net
 from .nets import volume_per_particle
 from .generate.fill import default_h_factor
+from .neighbours import LatticeNeighbourhood, _is_stored, lattice_for_set, validate_method
 from .particles import ParticleSet, is_uniform
 from .provenance import Net
 from .shells import neighbour_shells
@@ -105,11 +106,94 @@ def _resolve_periodic(ps: ParticleSet, periodic: bool | None) -> bool:
     return bool(periodic)
 
 
+# --- lattice-aware sums -----------------------------------------------------
+#
+# A set that is exactly the fill of a known net, domain and origin sums its
+# interior particles' kernels over the net's neighbour offsets once per site
+# (the lattice sum), and its frontier particles' over the offsets whose keys
+# the fill holds (:class:`~ase_sph.neighbours.LatticeNeighbourhood`).
+
+
+def _one_value(array: Any) -> float | None:
+    """The value of a uniform column, else None."""
+    array = np.asarray(array)
+    return float(array.flat[0]) if is_uniform(array) else None
+
+
+def _lattice_sums_for(ps: ParticleSet, radius: float,
+                      periodic: bool) -> tuple[LatticeNeighbourhood | None, str]:
+    if radius <= 0 or not np.isfinite(radius):
+        return None, "no positive support"
+    return lattice_for_set(ps, radius, images=periodic)
+
+
+def _density_weights(lattice: LatticeNeighbourhood, kern: Kernel, mass: float,
+                     h: float) -> list[np.ndarray]:
+    return [(mass * kern.W(o.distance, h))[:, None] for o in lattice.offsets]
+
+
+def _density_block(lattice: LatticeNeighbourhood, positions, cell_index, site, *,
+                   weights: list[np.ndarray], self_term: float) -> np.ndarray:
+    return self_term + lattice.sums(positions, cell_index, site, weights)[:, 0]
+
+
+# The (a, b) entries of the symmetric gradient matrix, in the order of the sums.
+_PAIRS = [(a, b) for a in range(3) for b in range(a, 3)]
+
+
+def _moment_weights(lattice: LatticeNeighbourhood, kern: Kernel, volume: float,
+                    h: float) -> list[np.ndarray]:
+    """Per site (k, 10): V W, V W dx (3), V g dx_a dx_b (6), g = -dW/dr / r."""
+    out = []
+    for o in lattice.offsets:
+        r, dx = o.distance, o.separation
+        w = kern.W(r, h)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            g = np.where(r > 0, -kern.dW_dr(r, h) / r, 0.0)
+        columns = [volume * w] + [volume * w * dx[:, a] for a in range(3)]
+        columns += [volume * g * dx[:, a] * dx[:, b] for a, b in _PAIRS]
+        out.append(np.column_stack(columns) if len(r) else np.zeros((0, 10)))
+    return out
+
+
+def _moments_block(lattice: LatticeNeighbourhood, positions, cell_index, site, *,
+                   weights: list[np.ndarray], self_term: float) -> np.ndarray:
+    sums = lattice.sums(positions, cell_index, site, weights)
+    sums[:, 0] += self_term
+    return sums
+
+
+def _report_from_sums(sums, h: float, kernel: str) -> "ConsistencyReport":
+    """The report from (n, 10) moment sums (numpy or dask)."""
+    zeroth, first = sums[:, 0], sums[:, 1:4]
+    columns = {}
+    for c, (a, b) in enumerate(_PAIRS):
+        columns[a, b] = columns[b, a] = sums[:, 4 + c]
+    stack = np.stack if isinstance(sums, np.ndarray) else _dask_stack
+    gradient = stack([stack([columns[a, b] for b in range(3)], axis=1) for a in range(3)], axis=1)
+    return ConsistencyReport(zeroth=zeroth, first=first, gradient=gradient, h=h, kernel=kernel,
+                             source="set")
+
+
+def _dask_stack(arrays, axis):
+    import dask.array as da
+
+    return da.stack(arrays, axis=axis)
+
+
+def _stored_uniform(stored: Any, name: str) -> float:
+    value = stored.uniform_value(name)
+    if value is None:
+        raise InputError(f"lattice-aware sums on a stored set need a uniform {name} column")
+    return value
+
+
 def summation_density(
     ps: ParticleSet,
     *,
     kernel: str | Kernel = "cubic_spline",
     periodic: bool | None = None,
+    method: str = "auto",
 ) -> np.ndarray:
     """SPH summation density ``rho_i = sum_j m_j W(r_ij, h_ij)``, self term included.
 
@@ -123,15 +207,45 @@ def summation_density(
         Sum over periodic images (all within the support; the minimum image
         when the cell is wider than twice the support). Default: whether
         the set is periodic.
+    method : {'auto', 'tree', 'lattice'}
+        ``'lattice'``: from the integer keys of a set that is exactly the
+        fill of its net, domain and origin, with one mass and one h: the
+        lattice sum for interior particles, the neighbours the fill holds
+        for frontier ones (see :func:`ase_sph.neighbours.neighbour_counts`).
+        ``'tree'``: pairs from a k-d tree. ``'auto'``: the lattice where it
+        serves, else the tree.
 
     Returns
     -------
     (n,) float64
-        Densities (mass / length**3).
+        Densities (mass / length**3). For a
+        :class:`~ase_sph.store.StoredSet`, a dask array computed chunk by
+        chunk (lattice-aware only).
+
+    Raises
+    ------
+    InputError
+        For a bad kernel, periodic or method, or ``method='lattice'`` where
+        it cannot serve (the message says why).
     """
     kern = get_kernel(kernel)
+    method = validate_method(method)
+    if _is_stored(ps):
+        return _stored_density(ps, kern, periodic)
     periodic = _resolve_periodic(ps, periodic)
     masses, h = np.asarray(ps.masses), np.asarray(ps.h)
+    if method != "tree":
+        mass, h_value = _one_value(masses), _one_value(h)
+        lattice, reason = (None, "masses or h differ between particles")
+        if mass is not None and h_value is not None:
+            lattice, reason = _lattice_sums_for(ps, kern.support * h_value, periodic)
+        if lattice is not None and mass is not None and h_value is not None:
+            weights = _density_weights(lattice, kern, mass, h_value)
+            return _density_block(lattice, ps.positions, ps.columns["cell_index"],
+                                  ps.columns["site"], weights=weights,
+                                  self_term=float(mass * kern.W(0.0, h_value)))
+        if method == "lattice":
+            raise InputError(f"method='lattice' cannot sum over this set: {reason}")
     n = len(ps)
     rho = masses * kern.W(0.0, h)
     uniform_h = is_uniform(h)
@@ -140,6 +254,19 @@ def summation_density(
         w = kern.W(chunk.r, h_ij)
         rho += _accumulate(chunk, masses[chunk.j] * w, masses[chunk.i] * w, n)
     return rho
+
+
+def _stored_density(stored: Any, kern: Kernel, periodic: bool | None):
+    images = stored.periodic if periodic is None else bool(periodic)
+    if images and not stored.periodic:
+        raise InputError("periodic=True needs a periodic set (one with a cell)")
+    mass, h = _stored_uniform(stored, "masses"), _stored_uniform(stored, "h")
+
+    def block(lattice: LatticeNeighbourhood, *arrays) -> np.ndarray:
+        return _density_block(lattice, *arrays, weights=_density_weights(lattice, kern, mass, h),
+                              self_term=float(mass * kern.W(0.0, h)))
+
+    return stored.lattice_map(block, kern.support * h, images=images, dtype=np.float64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -236,6 +363,7 @@ def consistency(
     kernel: str | Kernel = "cubic_spline",
     h: float | None = None,
     periodic: bool | None = None,
+    method: str = "auto",
 ) -> ConsistencyReport:
     """Kernel consistency (moments) of a particle set or an infinite net.
 
@@ -252,12 +380,19 @@ def consistency(
         cubic, 1.2 x the nearest-neighbour distance otherwise).
     periodic : bool, optional
         For a set: sum over periodic images (default: whether it is periodic).
+    method : {'auto', 'tree', 'lattice'}
+        For a set: as for :func:`summation_density` (the lattice path needs
+        one h and one volume).
 
     Returns
     -------
     ConsistencyReport
+        For a :class:`~ase_sph.store.StoredSet`, one of dask arrays.
     """
     kern = get_kernel(kernel)
+    method = validate_method(method)
+    if _is_stored(ps_or_net):
+        return _stored_consistency(ps_or_net, kern, h, periodic)
     if isinstance(ps_or_net, Atoms):
         net = validate_net(ps_or_net)
         h_value = _net_h(net, h)
@@ -276,6 +411,19 @@ def consistency(
     n = len(ps)
     hs = np.full(n, validate_positive("h", h)) if h is not None else np.asarray(ps.h)
     volumes = np.asarray(ps.volumes)
+    if method != "tree":
+        volume, one_h = _one_value(volumes), _one_value(hs)
+        lattice, reason = (None, "volumes or h differ between particles")
+        if volume is not None and one_h is not None:
+            lattice, reason = _lattice_sums_for(ps, kern.support * one_h, periodic)
+        if lattice is not None and volume is not None and one_h is not None:
+            sums = _moments_block(lattice, ps.positions, ps.columns["cell_index"],
+                                  ps.columns["site"],
+                                  weights=_moment_weights(lattice, kern, volume, one_h),
+                                  self_term=float(volume * kern.W(0.0, one_h)))
+            return _report_from_sums(sums, one_h, kern.name)
+        if method == "lattice":
+            raise InputError(f"method='lattice' cannot sum over this set: {reason}")
     zeroth = volumes * kern.W(0.0, hs)
     first = np.zeros((n, 3))
     gradient = np.zeros((n, 3, 3))
@@ -303,6 +451,24 @@ def consistency(
         zeroth=zeroth, first=first, gradient=gradient,
         h=float(hs.max()) if n else float("nan"), kernel=kern.name, source="set",
     )
+
+
+def _stored_consistency(stored: Any, kern: Kernel, h: float | None,
+                        periodic: bool | None) -> ConsistencyReport:
+    images = stored.periodic if periodic is None else bool(periodic)
+    if images and not stored.periodic:
+        raise InputError("periodic=True needs a periodic set (one with a cell)")
+    h_value = validate_positive("h", h) if h is not None else _stored_uniform(stored, "h")
+    volume = _stored_uniform(stored, "volume")
+
+    def block(lattice: LatticeNeighbourhood, *arrays) -> np.ndarray:
+        return _moments_block(lattice, *arrays,
+                              weights=_moment_weights(lattice, kern, volume, h_value),
+                              self_term=float(volume * kern.W(0.0, h_value)))
+
+    sums = stored.lattice_map(block, kern.support * h_value, images=images, dtype=np.float64,
+                              tail=(10,))
+    return _report_from_sums(sums, h_value, kern.name)
 
 
 @dataclass(frozen=True, eq=False)

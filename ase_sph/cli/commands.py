@@ -201,6 +201,8 @@ def fmt_takes_no_kernel(output: str, fmt: str | None) -> bool:
 
 def run_fill(args: argparse.Namespace) -> int:
     case, output, fmt, force = _fill_from_args(args)
+    if args.store is not None:
+        return _fill_store(args, case)
 
     def make() -> ParticleSet:
         if case is not None:
@@ -219,6 +221,26 @@ def run_fill(args: argparse.Namespace) -> int:
         )
 
     return _make_and_write(make, output, fmt, force, args)
+
+
+def _fill_store(args: argparse.Namespace, case: Case | None) -> int:
+    """fill --store: the same particles, written chunk by chunk on a Dask cluster."""
+    if case is not None or args.output is not None:
+        raise UsageError("--store writes the set itself: drop --case and -o")
+    from ..store import fill_to_store
+
+    stored = fill_to_store(
+        _domain_from_args(args), _net_from_args(args), args.store, density=args.density,
+        mass=args.mass or "consistent", h=args.h, h_factor=args.h_factor, origin=args.origin,
+        periodic=args.periodic, client=args.scheduler, chunk_particles=args.chunk_particles,
+        force=args.force,
+    )
+    payload = {"store": args.store, "particles": len(stored)}
+    if args.json:
+        _print_json(payload)
+    else:
+        print(f"particles            {len(stored)}\nwritten              {args.store} (zarr store)")
+    return 0
 
 
 def run_case(args: argparse.Namespace) -> int:

@@ -174,6 +174,13 @@ def build_parser() -> argparse.ArgumentParser:
     fill_cmd.add_argument("--kernel", default=None, choices=kernel_names(), metavar="NAME",
                           help="kernel whose support the summary counts in, and LAMMPS's "
                                "cut-off (default: cubic_spline)")
+    scale = fill_cmd.add_argument_group("out of core (needs the scale extra)")
+    scale.add_argument("--store", metavar="DIR",
+                       help="write a Zarr store chunk by chunk on Dask instead of a file")
+    scale.add_argument("--scheduler", metavar="ADDRESS",
+                       help="dask scheduler, e.g. tcp://host:8786 (default: 2 local workers)")
+    scale.add_argument("--chunk-particles", type=int, default=1_000_000, metavar="N",
+                       help="particles per chunk (default: 1000000)")
     fill_cmd.add_argument("--json", action="store_true", help="print JSON")
     fill_cmd.set_defaults(run=cmd.run_fill)
 

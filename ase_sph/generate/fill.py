@@ -7,26 +7,19 @@ in kg/m^3, masses in kg, volumes in m^3.
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 from ase import Atoms
 
-from ..domains import AxisBoxDomain, describe, validate_domain
-from ..domains.shapes import _vector
+from ..domains import describe, validate_domain
 from ..errors import EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
 from ..nets import CUSTOM_H_FACTOR, as_atoms, nearest_neighbour_distance, net_spec
 from ..particles import ParticleSet, uniform
 from ..provenance import Body, Net, Provenance
 from ..shells import DEFAULT_TOL
-from .placement import (
-    check_commensurate,
-    check_count,
-    default_origin,
-    estimate_count,
-    lattice_points,
-)
+from .chunks import check_precision, plan_from_setup, prepare, validate_tol
+from .placement import collect
 
 __all__ = ["DEFAULT_MAX_PARTICLES", "fill", "particles_from_atoms"]
 
@@ -60,36 +53,9 @@ def default_h_factor(net: Net) -> float:
     return net_spec(net.name).h_factor if net.name != "custom" else CUSTOM_H_FACTOR
 
 
-def _validate_tol(tol: object) -> float:
-    tol = validate_positive("tol", tol)
-    if tol >= 0.01:
-        raise InputError(f"tol must be below 0.01 (relative to the spacing), got {tol!r}")
-    return tol
-
-
-# Digits a float64 holds, and how many must be left between neighbours.
-_FLOAT_DIGITS = 15.95
-_MIN_DIGITS = 8.0
-_REFUSE_DIGITS = 4.0
-
-
-def _check_precision(lo: np.ndarray, hi: np.ndarray, origin: np.ndarray, spacing: float) -> None:
-    """Refuse, or warn, when coordinates are too large for the spacing.
-
-    A coordinate of size X holds float64 positions to about X * 1e-16; with
-    spacing s, log10(X / s) of the 16 digits are spent on the offset.
-    """
-    largest = float(np.abs(np.concatenate([lo, hi, origin])).max())
-    if largest == 0.0:
-        return
-    left = _FLOAT_DIGITS - math.log10(largest / spacing)
-    message = (f"coordinates up to {largest:.3g} at spacing {spacing:.3g} leave {left:.1f} "
-               "significant digits between neighbours")
-    if left < _REFUSE_DIGITS:
-        raise InputError(message + "; particles would coincide: move the domain near the origin")
-    if left < _MIN_DIGITS:
-        warnings.warn(message + " (fewer than 8): shells at exactly 2h become coin tosses; "
-                      "move the domain near the origin", stacklevel=3)
+# The checks a fill shares with its chunks (kept here under their old names).
+_validate_tol = validate_tol
+_check_precision = check_precision
 
 
 def _masses(density: float, volume: float, v_p: float, n: int) -> tuple[float, float]:
@@ -192,32 +158,17 @@ def fill(
     """
     atoms = as_atoms(net)
     net_value = Net.from_atoms(atoms)
-    volume, lo, hi = validate_domain(domain)
+    validate_domain(domain)
     density = validate_positive("density", density)
     mass = _validate_mass_rule(mass)
     max_particles = validate_positive_int("max_particles", max_particles)
     nn = net_value.spacing
     h_value = _smoothing_length(nn, default_h_factor(net_value), h, h_factor)
-    v_p = net_value.volume_per_particle
-    if periodic:
-        if not isinstance(domain, AxisBoxDomain):
-            raise InputError(f"periodic=True needs an axis-aligned box, got {type(domain).__name__}")
-        check_commensurate(atoms, domain)
-    tol = _validate_tol(tol)
-    what = f"filling {domain!r} at spacing {nn:.6g}"
-    # A quick refusal from the volume; the lattice rows bound the real count below.
-    check_count(estimate_count(volume, v_p), max_particles, what, exact=False)
-    origin_vector = default_origin(domain, atoms) if origin is None else _vector("origin", origin)
-    _check_precision(lo, hi, origin_vector, nn)
-    eps = tol * nn
-    points = lattice_points(atoms, domain, origin_vector, lo, hi, eps=eps,
-                            max_particles=max_particles, what=what)
-    cell = None
-    if periodic and isinstance(domain, AxisBoxDomain):
-        box_lo, box_hi = (np.asarray(v, dtype=np.float64) for v in domain.axis_box())
-        # Faces are one plane of the periodic system: keep the lower one only.
-        points = points.select(np.asarray((points.positions < box_hi - eps).all(axis=1)))
-        cell = np.diag(box_hi - box_lo)
+    setup = prepare(domain, atoms, origin=origin, periodic=periodic, tol=tol,
+                    max_particles=max_particles, net_value=net_value)
+    plan = plan_from_setup(setup)
+    points = collect(plan.path, max_particles, setup.what)
+    volume, lo, hi, v_p = setup.volume, setup.lo, setup.hi, net_value.volume_per_particle
     n = points.positions.shape[0]
     if n == 0:
         raise EmptyDomainError(
@@ -233,10 +184,10 @@ def fill(
     columns.update(site=points.site, cell_index=points.cell_index)
     body = Body(
         net=net_value, domain=domain, domain_spec=describe(domain), domain_text=repr(domain),
-        domain_volume=volume, origin=origin_vector, density=density, mass_rule=mass,
+        domain_volume=volume, origin=setup.origin, density=density, mass_rule=mass,
         nominal_mass=nominal, consistent_mass=consistent,
     )
-    return ParticleSet._adopt(columns, cell=cell, provenance=Provenance((body,)))
+    return ParticleSet._adopt(columns, cell=setup.cell, provenance=Provenance((body,)))
 
 
 def particles_from_atoms(

@@ -22,17 +22,19 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Callable, NamedTuple
+from dataclasses import dataclass, replace
+from typing import Callable, Iterable, Iterator, NamedTuple, Union
 
 import numpy as np
 from ase import Atoms
 
-from ..domains import AxisBoxDomain, CentredDomain, DistanceDomain, RowDomain
+from ..domains import AxisBoxDomain, Box, CentredDomain, Cylinder, DistanceDomain, RowDomain, Sphere
 from ..errors import DomainError, InputError, MemoryLimitError
 from ..progress import report
 
-__all__ = ["BYTES_PER_PARTICLE", "LatticePoints", "default_origin", "estimate_count",
-           "lattice_points"]
+__all__ = ["BYTES_PER_PARTICLE", "BoxMembership", "LatticePoints", "RowMembership",
+           "collect", "default_origin", "estimate_count", "lattice_points", "make_path",
+           "rebatch"]
 
 #: Memory a filled set takes per particle: positions, (n, 3) float64, the
 #: cell index, (n, 3) int32, and the site, int8. The other per-particle
@@ -63,7 +65,7 @@ class LatticePoints(NamedTuple):
             return cls.empty()
         return cls(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
 
-    def select(self, keep: np.ndarray) -> "LatticePoints":
+    def select(self, keep: np.ndarray | slice) -> "LatticePoints":
         return LatticePoints(*(a[keep] for a in self))
 
 
@@ -255,15 +257,20 @@ def _checked_intervals(domain: RowDomain, bases: np.ndarray, direction: np.ndarr
 
 
 # --- the three ways to make points ------------------------------------------
+#
+# Each way is a *path*: an ordered list of segments (an i0 plane of one site,
+# a lattice row, a block of (n0, n1) columns) that yields its points piece by
+# piece in one deterministic order. A fill, a chunked fill and a store all
+# walk the same path, so they make the same points, bit for bit, in the same
+# order: every coordinate is computed from its own segment alone.
 
 
-def _aligned_box_points(cell, fractions, origin, lo, hi, eps: float,
-                        bound: Callable[[float], None]) -> LatticePoints:
-    """Exact fill of a box by an axis-aligned cell: per-axis ranges, no filter."""
+def _aligned_axes(cell, fractions, origin, lo, hi, eps: float, cut_hi: np.ndarray | None):
+    """Per site, the coordinates and cell indices along each axis that the box keeps."""
     lengths = np.diag(cell)
-    blocks = []
+    axes, indices = [], []
     for f in fractions:
-        axes, indices = [], []
+        site_axes, site_indices = [], []
         for k in range(3):
             first = np.ceil((lo[k] - origin[k]) / lengths[k] - f[k]) - 1
             last = np.floor((hi[k] - origin[k]) / lengths[k] - f[k]) + 1
@@ -271,65 +278,187 @@ def _aligned_box_points(cell, fractions, origin, lo, hi, eps: float,
             x = origin[k] + (n + f[k]) * lengths[k]
             # The closed box with the boundary rule, on the final values.
             keep = (x >= lo[k] - eps) & (x <= hi[k] + eps)
-            axes.append(x[keep])
-            indices.append(n[keep].astype(np.int32))
-        blocks.append((axes, indices))
-    total = sum(a[0].size * a[1].size * a[2].size for a, _ in blocks)
-    bound(total)
-    points = np.empty((total, 3))
-    cell_index = np.empty((total, 3), dtype=np.int32)
-    site = np.empty(total, dtype=np.int8)
-    start = 0
-    for b, (axes, indices) in enumerate(blocks):
+            if cut_hi is not None:
+                # One face of a periodic system: the upper one is the lower one's image.
+                keep &= x < cut_hi[k] - eps
+            site_axes.append(x[keep])
+            site_indices.append(n[keep].astype(np.int32))
+        axes.append(tuple(site_axes))
+        indices.append(tuple(site_indices))
+    return tuple(axes), tuple(indices)
+
+
+@dataclass(frozen=True, eq=False)
+class _AlignedPath:
+    """An axis-aligned cell in an axis-aligned box: per-axis ranges, no filter.
+
+    Segments are the i0 planes of each site in turn (site-major order);
+    ``first_plane`` and ``planes`` select the segments of a part of the path.
+    """
+
+    axes: tuple  # per site: three (m_k,) float64 coordinate arrays
+    indices: tuple  # per site: three (m_k,) int32 cell index arrays
+    first_plane: tuple[int, ...]  # per site: first i0 plane of this (part of the) path
+    planes: tuple[int, ...]  # per site: number of i0 planes
+
+    @classmethod
+    def make(cls, axes, indices) -> "_AlignedPath":
+        return cls(axes, indices, (0,) * len(axes), tuple(a[0].size for a in axes))
+
+    def _plane_sizes(self) -> np.ndarray:
+        return np.array([a[1].size * a[2].size for a in self.axes], dtype=np.int64)
+
+    def segment_counts(self) -> np.ndarray:
+        """Exact points of each segment, (k,) int64."""
+        return np.repeat(self._plane_sizes(), self.planes)
+
+    @property
+    def upper(self) -> int:
+        return int(self.segment_counts().sum())
+
+    def _segments(self, start: int, stop: int):
+        """(site, first plane, planes) of the segments start..stop-1."""
+        edges = np.concatenate(([0], np.cumsum(self.planes)))
+        for b in range(len(self.axes)):
+            lo, hi = max(start, int(edges[b])), min(stop, int(edges[b + 1]))
+            if lo < hi:
+                yield b, self.first_plane[b] + lo - int(edges[b]), hi - lo
+
+    def part(self, start: int, stop: int) -> "_AlignedPath":
+        """The path of segments start..stop-1 alone."""
+        first, planes = list(self.first_plane), [0] * len(self.axes)
+        for b, plane, count in self._segments(start, stop):
+            first[b], planes[b] = plane, count
+        return _AlignedPath(self.axes, self.indices, tuple(first), tuple(planes))
+
+    def pieces(self) -> Iterator[LatticePoints]:
+        sizes = self._plane_sizes()
+        for b, plane, count in self._segments(0, int(sum(self.planes))):
+            per_piece = max(1, _SLAB_POINTS // max(1, int(sizes[b])))
+            for first in range(plane, plane + count, per_piece):
+                yield self._block(b, first, min(first + per_piece, plane + count))
+
+    def _block(self, b: int, first: int, stop: int) -> LatticePoints:
+        axes = (self.axes[b][0][first:stop], self.axes[b][1], self.axes[b][2])
+        indices = (self.indices[b][0][first:stop], self.indices[b][1], self.indices[b][2])
         shape = tuple(a.size for a in axes)
         size = int(np.prod(shape))
-        view = points[start : start + size].reshape(*shape, 3)
-        keys = cell_index[start : start + size].reshape(*shape, 3)
+        points = np.empty((size, 3))
+        cell_index = np.empty((size, 3), dtype=np.int32)
+        view, keys = points.reshape(*shape, 3), cell_index.reshape(*shape, 3)
         for k in range(3):
             expand: list[slice | None] = [None, None, None]
             expand[k] = slice(None)
             view[..., k] = axes[k][tuple(expand)]
             keys[..., k] = indices[k][tuple(expand)]
-        site[start : start + size] = b
-        start += size
-    return LatticePoints(points, cell_index, site)
+        return LatticePoints(points, cell_index, np.full(size, b, dtype=np.int8))
+
+    def ranges(self) -> np.ndarray:
+        """(s, 3, 2) int64: per site and axis the first and last cell index kept (empty: 1, 0)."""
+        out = np.zeros((len(self.axes), 3, 2), dtype=np.int64)
+        out[..., 0] = 1
+        for b, site_indices in enumerate(self.indices):
+            if all(n.size for n in site_indices):
+                out[b, :, 0] = [n[0] for n in site_indices]
+                out[b, :, 1] = [n[-1] for n in site_indices]
+        return out
+
+
+def _aligned_box_points(cell, fractions, origin, lo, hi, eps: float,
+                        bound: Callable[[float], None]) -> LatticePoints:
+    """Exact fill of a box by an axis-aligned cell: per-axis ranges, no filter."""
+    return _collect(_AlignedPath.make(*_aligned_axes(cell, fractions, origin, lo, hi, eps, None)),
+                    bound)
+
+
+# --- the filtered path ------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class _FilteredPath:
+    """General fill: candidates block by block, kept where the domain holds them.
+
+    Blocks of (n0, n1) pairs, each with its whole n2 range, bound the
+    temporaries whatever the bounding box. A segment is one block.
+    """
+
+    cell: np.ndarray
+    origin: np.ndarray
+    domain: object
+    lo: np.ndarray
+    hi: np.ndarray
+    eps: float
+    cut_hi: np.ndarray | None
+    column: np.ndarray  # (m, 3) points of one (n0, n1) = (0, 0) column, relative
+    column_keys: np.ndarray  # (m, 2) int64 (n2, site)
+    pairs_n0: np.ndarray
+    pairs_n1: np.ndarray
+    per_block: int
+    first_block: int
+    blocks: int
+
+    @classmethod
+    def make(cls, cell, fractions, origin, domain, lo, hi, eps, cut_hi) -> "_FilteredPath":
+        start, stop = _index_ranges(cell, origin, lo, hi)
+        n2 = np.arange(start[2], stop[2] + 1)
+        sites = np.arange(len(fractions))
+        basis = fractions @ cell
+        column = (n2[:, None, None] * cell[2] + basis[None, :, :]).reshape(-1, 3)
+        column_keys = np.stack(np.meshgrid(n2, sites, indexing="ij"), axis=-1).reshape(-1, 2)
+        pairs_n0 = np.arange(start[0], stop[0] + 1)
+        pairs_n1 = np.arange(start[1], stop[1] + 1)
+        per_block = max(1, _SLAB_POINTS // column.shape[0])
+        n_pairs = pairs_n0.size * pairs_n1.size
+        return cls(cell, origin, domain, lo, hi, eps, cut_hi, column, column_keys, pairs_n0,
+                   pairs_n1, per_block, 0, -(-n_pairs // per_block))
+
+    @property
+    def upper(self) -> None:
+        return None
+
+    def part(self, start: int, stop: int) -> "_FilteredPath":
+        return replace(self, first_block=self.first_block + start, blocks=stop - start)
+
+    def _n_pairs(self) -> int:
+        return self.pairs_n0.size * self.pairs_n1.size
+
+    def pieces(self) -> Iterator[LatticePoints]:
+        n_pairs = self._n_pairs()
+        for block in range(self.first_block, self.first_block + self.blocks):
+            first = block * self.per_block
+            pair = np.arange(first, min(first + self.per_block, n_pairs))
+            yield self._block(pair)
+            report("filling", int(pair[-1]) + 1, n_pairs)
+
+    def _block(self, pair: np.ndarray) -> LatticePoints:
+        cell, column, eps = self.cell, self.column, self.eps
+        k0 = self.pairs_n0[pair // self.pairs_n1.size]
+        k1 = self.pairs_n1[pair % self.pairs_n1.size]
+        shift = k0[:, None] * cell[0] + k1[:, None] * cell[1] + self.origin
+        candidates = (shift[:, None, :] + column[None, :, :]).reshape(-1, 3)
+        # A cheap bounding-box cut first: contains() may be costly for user shapes.
+        near = np.flatnonzero(((candidates >= self.lo - eps)
+                               & (candidates <= self.hi + eps)).all(axis=1))
+        inside = near[_inside(self.domain, candidates[near], eps)]
+        if self.cut_hi is not None:
+            inside = inside[(candidates[inside] < self.cut_hi - eps).all(axis=1)]
+        owner, in_column = np.divmod(inside, column.shape[0])
+        keys = np.column_stack([k0[owner], k1[owner], self.column_keys[in_column, 0]])
+        return LatticePoints(candidates[inside], keys.astype(np.int32),
+                             self.column_keys[in_column, 1].astype(np.int8))
+
+    def segment_counts(self) -> np.ndarray:
+        """Exact points of each block: the membership test on every candidate."""
+        return np.array([len(piece.site) for piece in self.pieces()], dtype=np.int64)
 
 
 def _filtered_points(cell, fractions, origin, domain, lo, hi, eps: float = 0.0,
                      bound: Callable[[float], None] | None = None) -> LatticePoints:
-    """General fill: candidates block by block, kept where the domain holds them.
+    """General fill: candidates block by block, kept where the domain holds them."""
+    return _collect(_FilteredPath.make(cell, fractions, origin, domain, lo, hi, eps, None), bound)
 
-    Blocks of (n0, n1) pairs, each with its whole n2 range, bound the
-    temporaries whatever the bounding box; the count is checked as it grows.
-    """
-    start, stop = _index_ranges(cell, origin, lo, hi)
-    n2 = np.arange(start[2], stop[2] + 1)
-    sites = np.arange(len(fractions))
-    basis = fractions @ cell
-    column = (n2[:, None, None] * cell[2] + basis[None, :, :]).reshape(-1, 3)
-    column_keys = np.stack(np.meshgrid(n2, sites, indexing="ij"), axis=-1).reshape(-1, 2)
-    pairs_n0 = np.arange(start[0], stop[0] + 1)
-    pairs_n1 = np.arange(start[1], stop[1] + 1)
-    n_pairs = pairs_n0.size * pairs_n1.size
-    per_block = max(1, _SLAB_POINTS // column.shape[0])
-    kept, found = [], 0
-    for first in range(0, n_pairs, per_block):
-        pair = np.arange(first, min(first + per_block, n_pairs))
-        k0, k1 = pairs_n0[pair // pairs_n1.size], pairs_n1[pair % pairs_n1.size]
-        shift = k0[:, None] * cell[0] + k1[:, None] * cell[1] + origin
-        candidates = (shift[:, None, :] + column[None, :, :]).reshape(-1, 3)
-        # A cheap bounding-box cut first: contains() may be costly for user shapes.
-        near = np.flatnonzero(((candidates >= lo - eps) & (candidates <= hi + eps)).all(axis=1))
-        inside = near[_inside(domain, candidates[near], eps)]
-        owner, in_column = np.divmod(inside, column.shape[0])
-        keys = np.column_stack([k0[owner], k1[owner], column_keys[in_column, 0]])
-        kept.append(LatticePoints(candidates[inside], keys.astype(np.int32),
-                                  column_keys[in_column, 1].astype(np.int8)))
-        found += inside.size
-        if bound is not None:
-            bound(found)
-        report("filling", int(pair[-1]) + 1, n_pairs)
-    return LatticePoints.join(kept)
+
+# --- the row path -------------------------------------------------------------
 
 
 def _merge_row_intervals(row, first, last, span):
@@ -374,6 +503,9 @@ class _Rows(NamedTuple):
     edge_start: np.ndarray  # (k,) bool: the first candidate must be outside
     edge_end: np.ndarray  # (k,) bool: the last candidate must be outside
 
+    def part(self, selection) -> "_Rows":
+        return _Rows(*(a[selection] for a in self))
+
 
 def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> _Rows:
     """Intervals of every row, chunk by chunk of n0, so memory follows the rows that meet it."""
@@ -404,85 +536,426 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
     return _Rows(*(np.concatenate([p[k] for p in parts]) for k in range(6)))
 
 
-def _row_groups(rows: _Rows):
-    """Slices of rows holding about _SLAB_POINTS candidates each."""
-    ends = np.cumsum(rows.lengths)
+def _row_groups(lengths: np.ndarray, points: int = _SLAB_POINTS):
+    """Slices of rows holding about ``points`` candidates each."""
+    ends = np.cumsum(lengths)
     start = 0
-    while start < rows.lengths.size:
-        stop = int(np.searchsorted(ends, ends[start] - rows.lengths[start] + _SLAB_POINTS, "right"))
+    while start < lengths.size:
+        stop = int(np.searchsorted(ends, ends[start] - lengths[start] + points, "right"))
         stop = max(stop, start + 1)
         yield slice(start, stop)
         start = stop
 
 
-def _candidates(cell, rows: _Rows, group: slice):
+def _candidates(cell, rows: _Rows, group: slice | np.ndarray):
+    """Every candidate of the rows ``group``: (3, m) coordinates, (m,) n2, per-row counts."""
     counts = rows.lengths[group]
     total = int(counts.sum())
     steps = np.arange(total, dtype=np.int64) + np.repeat(
         rows.first[group] - (np.cumsum(counts) - counts), counts
     )
+    return _row_points_at(cell, rows.bases[group], steps, counts), steps, counts
+
+
+def _row_points_at(cell, bases: np.ndarray, steps: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Points ``bases[r] + n2 * cell[2]`` of rows r (``counts[r]`` steps each), as (3, m).
+
+    The one formula of a row's points: a fill and any count or membership
+    test that must agree with it bit for bit compute them here.
+    """
     fsteps = steps.astype(np.float64)
     # Components as rows of a (3, m) array: numpy runs long inner loops
     # over m instead of millions of loops of length 3.
-    columns = np.empty((3, total))
+    columns = np.empty((3, steps.size))
     for k in range(3):
         np.multiply(fsteps, cell[2, k], out=columns[k])
-        columns[k] += np.repeat(rows.bases[group, k], counts)
-    return columns, steps, counts
+        columns[k] += np.repeat(bases[:, k], counts)
+    return columns
 
 
-def _check_row_ends(domain, mask: np.ndarray, counts: np.ndarray, rows: _Rows, group: slice):
+def _check_row_ends(domain, mask: np.ndarray, counts: np.ndarray, rows: _Rows, group):
     starts = np.cumsum(counts) - counts
     ends = starts + counts - 1
     if (mask[starts] & rows.edge_start[group]).any() or (mask[ends] & rows.edge_end[group]).any():
-        raise DomainError(
-            f"{type(domain).__name__}.intervals() misses points that the domain holds: a "
-            f"candidate {_SLACK} steps beyond a returned interval is inside; intervals must be "
-            "right to within one step"
+        raise _missed_points(domain)
+
+
+def _missed_points(domain) -> DomainError:
+    return DomainError(
+        f"{type(domain).__name__}.intervals() misses points that the domain holds: a "
+        f"candidate {_SLACK} steps beyond a returned interval is inside; intervals must be "
+        "right to within one step"
+    )
+
+
+# Candidates tested at each end of a long row to find where it enters and
+# leaves a convex shipped shape; the rest of the row is then inside.
+_WINDOW = 2 * _SLACK + 4
+
+
+@dataclass(frozen=True, eq=False)
+class _RowPath:
+    """Row fill: each lattice row along cell[2] keeps the stretches its intervals allow.
+
+    A segment is one stretch of a row (a convex shape has one per row).
+    """
+
+    cell: np.ndarray
+    domain: object
+    eps: float
+    cut_hi: np.ndarray | None
+    rows: _Rows
+    start: np.ndarray  # (3,) int64 lowest cell index of the bounding box
+    stop: np.ndarray  # (3,) int64 highest
+    n_sites: int
+    margin: float  # rounding allowance of the signed distance (length unit)
+
+    @classmethod
+    def make(cls, cell, fractions, origin, domain, lo, hi, eps, cut_hi) -> "_RowPath":
+        start, stop = _index_ranges(cell, origin, lo, hi)
+        rows = _row_stretches(cell, fractions, origin, domain, start, stop, eps)
+        return cls(cell, domain, eps, cut_hi, rows, start, stop, len(fractions),
+                   _rounding_margin(domain, cell, origin, lo, hi))
+
+    @property
+    def upper(self) -> int:
+        return int(self.rows.lengths.sum())
+
+    def part(self, start: int, stop: int) -> "_RowPath":
+        return replace(self, rows=self.rows.part(slice(start, stop)))
+
+    def pieces(self) -> Iterator[LatticePoints]:
+        rows = self.rows
+        for group in _row_groups(rows.lengths):
+            yield self._group_points(group)
+            report("filling", group.stop, rows.lengths.size)
+
+    def _mask(self, columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The fill's rule on candidate points (3, m): (inside, kept) where kept adds the cut."""
+        inside = _inside(self.domain, columns.T, self.eps)
+        return inside, self._cut(columns, inside)
+
+    def _cut(self, columns: np.ndarray, inside: np.ndarray) -> np.ndarray:
+        if self.cut_hi is None:
+            return inside
+        return inside & (columns < (self.cut_hi - self.eps)[:, None]).all(axis=0)
+
+    def _group_points(self, group: slice) -> LatticePoints:
+        rows = self.rows
+        columns, steps, counts = _candidates(self.cell, rows, group)
+        inside, mask = self._mask(columns)
+        _check_row_ends(self.domain, inside, counts, rows, group)
+        kept = np.flatnonzero(mask)
+        out = LatticePoints(np.empty((kept.size, 3)), np.empty((kept.size, 3), np.int32),
+                            np.empty(kept.size, np.int8))
+        out.positions[:] = columns[:, kept].T
+        # The row's (n0, n1, site) is shared by its points: repeat it per kept point.
+        per_row = np.add.reduceat(mask, np.cumsum(counts) - counts)
+        row_keys = rows.keys[group]
+        out.cell_index[:, 0] = np.repeat(row_keys[:, 0], per_row)
+        out.cell_index[:, 1] = np.repeat(row_keys[:, 1], per_row)
+        out.cell_index[:, 2] = steps[kept]
+        out.site[:] = np.repeat(row_keys[:, 2], per_row)
+        return out
+
+    # --- exact counts and ranges without making the points --------------
+
+    def segment_counts(self) -> np.ndarray:
+        return self.inside_ranges().kept
+
+    def inside_ranges(self) -> "_RowRanges":
+        """Per stretch, the first and last n2 the fill keeps, and how many.
+
+        Where the domain is a shipped convex shape (Box, Sphere, Cylinder:
+        exact signed distance, so that inside a row is one stretch), only
+        the ``_WINDOW`` candidates at each end of a long row are tested;
+        the rest of the row is inside when the innermost tested points are
+        inside by more than the rounding of the signed distance. Every other
+        row (short, grazing, or of another domain) is tested candidate by
+        candidate, with the fill's own formula and rule.
+        """
+        parts = [self._ranges_of(group)
+                 for group in _row_groups(self.rows.lengths, 8 * _SLAB_POINTS)]
+        if not parts:
+            empty = np.empty(0, dtype=np.int64)
+            return _RowRanges(empty, empty, empty, np.empty(0, dtype=bool))
+        return _RowRanges(*(np.concatenate([p[k] for p in parts]) for k in range(4)))
+
+    def _ranges_of(self, group: slice) -> "_RowRanges":
+        rows = self.rows.part(group)
+        k = rows.lengths.size
+        first_in = np.ones(k, dtype=np.int64)
+        last_in = np.zeros(k, dtype=np.int64)
+        count = np.zeros(k, dtype=np.int64)
+        single = np.ones(k, dtype=bool)
+        windowed = np.zeros(k, dtype=bool)
+        if _is_exact_convex(self.domain):
+            windowed = rows.lengths > 2 * _WINDOW + 2
+        todo = np.flatnonzero(~windowed)
+        if windowed.any():
+            done, lo_in, hi_in = self._windows(rows, np.flatnonzero(windowed))
+            which = np.flatnonzero(windowed)
+            first_in[which[done]], last_in[which[done]] = lo_in[done], hi_in[done]
+            count[which[done]] = hi_in[done] - lo_in[done] + 1
+            todo = np.union1d(todo, which[~done])
+        if todo.size:
+            self._full(rows, todo, first_in, last_in, count, single)
+        return _RowRanges(first_in, last_in, count, single)
+
+    def _tested(self, rows: _Rows, which: np.ndarray, steps: np.ndarray):
+        """The fill's rule at steps (r, w) of rows ``which``: (kept, signed distance)."""
+        w = steps.shape[1]
+        columns = _row_points_at(self.cell, rows.bases[which], steps.reshape(-1),
+                                 np.full(which.size, w, dtype=np.int64))
+        distance = _checked_distance(self.domain, columns.T)
+        kept = self._cut(columns, distance <= self.eps)
+        return (kept.reshape(-1, w), (distance <= self.eps).reshape(-1, w),
+                distance.reshape(-1, w))
+
+    def _windows(self, rows: _Rows, which: np.ndarray):
+        """Ends of long rows from ``_WINDOW`` candidates each; ``done`` where that settles it."""
+        offsets = np.arange(_WINDOW, dtype=np.int64)
+        low = rows.first[which][:, None] + offsets
+        high = (rows.first[which] + rows.lengths[which] - _WINDOW)[:, None] + offsets
+        kept_lo, inside_lo, d_lo = self._tested(rows, which, low)
+        kept_hi, inside_hi, d_hi = self._tested(rows, which, high)
+        if (inside_lo[:, 0] & rows.edge_start[which]).any() or (
+                inside_hi[:, -1] & rows.edge_end[which]).any():
+            raise _missed_points(self.domain)
+        safe = self.eps - self.margin
+        done = (
+            (kept_lo[:, 1:] >= kept_lo[:, :-1]).all(axis=1) & kept_lo[:, -1] & (d_lo[:, -1] < safe)
+            & (kept_hi[:, 1:] <= kept_hi[:, :-1]).all(axis=1) & kept_hi[:, 0] & (d_hi[:, 0] < safe)
         )
+        lo_in = low[:, 0] + np.argmax(kept_lo, axis=1)
+        hi_in = high[:, -1] - np.argmax(kept_hi[:, ::-1], axis=1)
+        return done, lo_in, hi_in
+
+    def _full(self, rows: _Rows, which: np.ndarray, first_in, last_in, count, single) -> None:
+        """Every candidate of rows ``which`` tested: exact for any domain."""
+        columns, steps, counts = _candidates(self.cell, rows, which)
+        inside, mask = self._mask(columns)
+        starts = np.cumsum(counts) - counts
+        ends = starts + counts - 1
+        if (inside[starts] & rows.edge_start[which]).any() or (
+                inside[ends] & rows.edge_end[which]).any():
+            raise _missed_points(self.domain)
+        per_row = np.add.reduceat(mask, starts)
+        owner = np.repeat(np.arange(which.size), counts)
+        kept_steps = steps[mask]
+        kept_owner = owner[mask]
+        lo = np.full(which.size, np.iinfo(np.int64).max)
+        hi = np.full(which.size, np.iinfo(np.int64).min)
+        np.minimum.at(lo, kept_owner, kept_steps)
+        np.maximum.at(hi, kept_owner, kept_steps)
+        has = per_row > 0
+        first_in[which[has]], last_in[which[has]] = lo[has], hi[has]
+        count[which] = per_row
+        single[which] = ~has | (hi - lo + 1 == per_row)
+
+    def oracle(self) -> "RowMembership | None":
+        """Exact membership of lattice keys in this fill, where each row keeps one stretch."""
+        ranges = self.inside_ranges()
+        if not ranges.single.all():
+            return None
+        keys = self.rows.keys
+        if keys.size and np.unique(keys, axis=0).shape[0] != keys.shape[0]:
+            return None  # several stretches of one row: not one range per row
+        shape = (int(self.stop[0] - self.start[0] + 1), int(self.stop[1] - self.start[1] + 1),
+                 self.n_sites)
+        first = np.ones(shape, dtype=np.int64)
+        last = np.zeros(shape, dtype=np.int64)
+        index = (keys[:, 0] - self.start[0], keys[:, 1] - self.start[1], keys[:, 2])
+        first[index], last[index] = ranges.first_in, ranges.last_in
+        return RowMembership(self.start[:2].copy(), first, last)
+
+
+class _RowRanges(NamedTuple):
+    first_in: np.ndarray  # (k,) int64 first n2 kept (1 when none)
+    last_in: np.ndarray  # (k,) int64 last n2 kept (0 when none)
+    kept: np.ndarray  # (k,) int64 points kept
+    single: np.ndarray  # (k,) bool: the kept points are one run of n2
 
 
 def _row_points(cell, fractions, origin, domain, lo, hi, eps: float = 0.0,
                 bound: Callable[[float], None] | None = None) -> LatticePoints:
     """Row fill: each lattice row along cell[2] keeps the stretches its intervals allow."""
-    start, stop = _index_ranges(cell, origin, lo, hi)
-    rows = _row_stretches(cell, fractions, origin, domain, start, stop, eps)
-    upper = int(rows.lengths.sum())
-    if bound is not None:
-        try:
-            bound(upper)
-        except MemoryLimitError:
-            # The candidates over-count by the slack: count exactly before refusing.
-            bound(_count_rows(cell, domain, rows, eps))
-    out = LatticePoints(np.empty((upper, 3)), np.empty((upper, 3), np.int32),
-                        np.empty(upper, np.int8))
-    filled = 0
-    for group in _row_groups(rows):
-        columns, steps, counts = _candidates(cell, rows, group)
-        mask = _inside(domain, columns.T, eps)
-        _check_row_ends(domain, mask, counts, rows, group)
-        inside = np.flatnonzero(mask)
-        target = slice(filled, filled + inside.size)
-        out.positions[target] = columns[:, inside].T
-        # The row's (n0, n1, site) is shared by its points: repeat it per kept point.
-        per_row = np.add.reduceat(mask, np.cumsum(counts) - counts)
-        row_keys = rows.keys[group]
-        out.cell_index[target, 0] = np.repeat(row_keys[:, 0], per_row)
-        out.cell_index[target, 1] = np.repeat(row_keys[:, 1], per_row)
-        out.cell_index[target, 2] = steps[inside]
-        out.site[target] = np.repeat(row_keys[:, 2], per_row)
-        filled += inside.size
-        report("filling", group.stop, rows.lengths.size)
-    # The slack candidates of each row were left out: give their memory back
-    # in place (the buffers are ours alone), not by a copy that doubles the peak.
-    for array in out:
-        array.resize((filled, *array.shape[1:]), refcheck=False)
-    return out
+    return _collect(_RowPath.make(cell, fractions, origin, domain, lo, hi, eps, None), bound)
 
 
-def _count_rows(cell, domain, rows: _Rows, eps: float) -> int:
-    return sum(int(np.count_nonzero(_inside(domain, _candidates(cell, rows, g)[0].T, eps)))
-               for g in _row_groups(rows))
+# --- exact membership of keys (what lattice-aware statistics ask) ------------
+
+
+@dataclass(frozen=True, eq=False)
+class RowMembership:
+    """Which lattice keys a row fill holds: one stretch of n2 per (n0, n1, site).
+
+    Attributes
+    ----------
+    start : (2,) int64
+        The (n0, n1) of ``first[0, 0]``.
+    first, last : (m0, m1, s) int64
+        First and last n2 kept on each row (first > last: none).
+    """
+
+    start: np.ndarray
+    first: np.ndarray
+    last: np.ndarray
+
+    def row_range(self, n0: np.ndarray, n1: np.ndarray,
+                  site: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """First and last n2 the fill keeps on rows (n0, n1, site) (broadcast; none: 1, 0)."""
+        i0 = n0 - self.start[0]
+        i1 = n1 - self.start[1]
+        shape = self.first.shape
+        valid = (i0 >= 0) & (i0 < shape[0]) & (i1 >= 0) & (i1 < shape[1])
+        flat = np.where(valid, (i0 * shape[1] + i1) * shape[2] + site, 0)
+        return (np.where(valid, self.first.reshape(-1)[flat], 1),
+                np.where(valid, self.last.reshape(-1)[flat], 0))
+
+    def contains(self, cell_index: np.ndarray, site: np.ndarray) -> np.ndarray:
+        """(m,) bool: whether each key ``(cell_index[i], site[i])`` is a point of the fill."""
+        first, last = self.row_range(cell_index[..., 0].astype(np.int64),
+                                     cell_index[..., 1].astype(np.int64), site)
+        n2 = cell_index[..., 2]
+        return (n2 >= first) & (n2 <= last)
+
+    @property
+    def count(self) -> int:
+        return int(np.maximum(self.last - self.first + 1, 0).sum())
+
+    def order_key(self, cell_index: np.ndarray, site: np.ndarray) -> np.ndarray | None:
+        """(m,) int64 that increases strictly along the fill's order (n0, n1, site, n2).
+
+        For keys the fill holds (see :meth:`contains`); None if the keys'
+        range does not fit in 63 bits.
+        """
+        return self.held_keys(cell_index, site)[1]
+
+    def held_keys(self, cell_index: np.ndarray,
+                  site: np.ndarray) -> tuple[bool, np.ndarray | None]:
+        """Whether the fill holds every key, and their order keys (see :meth:`order_key`)."""
+        held = self.last >= self.first
+        if not held.any():
+            return len(site) == 0, np.zeros(len(site), dtype=np.int64)
+        low, high = int(self.first[held].min()), int(self.last[held].max())
+        m0, m1, s = self.first.shape
+        m2 = high - low + 1
+        i0 = cell_index[:, 0].astype(np.int64)
+        i0 -= self.start[0]
+        i1 = cell_index[:, 1].astype(np.int64)
+        i1 -= self.start[1]
+        valid = (i0 >= 0) & (i0 < m0) & (i1 >= 0) & (i1 < m1)
+        if not valid.all():
+            return False, None
+        flat = i0
+        flat *= m1
+        flat += i1
+        flat *= s
+        flat += site
+        n2 = cell_index[:, 2].astype(np.int64)
+        if not ((n2 >= self.first.reshape(-1)[flat]) & (n2 <= self.last.reshape(-1)[flat])).all():
+            return False, None
+        if m0 * m1 * s * m2 >= 2**62:
+            return True, None
+        flat *= m2
+        n2 -= low
+        flat += n2
+        return True, flat
+
+
+@dataclass(frozen=True, eq=False)
+class BoxMembership:
+    """Which lattice keys an aligned box fill holds: per site, a range of each index.
+
+    Attributes
+    ----------
+    ranges : (s, 3, 2) int64
+        Per site and axis, the first and last cell index kept.
+    """
+
+    ranges: np.ndarray
+
+    def row_range(self, n0: np.ndarray, n1: np.ndarray,
+                  site: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """First and last n2 the fill keeps on rows (n0, n1, site) (broadcast; none: 1, 0)."""
+        r = self.ranges[site]
+        valid = ((n0 >= r[..., 0, 0]) & (n0 <= r[..., 0, 1])
+                 & (n1 >= r[..., 1, 0]) & (n1 <= r[..., 1, 1]))
+        return np.where(valid, r[..., 2, 0], 1), np.where(valid, r[..., 2, 1], 0)
+
+    def contains(self, cell_index: np.ndarray, site: np.ndarray) -> np.ndarray:
+        """(m,) bool: whether each key ``(cell_index[i], site[i])`` is a point of the fill."""
+        r = self.ranges[site]
+        return ((cell_index >= r[..., 0]) & (cell_index <= r[..., 1])).all(axis=-1)
+
+    @property
+    def count(self) -> int:
+        sizes = np.maximum(self.ranges[..., 1] - self.ranges[..., 0] + 1, 0)
+        return int(np.prod(sizes, axis=1).sum())
+
+    def order_key(self, cell_index: np.ndarray, site: np.ndarray) -> np.ndarray | None:
+        """(m,) int64 that increases strictly along the fill's order (site, n0, n1, n2).
+
+        For keys the fill holds (see :meth:`contains`); None if the keys'
+        range does not fit in 63 bits.
+        """
+        held = (self.ranges[..., 1] >= self.ranges[..., 0]).all(axis=1)
+        if not held.any():
+            return np.zeros(len(site), dtype=np.int64)
+        low = self.ranges[held, :, 0].min(axis=0)
+        size = self.ranges[held, :, 1].max(axis=0) - low + 1
+        if int(np.prod(size.astype(object))) * len(self.ranges) >= 2**62:
+            return None
+        i = cell_index.astype(np.int64) - low
+        return ((site.astype(np.int64) * size[0] + i[:, 0]) * size[1] + i[:, 1]) * size[2] + i[:, 2]
+
+    def held_keys(self, cell_index: np.ndarray,
+                  site: np.ndarray) -> tuple[bool, np.ndarray | None]:
+        """Whether the fill holds every key, and their order keys (see :meth:`order_key`)."""
+        if not self.contains(cell_index, site).all():
+            return False, None
+        return True, self.order_key(cell_index, site)
+
+
+def _is_exact_convex(domain: object) -> bool:
+    """A shipped convex shape, whose signed distance is the exact distance."""
+    return type(domain) in (Box, Sphere, Cylinder)
+
+
+def _rounding_margin(domain, cell, origin, lo, hi) -> float:
+    """A bound, many times over, on how far rounding moves a point's signed distance.
+
+    Covers the rounding of ``base + n2 * cell[2]`` and of the shape's own
+    formula; the Cylinder's radial distance comes from a difference of
+    squares of lengths up to its half length.
+    """
+    reach = float(np.linalg.norm(cell, axis=1).sum())
+    extent = float(np.abs(np.concatenate([lo, hi, origin])).max() + (hi - lo).max()) + reach
+    margin = 1e-12 * extent
+    radius, length = getattr(domain, "radius", None), getattr(domain, "length", None)
+    if radius is not None and length is not None:
+        margin += 1e-12 * (0.5 * float(length) + float(radius) + reach) ** 2 / float(radius)
+    return 2.0 * margin
+
+
+def _checked_distance(domain: object, points: np.ndarray) -> np.ndarray:
+    name = type(domain).__name__
+    distance = np.asarray(getattr(domain, "signed_distance")(points))
+    if distance.shape != (len(points),) or distance.dtype.kind != "f":
+        raise DomainError(
+            f"{name}.signed_distance() returned {_describe(distance)}; it must return "
+            f"a ({len(points)},) float array"
+        )
+    if np.isnan(distance).any():
+        raise DomainError(f"{name}.signed_distance() returned NaN")
+    return distance
+
+
+# --- walking a path -----------------------------------------------------------
+
+
+Path = Union[_AlignedPath, _RowPath, _FilteredPath]
 
 
 def _is_axis_aligned(cell: np.ndarray) -> bool:
@@ -490,6 +963,81 @@ def _is_axis_aligned(cell: np.ndarray) -> bool:
     return bool(np.abs(off_diagonal).max() <= 1e-14 * np.abs(cell).max()) and bool(
         (np.diag(cell) > 0).all()
     )
+
+
+def make_path(net: Atoms, domain: object, origin: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+              *, eps: float = 0.0, cut_hi: np.ndarray | None = None) -> Path:
+    """The way the lattice points of ``net`` inside ``domain`` are made, segment by segment.
+
+    Parameters are those of :func:`lattice_points`; ``cut_hi`` (3,) leaves
+    out the points within ``eps`` of it or beyond (the upper faces of a
+    periodic box, which are images of the lower ones).
+    """
+    cell = np.asarray(net.cell[:], dtype=np.float64)
+    fractions = basis_fractions(net)
+    if isinstance(domain, AxisBoxDomain) and _is_axis_aligned(cell):
+        box_lo, box_hi = (np.asarray(v, dtype=np.float64) for v in domain.axis_box())
+        return _AlignedPath.make(*_aligned_axes(cell, fractions, origin, box_lo, box_hi, eps,
+                                                cut_hi))
+    if isinstance(domain, RowDomain):
+        return _RowPath.make(cell, fractions, origin, domain, lo, hi, eps, cut_hi)
+    return _FilteredPath.make(cell, fractions, origin, domain, lo, hi, eps, cut_hi)
+
+
+def rebatch(pieces: Iterable[LatticePoints], size: int) -> Iterator[LatticePoints]:
+    """The points of ``pieces`` in the same order, cut into parts of exactly ``size`` (the last less)."""
+    held: list[LatticePoints] = []
+    count = 0
+    for piece in pieces:
+        while len(piece.site):
+            take = min(size - count, len(piece.site))
+            held.append(piece.select(slice(0, take)) if take < len(piece.site) else piece)
+            piece = piece.select(slice(take, None)) if take < len(piece.site) else LatticePoints.empty()
+            count += take
+            if count == size:
+                yield LatticePoints.join(held)
+                held, count = [], 0
+    if count:
+        yield LatticePoints.join(held)
+
+
+# Points written into the result at once by an in-memory fill.
+_COLLECT_POINTS = 1 << 20
+
+
+def _collect(path: Path, bound: Callable[[float], None] | None) -> LatticePoints:
+    """All the points of ``path`` in one set of arrays, in the path's order.
+
+    Where the path bounds its count (aligned box: exactly; rows: the
+    candidates), the arrays are allocated once and the parts written in;
+    the slack is given back in place, not by a copy that doubles the peak.
+    """
+    upper = path.upper
+    if upper is None:
+        parts, found = [], 0
+        for part in path.pieces():
+            parts.append(part)
+            found += len(part.site)
+            if bound is not None:
+                bound(found)
+        return LatticePoints.join(parts)
+    if bound is not None:
+        try:
+            bound(upper)
+        except MemoryLimitError:
+            # The candidates over-count by the slack: count exactly before refusing.
+            bound(int(path.segment_counts().sum()))
+    out = LatticePoints(np.empty((upper, 3)), np.empty((upper, 3), np.int32),
+                        np.empty(upper, np.int8))
+    filled = 0
+    for part in rebatch(path.pieces(), _COLLECT_POINTS):
+        size = len(part.site)
+        for target, source in zip(out, part):
+            target[filled : filled + size] = source
+        filled += size
+    for array in out:
+        array.resize((filled, *array.shape[1:]), refcheck=False)
+    return out
 
 
 def lattice_points(
@@ -521,19 +1069,17 @@ def lattice_points(
         If a user's domain returns something malformed from ``contains``,
         ``signed_distance`` or ``intervals``, or intervals that miss points.
     """
-    cell = np.asarray(net.cell[:], dtype=np.float64)
-    fractions = basis_fractions(net)
+    return collect(make_path(net, domain, origin, lo, hi, eps=eps), max_particles, what)
+
+
+def collect(path: Path, max_particles: int | None = None, what: str = "this fill") -> LatticePoints:
+    """All the points of ``path`` in memory, refused above ``max_particles`` before allocating."""
 
     def bound(count: float) -> None:
         if max_particles is not None:
             check_count(count, max_particles, what, exact=True)
 
-    if isinstance(domain, AxisBoxDomain) and _is_axis_aligned(cell):
-        box_lo, box_hi = (np.asarray(v, dtype=np.float64) for v in domain.axis_box())
-        return _aligned_box_points(cell, fractions, origin, box_lo, box_hi, eps, bound)
-    if isinstance(domain, RowDomain):
-        return _row_points(cell, fractions, origin, domain, lo, hi, eps, bound)
-    return _filtered_points(cell, fractions, origin, domain, lo, hi, eps, bound)
+    return _collect(path, bound)
 
 
 def check_commensurate(net: Atoms, box: AxisBoxDomain) -> None:
