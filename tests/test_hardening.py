@@ -172,7 +172,8 @@ def test_periodic_box_far_from_the_origin():
     rng = np.random.default_rng(9)
     for offset in rng.uniform(1e6 - 1, 1e6 + 1, size=20):
         lo = np.full(3, offset)
-        ps = fill(Box(lo, lo + 5 * a), net("fcc", spacing=1e-3), density=1.0, periodic=True)
+        with pytest.warns(UserWarning, match="significant digits"):
+            ps = fill(Box(lo, lo + 5 * a), net("fcc", spacing=1e-3), density=1.0, periodic=True)
         assert len(ps) == 4 * 125
     with pytest.raises(InputError, match="cells off a whole number"):
         fill(Box([0, 0, 0], [5.5 * a] * 3), net("fcc", spacing=1e-3), density=1.0, periodic=True)
