@@ -11,6 +11,7 @@ import json
 import math
 
 import numpy as np
+from scipy.spatial import cKDTree
 import pytest
 from ase import Atoms
 
@@ -498,9 +499,29 @@ def test_cli_bad_input_is_one_line_and_exit_2(capsys, tmp_path, argv, fragment):
 # --- not built yet ------------------------------------------------------------------------------
 
 
-@pytest.mark.skip(reason="needs oriented nets (orient, issue 11)")
-def test_oriented_net_keeps_its_group_in_the_rotated_frame():
-    """An fcc net rotated so that [111] is along z, filled into a sphere: m-3m about [111]."""
+def test_fcc_oriented_111_in_a_cylinder_along_z_keeps_minus_3m():
+    """fcc turned so that [111] is along z, in a cylinder along z: -3m (12), counted by hand."""
+    from ase_sph import Cylinder
+    from ase_sph.orient import orient
+
+    turned = orient(net("fcc", spacing=1.0), z=(1, 1, 1))
+    ps = fill(Cylinder([0, 0, 0], [0, 0, 1], 3.0, 4.0), turned, density=1.0)
+    report = point_group(ps)
+    assert (report.symbol, report.order) == ("-3m", 12)
+    # Independently: the 12 operations of -3m about z (3-fold about z, 2-fold axes and
+    # mirrors normal to the plane, the inversion), tried particle against particle.
+    rotations = []
+    for k in range(3):
+        c, s = np.cos(2 * np.pi * k / 3), np.sin(2 * np.pi * k / 3)
+        rotations.append(np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]))
+    kept = 0
+    for r in rotations:
+        for extra in (np.eye(3), -np.eye(3), np.diag([1, -1, -1]), np.diag([-1, 1, 1]),
+                      np.diag([-1, 1, -1]), np.diag([1, -1, 1])):
+            moved = ps.positions @ (extra @ r).T
+            d = cKDTree(ps.positions).query(moved)[0]
+            kept += bool((d < 1e-6).all())
+    assert kept == 12
 
 
 @pytest.mark.skip(reason="needs two-dimensional nets, not built yet")

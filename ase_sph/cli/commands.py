@@ -61,9 +61,18 @@ def _net_from_args(args: argparse.Namespace) -> Atoms:
         spacing = args.named_spacing if args.spacing is None else args.spacing
         if spacing is None:
             raise UsageError("--spacing is required with a named net (--lattice)")
-        return net(args.lattice or "fcc", spacing=spacing)
+        return _oriented(net(args.lattice or "fcc", spacing=spacing), args)
     # Scaled to --spacing where one is given; else the structure's own size.
-    return net(read_net(args.structure), spacing=args.spacing)
+    return _oriented(net(read_net(args.structure), spacing=args.spacing), args)
+
+
+def _oriented(atoms: Atoms, args: argparse.Namespace) -> Atoms:
+    direction = getattr(args, "orient", None)
+    if direction is None:
+        return atoms
+    from ..orient import orient
+
+    return orient(atoms, z=tuple(direction))
 
 
 def _plain(value: Any) -> Any:
@@ -163,10 +172,17 @@ def _domain_from_args(args: argparse.Namespace):
         values = getattr(args, kind)
         if values is not None:
             return from_flat(kind, values)
-    raise UsageError("one of the arguments --box --sphere --cylinder is required (or --case)")
+    if getattr(args, "mesh", None) is not None:
+        from ..domains import Mesh
+
+        return Mesh.from_file(args.mesh, unit_scale=validate_positive("--unit-scale",
+                                                                      args.unit_scale))
+    raise UsageError("one of the arguments --box --sphere --cylinder --mesh is required "
+                     "(or --case)")
 
 
-_CASE_EXCLUSIVE = ("lattice", "structure", "spacing", "box", "sphere", "cylinder", "density",
+_CASE_EXCLUSIVE = ("lattice", "structure", "spacing", "box", "sphere", "cylinder", "mesh", "orient",
+                   "density",
                    "mass", "h", "h_factor", "origin", "max_particles")
 
 
@@ -182,8 +198,9 @@ def _fill_from_args(args: argparse.Namespace) -> tuple[Case | None, str | None, 
         fmt = args.format or case.get("output", "format")
         force = args.force or case.get("output", "force", False)
         return case, output, fmt, force
-    if args.box is None and args.sphere is None and args.cylinder is None:
-        raise UsageError("one of the arguments --box --sphere --cylinder is required (or --case)")
+    if args.box is None and args.sphere is None and args.cylinder is None and args.mesh is None:
+        raise UsageError("one of the arguments --box --sphere --cylinder --mesh is required "
+                         "(or --case)")
     if args.density is None:
         raise UsageError("the following arguments are required: --density (or --case)")
     return None, args.output, args.format, args.force

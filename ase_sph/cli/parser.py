@@ -154,6 +154,13 @@ def build_parser() -> argparse.ArgumentParser:
     shape.add_argument("--cylinder", type=float, nargs=8,
                        metavar=("CX", "CY", "CZ", "AX", "AY", "AZ", "R", "L"),
                        help="cylinder of mid-axis point C, axis A, radius R, length L")
+    shape.add_argument("--mesh", metavar="FILE",
+                       help="a closed triangle mesh (STL, OBJ, PLY); needs the mesh extra")
+    fill_cmd.add_argument("--unit-scale", type=float, default=1.0, metavar="S",
+                          help="multiply the mesh's coordinates by S (e.g. 0.001 for mm to m)")
+    fill_cmd.add_argument("--orient", type=int, nargs=3, metavar=("U", "V", "W"),
+                          help="turn the net so that its [UVW] direction is along z "
+                               "(1 1 1: fcc's close-packed planes normal to z)")
     fill_cmd.add_argument("--density", type=float,
                           help="material density, mass / length^3 (e.g. 7850 kg/m^3)")
     fill_cmd.add_argument("--mass", choices=("consistent", "nominal"), default=None,

@@ -15,23 +15,33 @@ from .protocol import (
     domain_dim,
     validate_domain,
 )
+from .csg import CSGOperators, Difference, Intersection, Union, difference, intersection, union
+from .mesh import Mesh
 from .shapes import Box, Cylinder, Sphere, _vector
 from .spec import DOMAIN_KINDS, describe, from_flat, from_spec
 
 __all__ = [
     "AxisBoxDomain",
     "Box",
+    "CSGOperators",
     "CentredDomain",
     "Cylinder",
     "DOMAIN_KINDS",
     "DescribedDomain",
+    "Difference",
     "DistanceDomain",
     "Domain",
+    "Intersection",
+    "Mesh",
     "RowDomain",
     "Sphere",
+    "Union",
     "describe",
+    "difference",
     "domain_dim",
     "from_flat",
     "from_spec",
+    "intersection",
+    "union",
     "validate_domain",
 ]

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import DomainError, validate_positive
+from .csg import CSGOperators
 
 __all__ = ["Box", "Cylinder", "Sphere"]
 
@@ -106,7 +107,7 @@ def _capped_distance(outside: list[np.ndarray]) -> np.ndarray:
     return beyond + np.minimum(excess.max(axis=0), 0.0)
 
 
-class _Shape:
+class _Shape(CSGOperators):
     """What every shape shares: the dimension and the interval capability."""
 
     dim = 3

@@ -47,11 +47,47 @@ def _cylinder(spec: Mapping[str, Any]) -> Cylinder:
     )
 
 
+def _mesh(spec: Mapping[str, Any]) -> object:
+    from .mesh import Mesh
+
+    band = spec.get("distance_band")
+    if "path" in spec:
+        path = spec["path"]
+        if not isinstance(path, str):
+            raise DomainError(f"mesh path must be a file name, got {path!r}")
+        scale = float(_numbers("mesh", "unit_scale", spec.get("unit_scale", 1.0), None)[0])
+        mesh = Mesh.from_file(path, unit_scale=scale, distance_band=band)
+        if spec.get("sha256") not in (None, mesh.source_sha256):
+            raise DomainError(f"mesh file {path!r} changed since it was described "
+                              f"(sha256 {mesh.source_sha256}, described {spec['sha256']})")
+        return mesh
+    if "vertices" not in spec or "faces" not in spec:
+        raise DomainError("a mesh spec needs a path, or vertices and faces")
+    return Mesh(spec["vertices"], spec["faces"], distance_band=band)
+
+
+def _combination(kind: str) -> Callable[[Mapping[str, Any]], object]:
+    def build(spec: Mapping[str, Any]) -> object:
+        from . import csg
+
+        parts = spec.get("domains")
+        if not isinstance(parts, (list, tuple)) or not all(isinstance(p, Mapping) for p in parts):
+            raise DomainError(f"{kind} domains must be a list of domain specs, got {parts!r:.80}")
+        return getattr(csg, kind.capitalize())(*(from_spec(p) for p in parts))
+
+    return build
+
+
 #: kind -> (builder from a spec, the keys of its flat form in order, their sizes)
 DOMAIN_KINDS: dict[str, tuple[Callable[[Mapping[str, Any]], object], tuple[tuple[str, int], ...]]] = {
     "box": (_box, (("lo", 3), ("hi", 3))),
     "sphere": (_sphere, (("center", 3), ("radius", 1))),
     "cylinder": (_cylinder, (("center", 3), ("axis", 3), ("radius", 1), ("length", 1))),
+    # No flat form: a mesh is a file, a combination a list of specs.
+    "mesh": (_mesh, ()),
+    "union": (_combination("union"), ()),
+    "intersection": (_combination("intersection"), ()),
+    "difference": (_combination("difference"), ()),
 }
 
 

@@ -7,7 +7,7 @@ import importlib.util
 
 EXTRAS = {"meshio": "vtk", "h5py": "hdf5", "matplotlib": "plot", "lammps": "lammps",
           "swiftsimio": "swift", "sarracen": "phantom", "sklearn": "phantom",
-          "pysph": "pysph"}
+          "pysph": "pysph", "trimesh": "mesh", "igl": "mesh"}
 
 
 def require(module: str, purpose: str):

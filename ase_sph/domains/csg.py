@@ -1,0 +1,523 @@
+"""Constructive solid geometry: unions, intersections and differences of domains.
+
+``Union(a, b)``, ``Intersection(a, b)`` and ``Difference(a, b)`` (also
+``a | b``, ``a & b`` and ``a - b`` where ``a`` or ``b`` is one of them, and
+:func:`union`, :func:`intersection`, :func:`difference`) combine any
+domains. Every combination is closed, like its parts: a point on the
+boundary of the subtrahend belongs to a difference.
+
+Capabilities follow the parts: a combination has ``intervals`` when every
+part has (the rows' stretches combine per row, vectorised), a
+``signed_distance`` when every part has, and a ``spec()`` when every part
+has. The signed distance of a combination is ``min(a, b)``, ``max(a, b)``
+and ``max(a, -b)``: its sign is exact, its magnitude a lower bound of the
+distance to the combination's boundary (exact where one part's surface is
+the nearest boundary, for instance outside a union or inside an
+intersection), which is all the fill's boundary rule needs.
+
+Volumes are exact where they follow from the parts (parts whose bounding
+boxes are disjoint, a subtrahend inside a convex minuend, boxes); otherwise
+the overlap is integrated by randomised quasi-Monte Carlo (scrambled Sobol
+points, 16 replicates of 4096 in the box where the parts overlap), and
+:attr:`volume_rel_error` gives the relative standard error, with the parts'
+own errors added.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import DomainError
+from .protocol import DescribedDomain, DistanceDomain, RowDomain, validate_domain
+
+__all__ = [
+    "CSGOperators",
+    "Difference",
+    "Intersection",
+    "Union",
+    "difference",
+    "intersection",
+    "union",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: Quasi-Monte Carlo: replicates (for the standard error) and points in each.
+QMC_REPLICATES = 16
+QMC_POINTS = 4096
+
+
+# --- interval lists, row by row ------------------------------------------------
+
+
+def merge_intervals(row: IntArray, t_lo: FloatArray, t_hi: FloatArray):
+    """Union of intervals per row: sorted, overlapping and touching ones joined.
+
+    Returns ``(row, t_lo, t_hi)`` sorted by row, then t, disjoint within each row.
+    """
+    keep = np.asarray(t_lo) <= np.asarray(t_hi)
+    row = np.asarray(row)[keep].astype(np.int64)
+    t_lo = np.asarray(t_lo, dtype=np.float64)[keep]
+    t_hi = np.asarray(t_hi, dtype=np.float64)[keep]
+    if row.size == 0:
+        return row, t_lo, t_hi
+    order = np.lexsort((t_lo, row))
+    row, t_lo, t_hi = row[order], t_lo[order], t_hi[order]
+    same = np.concatenate(([False], row[1:] == row[:-1]))
+    first = np.flatnonzero(~same)
+    position = np.arange(row.size) - np.repeat(first, np.diff(np.append(first, row.size)))
+    # The running end within each row, one rank at a time (rows hold few intervals).
+    running = t_hi.copy()
+    for rank in range(1, int(position.max()) + 1):
+        at = np.flatnonzero(position == rank)
+        running[at] = np.maximum(running[at], running[at - 1])
+    new = ~same | (t_lo > np.concatenate(([np.inf], running[:-1])))
+    starts = np.flatnonzero(new)
+    ends = np.append(starts[1:], row.size) - 1
+    return row[starts], t_lo[starts], running[ends]
+
+
+def combine_intervals(parts: Sequence[tuple[IntArray, FloatArray, FloatArray]],
+                      rule: Callable[[NDArray[np.int64]], NDArray[np.bool_]]):
+    """Intervals where ``rule(cover)`` holds, ``cover`` (events, parts) counting each part.
+
+    Each part's intervals are merged first; then one sweep over the sorted
+    start and end events of every row gives, after each event, how many
+    intervals of each part cover it (0 or 1). Starts sort before ends at
+    the same t, so closed intervals that touch share their end point.
+    """
+    merged = [merge_intervals(*p) for p in parts]
+    rows = np.concatenate([np.concatenate([m[0], m[0]]) for m in merged])
+    if rows.size == 0:
+        empty = np.empty(0)
+        return np.empty(0, np.int64), empty, empty
+    t = np.concatenate([np.concatenate([m[1], m[2]]) for m in merged])
+    part = np.concatenate([np.full(2 * m[0].size, k) for k, m in enumerate(merged)])
+    delta = np.concatenate([np.concatenate([np.ones(m[0].size, np.int64),
+                                            -np.ones(m[0].size, np.int64)]) for m in merged])
+    order = np.lexsort((-delta, t, rows))
+    rows, t, part, delta = rows[order], t[order], part[order], delta[order]
+    cover = np.zeros((rows.size, len(parts)), dtype=np.int64)
+    cover[np.arange(rows.size), part] = delta
+    cover = np.cumsum(cover, axis=0)  # every row's events sum to zero: rows do not leak
+    state = rule(cover)
+    before = np.concatenate(([False], state[:-1] & (rows[1:] == rows[:-1])))
+    after = np.concatenate((state[1:] & (rows[1:] == rows[:-1]), [False]))
+    starts = np.flatnonzero(state & ~before)
+    ends = np.flatnonzero(state & ~after) + 1
+    # A state that holds after event i holds until event i + 1 of the same row.
+    return rows[starts], t[starts], t[np.minimum(ends, rows.size - 1)]
+
+
+# --- volumes -------------------------------------------------------------------
+
+
+def _bounds(domain: object) -> tuple[FloatArray, FloatArray]:
+    lo, hi = getattr(domain, "bounds")
+    return np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+
+
+def _box_overlap(boxes: Sequence[tuple[FloatArray, FloatArray]]) -> tuple[FloatArray, FloatArray] | None:
+    lo = np.max([b[0] for b in boxes], axis=0)
+    hi = np.min([b[1] for b in boxes], axis=0)
+    return (lo, hi) if (hi > lo).all() else None
+
+
+def _exact_box(domain: object) -> tuple[FloatArray, FloatArray] | None:
+    """The box a domain exactly is (AxisBoxDomain), else None."""
+    axis_box = getattr(domain, "axis_box", None)
+    if not callable(axis_box):
+        return None
+    lo, hi = axis_box()
+    return np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+
+
+def _is_convex(domain: object) -> bool:
+    from .shapes import Box, Cylinder, Sphere
+
+    if isinstance(domain, (Box, Sphere, Cylinder)):
+        return True
+    return isinstance(domain, Intersection) and all(_is_convex(p) for p in domain.parts)
+
+
+def _hull_points(domain: object) -> FloatArray:
+    """Points whose convex hull holds the domain: a mesh's vertices, else its bounds' corners."""
+    vertices = getattr(domain, "vertices", None)
+    if isinstance(vertices, np.ndarray) and vertices.ndim == 2 and vertices.shape[1] == 3:
+        return vertices
+    lo, hi = _bounds(domain)
+    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                     for z in (lo[2], hi[2])])
+
+
+def _inside(inner: object, outer: object) -> bool:
+    """True when ``inner`` certainly lies in ``outer`` (a convex outer holds inner's hull)."""
+    return _is_convex(outer) and bool(np.all(getattr(outer, "contains")(_hull_points(inner))))
+
+
+def _rel_error(domain: object) -> float:
+    return float(getattr(domain, "volume_rel_error", 0.0))
+
+
+def _qmc(indicator: Callable[[FloatArray], FloatArray], lo: FloatArray, hi: FloatArray,
+         seed: int) -> tuple[float, float]:
+    """Integral of ``indicator`` over the box [lo, hi] and its standard error."""
+    from scipy.stats import qmc
+
+    box = float(np.prod(hi - lo))
+    estimates = np.empty(QMC_REPLICATES)
+    for k in range(QMC_REPLICATES):
+        sampler = qmc.Sobol(d=3, scramble=True, seed=seed + k)
+        points = lo + sampler.random(QMC_POINTS) * (hi - lo)
+        estimates[k] = box * float(np.mean(indicator(points)))
+    return float(estimates.mean()), float(estimates.std(ddof=1) / math.sqrt(QMC_REPLICATES))
+
+
+def _pair_intersection(a: object, b: object) -> float | None:
+    """Exact volume of a ∩ b where it follows from the parts, else None."""
+    overlap = _box_overlap([_bounds(a), _bounds(b)])
+    if overlap is None:
+        return 0.0
+    box_a, box_b = _exact_box(a), _exact_box(b)
+    if box_a is not None and box_b is not None:
+        both = _box_overlap([box_a, box_b])
+        return 0.0 if both is None else float(np.prod(both[1] - both[0]))
+    if _inside(b, a):
+        return float(getattr(b, "volume"))
+    if _inside(a, b):
+        return float(getattr(a, "volume"))
+    return None
+
+
+def _member(domain: object, points: FloatArray) -> NDArray[np.bool_]:
+    return np.asarray(getattr(domain, "contains")(points), dtype=bool)
+
+
+def _strictly_inside(domain: object, points: FloatArray) -> NDArray[np.bool_]:
+    """Points in the open interior: signed distance < 0 where known, else contains."""
+    if isinstance(domain, DistanceDomain):
+        return np.asarray(domain.signed_distance(points)) < 0.0
+    return _member(domain, points)
+
+
+# --- the combinations ----------------------------------------------------------
+
+
+class CSGOperators:
+    """Mixin giving a domain ``|`` (union), ``&`` (intersection) and ``-`` (difference)."""
+
+    def __or__(self, other: object) -> "Union":
+        return Union(self, other)
+
+    def __ror__(self, other: object) -> "Union":
+        return Union(other, self)
+
+    def __and__(self, other: object) -> "Intersection":
+        return Intersection(self, other)
+
+    def __rand__(self, other: object) -> "Intersection":
+        return Intersection(other, self)
+
+    def __sub__(self, other: object) -> "Difference":
+        return Difference(self, other)
+
+    def __rsub__(self, other: object) -> "Difference":
+        return Difference(other, self)
+
+
+def _check_parts(kind: str, parts: tuple[object, ...], least: int) -> tuple[object, ...]:
+    if len(parts) < least:
+        raise DomainError(f"a {kind} needs at least {least} domains, got {len(parts)}")
+    for k, part in enumerate(parts):
+        try:
+            validate_domain(part)
+        except DomainError as exc:
+            raise DomainError(f"{kind} part {k} ({type(part).__name__}): {exc}") from None
+    return parts
+
+
+class _Combination(CSGOperators):
+    """What the three combinations share: capabilities present when every part has them."""
+
+    parts: tuple[object, ...]
+    kind = ""
+    symbol = ""
+    dim = 3
+
+    def __getattr__(self, name: str) -> Any:
+        # Capabilities are offered only when every part has them, so that
+        # isinstance(x, RowDomain) and friends tell the truth.
+        needs = {"intervals": RowDomain, "signed_distance": DistanceDomain,
+                 "spec": DescribedDomain}
+        if name in needs and name != "parts" and "parts" in self.__dict__:
+            if all(isinstance(p, needs[name]) for p in self.parts):
+                return getattr(self, f"_{name}")
+            missing = next(type(p).__name__ for p in self.parts if not isinstance(p, needs[name]))
+            raise AttributeError(f"{type(self).__name__} has no {name}(): part {missing} lacks it")
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    @property
+    def volume(self) -> float:
+        """Volume (length unit cubed): exact where it follows, else estimated; see volume_rel_error."""
+        return self._volume_and_error[0]
+
+    @property
+    def volume_rel_error(self) -> float:
+        """Relative standard error of :attr:`volume` (0 when exact)."""
+        return self._volume_and_error[1]
+
+    @property
+    def _volume_and_error(self) -> tuple[float, float]:
+        cached = self.__dict__.get("_volume_cache")
+        if cached is None:
+            volume, error = self._compute_volume()
+            if not (math.isfinite(volume) and volume > 0.0):
+                raise DomainError(f"{self!r} has no volume ({volume!r}): the combination is empty")
+            cached = (volume, error / volume)
+            object.__setattr__(self, "_volume_cache", cached)
+        return cached
+
+    def _compute_volume(self) -> tuple[float, float]:
+        raise NotImplementedError  # pragma: no cover - each combination has its own
+
+    def _parts_error(self) -> float:
+        """Absolute standard error the parts' own volume estimates bring."""
+        return math.sqrt(sum((float(getattr(p, "volume")) * _rel_error(p)) ** 2 for p in self.parts))
+
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": self.kind, "domains": [getattr(p, "spec")() for p in self.parts]}
+
+    def __repr__(self) -> str:
+        return f"({f' {self.symbol} '.join(repr(p) for p in self.parts)})"
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Union(_Combination):
+    """Points in any of the domains.
+
+    Parameters
+    ----------
+    *parts : Domain
+        Two or more domains; nested unions are flattened.
+    """
+
+    parts: tuple[object, ...]
+    kind = "union"
+    symbol = "|"
+
+    def __init__(self, *parts: object) -> None:
+        flat: list[object] = []
+        for part in parts:
+            flat.extend(part.parts if isinstance(part, Union) else (part,))
+        object.__setattr__(self, "parts", _check_parts("union", tuple(flat), 2))
+
+    @property
+    def bounds(self) -> tuple[FloatArray, FloatArray]:
+        boxes = [_bounds(p) for p in self.parts]
+        return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        points = np.asarray(points, dtype=np.float64)
+        inside = _member(self.parts[0], points)
+        for part in self.parts[1:]:
+            inside |= _member(part, points)
+        return inside
+
+    def _signed_distance(self, points: np.ndarray) -> np.ndarray:
+        return np.min([np.asarray(getattr(p, "signed_distance")(points)) for p in self.parts],
+                      axis=0)
+
+    def _intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
+        parts = [getattr(p, "intervals")(origins, direction, pad) for p in self.parts]
+        return merge_intervals(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
+
+    def _compute_volume(self) -> tuple[float, float]:
+        total = sum(float(getattr(p, "volume")) for p in self.parts)
+        pairs = list(itertools.combinations(range(len(self.parts)), 2))
+        exact = [_pair_intersection(self.parts[i], self.parts[j]) for i, j in pairs]
+        if all(v == 0.0 for v in exact):
+            return total, self._parts_error()
+        boxes = [_exact_box(p) for p in self.parts]
+        if all(b is not None for b in boxes):
+            return _union_of_boxes(boxes), 0.0  # type: ignore[arg-type]
+        if len(self.parts) == 2 and exact[0] is not None:
+            return total - exact[0], self._parts_error()
+        # Integrate the excess cover (count - 1 where several parts hold x)
+        # over the box that holds every pairwise overlap.
+        overlaps = [_box_overlap([_bounds(self.parts[i]), _bounds(self.parts[j])])
+                    for i, j in pairs]
+        found = [o for o in overlaps if o is not None]
+        lo = np.min([o[0] for o in found], axis=0)
+        hi = np.max([o[1] for o in found], axis=0)
+
+        def excess(points: FloatArray) -> FloatArray:
+            count = sum(_member(p, points).astype(np.int64) for p in self.parts)
+            return np.maximum(count - 1, 0).astype(float)
+
+        overlap, error = _qmc(excess, lo, hi, seed=1)
+        return total - overlap, math.hypot(error, self._parts_error())
+
+
+def _union_of_boxes(boxes: Sequence[tuple[FloatArray, FloatArray]]) -> float:
+    """Exact volume of a union of boxes by inclusion and exclusion."""
+    volume = 0.0
+    for size in range(1, len(boxes) + 1):
+        for chosen in itertools.combinations(boxes, size):
+            overlap = _box_overlap(list(chosen))
+            if overlap is not None:
+                volume += (-1) ** (size + 1) * float(np.prod(overlap[1] - overlap[0]))
+    return volume
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Intersection(_Combination):
+    """Points in every one of the domains.
+
+    Parameters
+    ----------
+    *parts : Domain
+        Two or more domains whose bounding boxes overlap; nested
+        intersections are flattened.
+    """
+
+    parts: tuple[object, ...]
+    kind = "intersection"
+    symbol = "&"
+
+    def __init__(self, *parts: object) -> None:
+        flat: list[object] = []
+        for part in parts:
+            flat.extend(part.parts if isinstance(part, Intersection) else (part,))
+        object.__setattr__(self, "parts", _check_parts("intersection", tuple(flat), 2))
+        if _box_overlap([_bounds(p) for p in self.parts]) is None:
+            raise DomainError(f"the intersection {self!r} is empty: the domains' bounds do not overlap")
+
+    @property
+    def bounds(self) -> tuple[FloatArray, FloatArray]:
+        overlap = _box_overlap([_bounds(p) for p in self.parts])
+        assert overlap is not None  # checked on construction
+        return overlap
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        points = np.asarray(points, dtype=np.float64)
+        inside = _member(self.parts[0], points)
+        for part in self.parts[1:]:
+            inside &= _member(part, points)
+        return inside
+
+    def _signed_distance(self, points: np.ndarray) -> np.ndarray:
+        return np.max([np.asarray(getattr(p, "signed_distance")(points)) for p in self.parts],
+                      axis=0)
+
+    def _intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
+        parts = [getattr(p, "intervals")(origins, direction, pad) for p in self.parts]
+        count = len(parts)
+        return combine_intervals(parts, lambda cover: cover.sum(axis=1) == count)
+
+    def _compute_volume(self) -> tuple[float, float]:
+        boxes = [_exact_box(p) for p in self.parts]
+        if all(b is not None for b in boxes):
+            lo, hi = self.bounds
+            return float(np.prod(hi - lo)), 0.0
+        # One part inside all the others: its volume.
+        for k, part in enumerate(self.parts):
+            if all(_inside(part, other) for j, other in enumerate(self.parts) if j != k):
+                return float(getattr(part, "volume")), float(getattr(part, "volume")) * _rel_error(part)
+        if len(self.parts) == 2:
+            exact = _pair_intersection(*self.parts)
+            if exact is not None:
+                return exact, self._parts_error()
+        lo, hi = self.bounds
+        return _qmc(lambda p: self.contains(p).astype(float), lo, hi, seed=2)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Difference(_Combination):
+    """Points of the first domain not strictly inside any of the others.
+
+    Parameters
+    ----------
+    base : Domain
+        The minuend.
+    *others : Domain
+        One or more subtrahends; their boundaries stay in the difference
+        (the difference is closed).
+    """
+
+    parts: tuple[object, ...]
+    kind = "difference"
+    symbol = "-"
+
+    def __init__(self, base: object, *others: object) -> None:
+        object.__setattr__(self, "parts", _check_parts("difference", (base, *others), 2))
+
+    @property
+    def bounds(self) -> tuple[FloatArray, FloatArray]:
+        return _bounds(self.parts[0])
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        points = np.asarray(points, dtype=np.float64)
+        inside = _member(self.parts[0], points)
+        for part in self.parts[1:]:
+            inside &= ~_strictly_inside(part, points)
+        return inside
+
+    def _signed_distance(self, points: np.ndarray) -> np.ndarray:
+        distance = np.asarray(getattr(self.parts[0], "signed_distance")(points), dtype=float)
+        for part in self.parts[1:]:
+            distance = np.maximum(distance, -np.asarray(getattr(part, "signed_distance")(points)))
+        return distance
+
+    def _intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
+        # The minuend grown by pad, less the subtrahends as they are.
+        parts = [getattr(self.parts[0], "intervals")(origins, direction, pad)]
+        parts += [getattr(p, "intervals")(origins, direction, 0.0) for p in self.parts[1:]]
+
+        def rule(cover: NDArray[np.int64]) -> NDArray[np.bool_]:
+            # In the base, and not inside a subtrahend; the subtrahends'
+            # end points (cover just dropped to 0) belong to the difference.
+            return (cover[:, 0] > 0) & (cover[:, 1:].sum(axis=1) == 0)
+
+        row, t_lo, t_hi = combine_intervals(parts, rule)
+        # combine_intervals keeps closed ends of the base; the subtrahends'
+        # closed ends are in the difference too, which the sweep gives as
+        # the event that empties them: already in t_lo / t_hi.
+        return row, t_lo, t_hi
+
+    def _compute_volume(self) -> tuple[float, float]:
+        base = self.parts[0]
+        volume = float(getattr(base, "volume"))
+        others = self.parts[1:]
+        if len(others) == 1:
+            exact = _pair_intersection(base, others[0])
+            if exact is not None:
+                return volume - exact, self._parts_error()
+        removed = [_pair_intersection(base, o) for o in others]
+        pairwise = [_pair_intersection(a, b) for a, b in itertools.combinations(others, 2)]
+        if all(r is not None for r in removed) and all(p == 0.0 for p in pairwise):
+            return volume - sum(removed), self._parts_error()  # type: ignore[arg-type]
+        lo, hi = _bounds(base)
+        estimate, error = _qmc(lambda p: self.contains(p).astype(float), lo, hi, seed=3)
+        return estimate, math.hypot(error, self._parts_error())
+
+
+def union(*domains: object) -> Union:
+    """The union of two or more domains (see :class:`Union`)."""
+    return Union(*domains)
+
+
+def intersection(*domains: object) -> Intersection:
+    """The intersection of two or more domains (see :class:`Intersection`)."""
+    return Intersection(*domains)
+
+
+def difference(base: object, *others: object) -> Difference:
+    """``base`` less the ``others`` (see :class:`Difference`)."""
+    return Difference(base, *others)

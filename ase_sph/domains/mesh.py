@@ -1,0 +1,911 @@
+"""Triangle meshes as domains: STL, OBJ and PLY files through trimesh.
+
+A :class:`Mesh` is the region whose generalized winding number is at least
+1/2 (Jacobson et al. 2013): for a closed, consistently oriented mesh that is
+its inside; for a mesh with holes the holes are bridged by the winding
+number, which for a planar hole is exactly the region the capped mesh
+encloses. The answers come from three layers, so that most points cost a
+table look-up:
+
+1. A voxel grid over the bounds (about :data:`GRID_VOXELS` voxels). Voxels
+   that a triangle may touch (found by sampling every triangle finer than
+   half a voxel) and their neighbours are *near*; the others form connected
+   regions that no surface crosses, each inside or outside as a whole (one
+   exact winding number per region). A far voxel also knows whether it lies
+   within ``distance_band`` of the surface, beyond which the signed distance
+   is clipped.
+2. Points in near voxels are decided exactly: for a watertight mesh by the
+   sign of the angle-weighted pseudonormal at the closest point (libigl's
+   signed distance; the winding-number test for a closed mesh free of
+   self-intersections), for a mesh with holes by libigl's fast winding
+   number of the original triangles.
+3. Rows (:meth:`Mesh.intervals`) are cut by one ray per row (trimesh's ray
+   intersector, Embree through ``embreex`` where it is installed): the hits
+   split the row into segments, each classified at its midpoint by
+   :meth:`Mesh.contains`. A row whose segments disagree with the parity of
+   its hits (a ray through an edge or vertex, a grazing ray), that lies in
+   the plane of a face, or that passes near a hole that is not flat is
+   sampled every half step instead, its stretches' ends placed by
+   bisection.
+
+A mesh with holes is capped for the rays, the grid and the distances: each
+boundary loop is closed by a fan of triangles around its centroid. The
+capped mesh is watertight; the winding number of the original triangles
+differs from its integer winding number only near the caps (within
+:func:`_cap_reach` cap radii), where points are decided exactly. Across a
+flat hole the winding number's surface lies on or next to the cap, so a
+row's stretch that ends on a cap has its end placed there by bisection.
+Trimesh's multiple-hit rays skip hits closer than 1e-4 of the mesh's scale
+to the previous one: features thinner than that are seen by the samples of
+doubtful rows only.
+
+Needs the ``mesh`` extra (``pip install "ase_sph[mesh]"``: trimesh, libigl,
+and embreex for speed). Lengths in the mesh's unit times ``unit_scale``;
+volumes in that unit cubed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import math
+import os
+from dataclasses import KW_ONLY, dataclass, field
+from functools import cached_property
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import DomainError, InputError, validate_positive
+from .csg import CSGOperators, merge_intervals
+
+__all__ = ["GRID_VOXELS", "Mesh"]
+
+FloatArray = NDArray[np.float64]
+
+#: Voxels of the classification grid (about; fewer for a small mesh).
+GRID_VOXELS = 2**22
+#: Samples of the volume correction near the holes of a mesh with holes.
+HOLE_SAMPLES = 2**15
+#: A hole whose loop lies within this fraction of its radius of a plane is
+#: flat: rows are cut at the cap (the winding number's surface differs from
+#: the cap by about that fraction of the radius).
+FLAT_HOLE = 1e-6
+
+# Voxel codes: far outside / inside beyond the band, within the band, near.
+_OUT, _IN, _OUT_BAND, _IN_BAND, _NEAR = 0, 1, 2, 3, 4
+# A point of a near voxel is at most this many voxel sizes from the surface:
+# two voxel diagonals (the dilation) plus the sampling's half voxel.
+_NEAR_REACH = 2.0 * math.sqrt(3.0) + 0.5
+# Largest inline spec (faces): beyond it spec() still inlines, but says so.
+_INLINE_FACES = 20_000
+# Points decided at once by libigl: bounds its temporaries.
+_CHUNK = 1 << 18
+# A point this close to the surface (relative to the mesh's size) is on it.
+_ON_SURFACE = 1e-13
+# Halvings that place an interval's end where a hole's winding number crosses 1/2.
+_BISECTIONS = 40
+
+
+def _require(module: str) -> Any:
+    """Import ``module`` or raise ImportError naming the ``mesh`` extra."""
+    if importlib.util.find_spec(module) is None:
+        raise ImportError(
+            f'mesh domains need {module}: pip install "ase_sph[mesh]" (trimesh, libigl, embreex)'
+        )
+    return importlib.import_module(module)
+
+
+def _points(points: object) -> FloatArray:
+    array = np.asarray(points, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] != 3:
+        raise DomainError(f"points must be an (n, 3) array, got shape {array.shape}")
+    return np.ascontiguousarray(array)
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array = np.ascontiguousarray(array)
+    array.flags.writeable = False
+    return array
+
+
+# --- the mesh as given, cleaned ---------------------------------------------
+
+
+def _clean(vertices: object, faces: object) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Vertices and faces checked, duplicate vertices merged, degenerate faces dropped."""
+    trimesh = _require("trimesh")
+    try:
+        v = np.array(vertices, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise DomainError(f"vertices must be an (n, 3) array of numbers, got {vertices!r:.80}") from None
+    if v.ndim != 2 or v.shape[1] != 3 or not np.isfinite(v).all():
+        raise DomainError(f"vertices must be an (n, 3) array of finite numbers, got shape {v.shape}")
+    f = np.asarray(faces)
+    if f.ndim != 2 or f.shape[1] != 3 or f.dtype.kind not in "iu":
+        raise DomainError(f"faces must be an (m, 3) array of vertex indices, got shape {f.shape} "
+                          f"dtype {f.dtype}")
+    if f.size and (f.min() < 0 or f.max() >= len(v)):
+        raise DomainError(f"faces index vertices 0..{len(v) - 1}, got indices "
+                          f"{int(f.min())}..{int(f.max())}")
+    mesh = trimesh.Trimesh(v, f.astype(np.int64), process=True, validate=False)
+    mesh.update_faces(mesh.nondegenerate_faces())
+    mesh.remove_unreferenced_vertices()
+    if len(mesh.faces) < 4:
+        raise DomainError(f"a mesh domain needs at least 4 non-degenerate faces, got {len(mesh.faces)}")
+    return (np.ascontiguousarray(mesh.vertices, dtype=np.float64),
+            np.ascontiguousarray(mesh.faces, dtype=np.int64))
+
+
+def _boundary_loops(faces: NDArray[np.int64]) -> list[np.ndarray] | None:
+    """Loops of boundary edges, each in the direction its faces run; None if not simple.
+
+    A boundary edge is used by one face only. Returns None when a vertex
+    starts two boundary edges (the holes touch), an edge is used by more
+    than two faces or twice in the same direction: the fan caps would not
+    close such a mesh.
+    """
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    _, inverse, counts = np.unique(np.sort(directed, axis=1), axis=0, return_inverse=True,
+                                   return_counts=True)
+    if (counts > 2).any():
+        return None
+    # The two faces of an inner edge must run it in opposite directions.
+    forward = np.where(directed[:, 0] < directed[:, 1], 1, -1)
+    if np.bincount(inverse.reshape(-1), weights=forward)[counts == 2].any():
+        return None
+    edges = directed[counts[inverse.reshape(-1)] == 1]
+    if edges.size == 0:
+        return []
+    starts, first = np.unique(edges[:, 0], return_index=True)
+    if starts.size != len(edges):
+        return None
+    following = dict(zip(starts.tolist(), edges[first, 1].tolist()))
+    loops, seen = [], set()
+    for start in starts.tolist():
+        if start in seen:
+            continue
+        loop = [start]
+        seen.add(start)
+        vertex = following[start]
+        while vertex != start:
+            if vertex in seen or vertex not in following:
+                return None
+            loop.append(vertex)
+            seen.add(vertex)
+            vertex = following[vertex]
+        loops.append(np.array(loop, dtype=np.int64))
+    return loops
+
+
+class _Caps(NamedTuple):
+    """Fans closing the holes of a mesh: the capped mesh and each cap's ball."""
+
+    vertices: FloatArray  # (v + k, 3) the mesh's vertices, then one centroid per cap
+    faces: NDArray[np.int64]  # (f + c, 3) the mesh's faces, then the caps'
+    centres: FloatArray  # (k, 3) each cap's centroid
+    radii: FloatArray  # (k,) each cap's largest vertex distance from its centroid
+    flat: NDArray[np.bool_]  # (k,) the loop lies within FLAT_HOLE * radius of a plane
+
+
+def _caps(vertices: FloatArray, faces: NDArray[np.int64], loops: list[np.ndarray]) -> _Caps:
+    """Close each loop by a fan around its centroid, oriented against the loop."""
+    centres = np.array([vertices[loop].mean(axis=0) for loop in loops]).reshape(-1, 3)
+    radii = np.array([np.linalg.norm(vertices[loop] - c, axis=1).max()
+                      for loop, c in zip(loops, centres)])
+    flat = np.array([np.linalg.svd(vertices[loop] - c, compute_uv=False)[-1]
+                     <= FLAT_HOLE * r * math.sqrt(len(loop)) for loop, c, r in
+                     zip(loops, centres, radii)], dtype=bool)
+    fans = []
+    for k, loop in enumerate(loops):
+        centre = len(vertices) + k
+        # The mesh runs a -> b along its boundary; the cap runs b -> a.
+        fans.append(np.column_stack([np.roll(loop, -1), loop, np.full(len(loop), centre)]))
+    return _Caps(np.vstack([vertices, centres]), np.vstack([faces, *fans]), centres, radii, flat)
+
+
+def _cap_reach(count: int) -> float:
+    """Cap radii beyond which the caps' winding numbers sum to less than 1/4.
+
+    A surface inside a ball of radius R subtends, from a point at distance
+    D > R from the centre, a winding number of at most (1 - sqrt(1 - R²/D²))/2.
+    """
+    share = 0.25 / max(count, 1)
+    # (1 - sqrt(1 - 1/k^2)) / 2 = share  =>  1/k^2 = 1 - (1 - 2 share)^2
+    return 1.0 / math.sqrt(1.0 - (1.0 - 2.0 * share) ** 2)
+
+
+# --- the classification grid --------------------------------------------------
+
+
+class _Grid(NamedTuple):
+    lo: FloatArray  # (3,) corner of voxel (0, 0, 0)
+    step: float  # voxel size
+    code: NDArray[np.uint8]  # (nx, ny, nz) voxel codes
+    reach: float  # largest distance of a near point from the surface
+
+
+def _grid_shape(lo: FloatArray, hi: FloatArray, band: float, voxels: int):
+    """Voxel size and grid corner: about ``voxels`` voxels over the bounds grown by the band."""
+    extent = np.maximum(hi - lo, 1e-9 * float(np.max(hi - lo)))
+    step = float(np.prod(extent) / voxels) ** (1.0 / 3.0)
+    step = max(step, float(extent.max()) / 1024.0)
+    margin = band + (_NEAR_REACH + 2.0) * step
+    corner = lo - margin
+    shape = np.ceil((hi + margin - corner) / step).astype(np.int64) + 1
+    return corner, step, tuple(int(s) for s in shape)
+
+
+def _surface_samples(vertices: FloatArray, faces: NDArray[np.int64], spacing: float):
+    """Points on every triangle, each triangle point within ``spacing`` of one; in chunks."""
+    tri = vertices[faces]
+    lengths = np.linalg.norm(tri[:, [1, 2, 0]] - tri[:, [2, 0, 1]], axis=2)  # edge opposite k
+    apex = np.argmin(lengths, axis=1)  # the vertex opposite the shortest edge
+    rows = np.arange(len(faces))
+    a = tri[rows, apex]
+    p = tri[rows, (apex + 1) % 3]
+    q = tri[rows, (apex + 2) % 3]
+    n_s = np.ceil(np.maximum(np.linalg.norm(p - a, axis=1), np.linalg.norm(q - a, axis=1))
+                  / spacing).astype(np.int64)
+    n_t = np.ceil(lengths[rows, apex] / spacing).astype(np.int64)
+    counts = (n_s + 1) * (n_t + 1)
+    start = 0
+    while start < len(faces):
+        stop = int(np.searchsorted(np.cumsum(counts[start:]), 1 << 22, "right")) + start + 1
+        stop = min(stop, len(faces))
+        block = slice(start, stop)
+        per = counts[block]
+        owner = np.repeat(np.arange(stop - start), per)
+        local = np.arange(int(per.sum())) - np.repeat(np.cumsum(per) - per, per)
+        width = n_t[block][owner] + 1
+        s = (local // width) / n_s[block][owner]
+        t = (local % width) / n_t[block][owner].clip(min=1)
+        ab = a[block][owner]
+        along = (p[block][owner] - ab) + t[:, None] * (q[block][owner] - p[block][owner])
+        yield ab + s[:, None] * along
+        start = stop
+
+
+def _build_grid(vertices: FloatArray, faces: NDArray[np.int64], caps: _Caps | None,
+                band: float, voxels: int) -> _Grid:
+    """Classify the voxels of the (capped) mesh; see the module's description."""
+    ndimage = _require("scipy.ndimage")
+    igl = _require("igl")
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    corner, step, shape = _grid_shape(lo, hi, band, voxels)
+    surface = np.zeros(shape, dtype=bool)
+    for samples in _surface_samples(vertices, faces, 0.45 * step):
+        index = np.floor((samples - corner) / step).astype(np.int64)
+        surface[index[:, 0], index[:, 1], index[:, 2]] = True
+    near = ndimage.binary_dilation(surface, structure=np.ones((3, 3, 3), dtype=bool))
+    if caps is not None:
+        reach = _cap_reach(len(caps.radii))
+        for centre, radius in zip(caps.centres, caps.radii):
+            _mark_ball(near, corner, step, centre, reach * radius + math.sqrt(3.0) * step)
+    labels, count = ndimage.label(~near)
+    code = np.full(shape, _NEAR, dtype=np.uint8)
+    if count:
+        flat = labels.reshape(-1)
+        _, first = np.unique(flat, return_index=True)
+        first = first[flat[first] > 0]
+        centres = corner + (np.column_stack(np.unravel_index(first, shape)) + 0.5) * step
+        winding = igl.winding_number(vertices, faces, np.ascontiguousarray(centres))
+        state = np.zeros(count + 1, dtype=np.uint8)
+        state[flat[first]] = winding >= 0.5
+        # Within the band: Chebyshev distance to a surface voxel of at most K voxels.
+        k = int(math.ceil(band / step + 2.0))
+        in_band = ndimage.maximum_filter(surface.view(np.uint8), size=2 * k + 1).view(bool)
+        far = labels > 0
+        code[far] = state[labels[far]] + 2 * in_band[far]
+    return _Grid(corner, step, code, _NEAR_REACH * step)
+
+
+def _mark_ball(mask: np.ndarray, corner: FloatArray, step: float, centre: FloatArray,
+               radius: float) -> None:
+    """Set the voxels whose centre lies within ``radius`` of ``centre``."""
+    first = np.maximum(np.floor((centre - radius - corner) / step).astype(np.int64), 0)
+    last = np.minimum(np.ceil((centre + radius - corner) / step).astype(np.int64),
+                      np.array(mask.shape) - 1)
+    if (last < first).any():
+        return
+    axes = [corner[k] + (np.arange(first[k], last[k] + 1) + 0.5) * step - centre[k] for k in range(3)]
+    inside = (axes[0][:, None, None] ** 2 + axes[1][None, :, None] ** 2
+              + axes[2][None, None, :] ** 2) <= radius**2
+    view = mask[first[0]:last[0] + 1, first[1]:last[1] + 1, first[2]:last[2] + 1]
+    view |= inside
+
+
+def _lookup(grid: _Grid, points: FloatArray) -> NDArray[np.uint8]:
+    """Code of each point's voxel; points off the grid are far outside."""
+    index = np.floor((points - grid.lo) / grid.step)
+    shape = np.array(grid.code.shape)
+    on = ((index >= 0) & (index < shape)).all(axis=1)
+    codes = np.zeros(len(points), dtype=np.uint8)
+    i = index[on].astype(np.int64)
+    codes[on] = grid.code[i[:, 0], i[:, 1], i[:, 2]]
+    return codes
+
+
+# --- rays -----------------------------------------------------------------------
+
+
+def _frame(direction: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Two unit vectors perpendicular to ``direction`` and to each other."""
+    unit = direction / np.linalg.norm(direction)
+    helper = np.eye(3)[int(np.argmin(np.abs(unit)))]
+    e1 = np.cross(unit, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(unit, e1)
+
+
+def _box_chords(origins: FloatArray, direction: FloatArray, lo: FloatArray, hi: FloatArray):
+    """Interval of t for which ``origins + t * direction`` lies in the box [lo, hi]."""
+    t_lo = np.full(len(origins), -np.inf)
+    t_hi = np.full(len(origins), np.inf)
+    for k in range(3):
+        if direction[k] == 0.0:
+            outside = (origins[:, k] < lo[k]) | (origins[:, k] > hi[k])
+            t_lo[outside], t_hi[outside] = np.inf, -np.inf
+            continue
+        a = (lo[k] - origins[:, k]) / direction[k]
+        b = (hi[k] - origins[:, k]) / direction[k]
+        t_lo, t_hi = np.maximum(t_lo, np.minimum(a, b)), np.minimum(t_hi, np.maximum(a, b))
+    return t_lo, t_hi
+
+
+def _run_bounds(owner: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """First and last index of each run of inside entries, entries sorted by owner."""
+    same = owner[1:] == owner[:-1]
+    before = np.concatenate(([False], inside[:-1] & same))
+    after = np.concatenate((inside[1:] & same, [False]))
+    return np.flatnonzero(inside & ~before), np.flatnonzero(inside & ~after)
+
+
+# --- the domain ------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Mesh(CSGOperators):
+    """Region inside a triangle mesh (closed: the triangles belong to it).
+
+    Parameters
+    ----------
+    vertices : (v, 3) float
+        Vertex positions (length unit).
+    faces : (f, 3) int
+        Vertex indices of each triangle, counter-clockwise seen from outside
+        (a mesh that is inside out as a whole is turned, and says so).
+    distance_band : float, optional
+        :meth:`signed_distance` is clipped at this distance from the surface
+        (length unit): exact within it, ``+-distance_band`` beyond. Default:
+        2% of the largest extent. Walls thicker than the band need a larger
+        one; the cost grows with the band.
+
+    Attributes
+    ----------
+    watertight : bool
+        Every edge is shared by exactly two triangles; otherwise the domain
+        is the winding number's fill of the holes.
+    notes : tuple of str
+        What was done to the mesh (merged vertices, turned faces, holes
+        filled by winding number), for the provenance.
+    volume_rel_error : float
+        Relative standard error of :attr:`volume`: 0 for a watertight mesh
+        (the divergence theorem), a Monte Carlo error near the holes otherwise.
+
+    Notes
+    -----
+    Vertices closer than trimesh's merge tolerance are merged and faces of
+    zero area dropped, so that an STL triangle soup becomes a connected
+    mesh; :attr:`vertices` and :attr:`faces` are the cleaned arrays.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    _: KW_ONLY
+    distance_band: float | None = None
+    source: str | None = field(default=None, init=False)
+    unit_scale: float = field(default=1.0, init=False)
+    source_sha256: str | None = field(default=None, init=False)
+    notes: tuple[str, ...] = field(default=(), init=False)
+    _band: float = field(default=0.0, init=False)
+    _caps_value: _Caps | None = field(default=None, init=False)
+    _soup: bool = field(default=False, init=False)
+    _closed_volume_value: float = field(default=0.0, init=False)
+
+    def __post_init__(self) -> None:
+        given = len(np.asarray(self.faces)) if np.ndim(self.faces) == 2 else 0
+        vertices, faces = _clean(self.vertices, self.faces)
+        notes: list[str] = []
+        if len(faces) != given:
+            notes.append(f"{given - len(faces)} degenerate faces dropped")
+        loops = _boundary_loops(faces)
+        caps = _caps(vertices, faces, loops) if loops else None
+        closed_volume = self._closed_volume(vertices, faces if caps is None else caps.faces,
+                                            caps)
+        if closed_volume < 0.0:
+            faces = faces[:, ::-1].copy()
+            loops = _boundary_loops(faces)
+            caps = _caps(vertices, faces, loops) if loops else None
+            closed_volume = -closed_volume
+            notes.append("faces were inside out: turned")
+        if loops is None:
+            notes.append("not watertight, with touching holes or inconsistently oriented "
+                         "faces: every point decided by the winding number (slow)")
+        elif loops:
+            edges = sum(len(loop) for loop in loops)
+            notes.append(f"not watertight ({edges} boundary edges in {len(loops)} holes): "
+                         "holes filled by winding number")
+        object.__setattr__(self, "vertices", _readonly(vertices))
+        object.__setattr__(self, "faces", _readonly(faces))
+        extent = float(np.max(vertices.max(axis=0) - vertices.min(axis=0)))
+        band = 0.02 * extent if self.distance_band is None else validate_positive(
+            "distance_band", self.distance_band)
+        object.__setattr__(self, "_band", band)
+        object.__setattr__(self, "_caps_value", caps)
+        object.__setattr__(self, "_soup", loops is None)
+        object.__setattr__(self, "_closed_volume_value", closed_volume)
+        object.__setattr__(self, "notes", tuple(notes))
+        if not (math.isfinite(closed_volume) and closed_volume > 0.0):
+            raise DomainError(f"the mesh encloses no volume (volume {closed_volume!r})")
+
+    @staticmethod
+    def _closed_volume(vertices: FloatArray, faces: NDArray[np.int64], caps: _Caps | None) -> float:
+        v = vertices if caps is None else caps.vertices
+        a, b, c = v[faces[:, 0]], v[faces[:, 1]], v[faces[:, 2]]
+        return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike, *, unit_scale: float = 1.0,
+                  distance_band: float | None = None) -> "Mesh":
+        """Read a mesh from an STL, OBJ or PLY file.
+
+        Parameters
+        ----------
+        path : str or path-like
+            The file; trimesh picks the format from its extension.
+        unit_scale : float
+            Length unit of the result per unit of the file (e.g. 1e-3 for a
+            file in millimetres filled in metres).
+        distance_band : float, optional
+            See :class:`Mesh` (length unit of the result).
+
+        Raises
+        ------
+        InputError
+            If the file is missing or trimesh cannot read a mesh from it.
+        """
+        trimesh = _require("trimesh")
+        scale = validate_positive("unit_scale", unit_scale)
+        text = os.fspath(path)
+        try:
+            with open(text, "rb") as stream:
+                data = stream.read()
+        except OSError as exc:
+            raise InputError(f"cannot read mesh file {text!r}: {exc.strerror or exc}") from None
+        try:
+            loaded = trimesh.load(text, force="mesh", process=True)
+        except Exception as exc:  # trimesh raises many kinds for a bad file
+            raise InputError(f"cannot read a mesh from {text!r}: {exc}") from None
+        if not hasattr(loaded, "faces") or len(loaded.faces) == 0:
+            raise InputError(f"{text!r} holds no triangles")
+        mesh = cls(np.asarray(loaded.vertices) * scale, np.asarray(loaded.faces),
+                   distance_band=distance_band)
+        object.__setattr__(mesh, "source", text)
+        object.__setattr__(mesh, "unit_scale", scale)
+        object.__setattr__(mesh, "source_sha256", hashlib.sha256(data).hexdigest())
+        return mesh
+
+    # --- Domain ---------------------------------------------------------------
+
+    dim = 3
+
+    @property
+    def watertight(self) -> bool:
+        """Every edge is shared by exactly two triangles."""
+        return self._caps_value is None and not self._soup
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.vertices.min(axis=0), self.vertices.max(axis=0)
+
+    @property
+    def volume(self) -> float:
+        """Volume inside the mesh (length unit cubed); see :attr:`volume_rel_error`."""
+        return self._volume[0]
+
+    @property
+    def volume_rel_error(self) -> float:
+        """Relative standard error of :attr:`volume` (0 for a watertight mesh)."""
+        return self._volume[1]
+
+    @property
+    def band(self) -> float:
+        """Distance from the surface within which :meth:`signed_distance` is exact."""
+        return float(self._band)
+
+    @cached_property
+    def _volume(self) -> tuple[float, float]:
+        closed = float(self._closed_volume_value)
+        caps: _Caps | None = self._caps_value
+        if self._soup:
+            return self._monte_carlo_volume()
+        if caps is None:
+            return closed, 0.0
+        correction, error = self._hole_correction(caps)
+        volume = closed + correction
+        return volume, error / volume
+
+    def _hole_correction(self, caps: _Caps) -> tuple[float, float]:
+        """Volume the winding number adds to or takes from the capped mesh near the holes.
+
+        Uniform samples in each cap's ball (the only place the two can
+        differ), weighted by the number of balls holding them. Returns the
+        correction and its standard error, the latter at least one sample's
+        share of the balls' volume.
+        """
+        igl = _require("igl")
+        rng = np.random.default_rng(20240611)
+        reach = _cap_reach(len(caps.radii))
+        radii = reach * caps.radii + 1e-12
+        ball_volumes = 4.0 / 3.0 * math.pi * radii**3
+        share = np.maximum((HOLE_SAMPLES * ball_volumes / ball_volumes.sum()).astype(int), 64)
+        total, variance = 0.0, 0.0
+        for centre, radius, ball_volume, n in zip(caps.centres, radii, ball_volumes, share):
+            direction = rng.normal(size=(n, 3))
+            direction /= np.linalg.norm(direction, axis=1)[:, None]
+            points = centre + direction * (radius * rng.uniform(size=(n, 1)) ** (1.0 / 3.0))
+            holders = (np.linalg.norm(points[:, None, :] - caps.centres[None], axis=2)
+                       <= radii[None]).sum(axis=1)
+            ours = self.contains(points).astype(float)
+            capped = igl.fast_winding_number(caps.vertices, caps.faces, points) >= 0.5
+            value = (ours - capped) / holders
+            total += ball_volume * float(value.mean())
+            variance += ball_volume**2 * float(value.var()) / n
+        floor = float(ball_volumes.sum()) / float(share.sum())
+        return total, math.sqrt(variance + floor**2)
+
+    def _monte_carlo_volume(self) -> tuple[float, float]:
+        """Volume of a mesh whose holes could not be capped: Monte Carlo over the bounds."""
+        rng = np.random.default_rng(20240611)
+        lo, hi = self.bounds
+        n = 8 * HOLE_SAMPLES
+        inside = self.contains(rng.uniform(lo, hi, size=(n, 3)))
+        fraction = float(inside.mean())
+        box = float(np.prod(hi - lo))
+        if fraction == 0.0:
+            raise DomainError("the mesh encloses no volume: no sample has winding number >= 1/2")
+        error = box * max(math.sqrt(fraction * (1.0 - fraction) / n), 1.0 / n)
+        return box * fraction, error / (box * fraction)
+
+    # --- classification ---------------------------------------------------------
+
+    @cached_property
+    def _grid(self) -> _Grid | None:
+        if self._soup:
+            return None
+        caps: _Caps | None = self._caps_value
+        v = self.vertices if caps is None else caps.vertices
+        f = self.faces if caps is None else caps.faces
+        return _build_grid(v, f, caps, self.band, GRID_VOXELS)
+
+    @cached_property
+    def _surface(self) -> tuple[FloatArray, NDArray[np.int64]]:
+        """The triangles distances are measured to: the capped mesh where there is one."""
+        caps: _Caps | None = self._caps_value
+        return (self.vertices, self.faces) if caps is None else (caps.vertices, caps.faces)
+
+    def _codes(self, points: FloatArray) -> NDArray[np.uint8]:
+        grid = self._grid
+        return np.full(len(points), _NEAR, np.uint8) if grid is None else _lookup(grid, points)
+
+    def _reach(self) -> float:
+        grid = self._grid
+        extent = float(np.max(self.bounds[1] - self.bounds[0]))
+        return max(self.band, grid.reach if grid is not None else extent)
+
+    def _near(self, points: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """Exact distance (NaN beyond the reach) and membership of points near the surface.
+
+        A point within ``1e-13`` of the mesh's size of the surface is on it,
+        and in the (closed) domain whatever the rounding of its side.
+        """
+        igl = _require("igl")
+        reach = self._reach() * (1.0 + 1e-9)
+        extent = float(np.max(self.bounds[1] - self.bounds[0]))
+        v, f = self._surface
+        distance = np.empty(len(points))
+        inside = np.empty(len(points), dtype=bool)
+        for start in range(0, len(points), _CHUNK):
+            chunk = points[start:start + _CHUNK]
+            part = slice(start, start + len(chunk))
+            if self.watertight:
+                signed = igl.signed_distance(chunk, v, f, igl.SIGNED_DISTANCE_TYPE_PSEUDONORMAL,
+                                             -reach, reach)[0]
+                lost = np.isnan(signed)
+                wind = signed <= _ON_SURFACE * extent
+                if lost.any():
+                    wind[lost] = self._winding(chunk[lost], np.full(lost.sum(), np.inf)) >= 0.5
+                distance[part], inside[part] = np.abs(signed), wind
+            else:
+                unsigned = np.abs(igl.signed_distance(chunk, v, f,
+                                                      igl.SIGNED_DISTANCE_TYPE_UNSIGNED,
+                                                      -reach, reach)[0])
+                distance[part] = unsigned
+                inside[part] = (self._winding(chunk, unsigned) >= 0.5) | (
+                    unsigned <= _ON_SURFACE * extent)
+        return distance, inside
+
+    def _winding(self, points: FloatArray, distance: FloatArray) -> FloatArray:
+        """Winding number of the mesh's own triangles: fast, made exact where it may err.
+
+        libigl's fast winding number errs by a few thousandths, and drops
+        triangles closer than about 1e-8 of the size; points it puts within
+        0.05 of 1/2, and points within 1e-6 of the size of the (capped)
+        surface, get the exact sum of solid angles.
+        """
+        igl = _require("igl")
+        extent = float(np.max(self.bounds[1] - self.bounds[0]))
+        winding = igl.fast_winding_number(self.vertices, self.faces, points)
+        doubtful = np.flatnonzero((np.abs(winding - 0.5) < 0.05) | (distance < 1e-6 * extent))
+        if doubtful.size:
+            winding[doubtful] = igl.winding_number(self.vertices, self.faces,
+                                                   np.ascontiguousarray(points[doubtful]))
+        return winding
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Which of the (n, 3) points have winding number >= 1/2, (n,) bool."""
+        points = _points(points)
+        codes = self._codes(points)
+        inside = (codes & 1).astype(bool)
+        near = np.flatnonzero(codes == _NEAR)
+        if near.size:
+            inside[near] = self._near(points[near])[1]
+        return inside
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Distance to the surface clipped at :attr:`band`, negative inside, (n,) float64.
+
+        ``sign * min(distance, band)``: exact (libigl's AABB tree) within
+        :attr:`band` of the surface, ``-band`` or ``+band`` beyond, with the
+        sign of :meth:`contains`. For a mesh with holes the distance is to
+        the capped mesh (the caps stand for the winding number's surface
+        across each hole).
+        """
+        igl = _require("igl")
+        points = _points(points)
+        codes = self._codes(points)
+        band = self.band
+        sign = np.where(codes & 1, -1.0, 1.0)
+        result = sign * band
+        banded = np.flatnonzero((codes == _IN_BAND) | (codes == _OUT_BAND))
+        v, f = self._surface
+        for start in range(0, banded.size, _CHUNK):
+            pick = banded[start:start + _CHUNK]
+            unsigned = np.abs(igl.signed_distance(points[pick], v, f,
+                                                  igl.SIGNED_DISTANCE_TYPE_UNSIGNED,
+                                                  -band, band)[0])
+            result[pick] = sign[pick] * np.where(np.isnan(unsigned), band, unsigned)
+        near = np.flatnonzero(codes == _NEAR)
+        if near.size:
+            distance, inside = self._near(points[near])
+            clipped = np.where(np.isnan(distance), band, np.minimum(distance, band))
+            result[near] = np.where(inside, -clipped, clipped)
+        return result
+
+    # --- rows -------------------------------------------------------------------
+
+    @cached_property
+    def _rays(self) -> Any:
+        """trimesh's ray intersector of the (capped) mesh: Embree where embreex imports."""
+        trimesh = _require("trimesh")
+        v, f = self._surface
+        return trimesh.Trimesh(v, f, process=False).ray
+
+    def intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
+        """Inside stretches of the rows ``origins[i] + t * direction`` (see RowDomain).
+
+        With ``pad > 0`` the stretches of the row and of four rows offset by
+        ``pad`` across it, each lengthened by ``pad``: the mesh grown by
+        ``pad``, as seen from the row, to within the offsets' spread.
+        """
+        origins = _points(origins)
+        direction = np.asarray(direction, dtype=np.float64).reshape(-1)
+        if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
+            raise DomainError(f"direction must be a non-zero 3-vector, got {direction!r}")
+        pad = float(pad)
+        if pad <= 0.0:
+            return merge_intervals(*self._row_intervals(origins, direction))
+        e1, e2 = _frame(direction)
+        # The offset rows only widen the row's own stretches: their hits suffice.
+        parts = [self._row_intervals(origins, direction)]
+        parts += [self._row_intervals(origins + shift, direction, sample=False)
+                  for shift in (pad * e1, -pad * e1, pad * e2, -pad * e2)]
+        row, t_lo, t_hi = (np.concatenate([p[k] for p in parts]) for k in range(3))
+        stretch = pad / float(np.linalg.norm(direction))
+        return merge_intervals(row, t_lo - stretch, t_hi + stretch)
+
+    def _row_intervals(self, origins: FloatArray, direction: FloatArray, sample: bool = True):
+        """Unmerged inside stretches, from the rays' hits or, for doubtful rows, samples.
+
+        With ``sample=False`` doubtful rows keep their hits' segments too.
+        """
+        lo, hi = self.bounds
+        margin = 1e-6 * float(np.max(hi - lo)) + 1e-300
+        t_lo, t_hi = _box_chords(origins, direction, lo - margin, hi + margin)
+        rows = np.flatnonzero(t_lo < t_hi)
+        if rows.size == 0:
+            empty = np.empty(0)
+            return np.empty(0, np.int64), empty, empty
+        chord_lo, chord_hi = t_lo[rows], t_hi[rows]
+        bases = origins[rows]
+        start = bases + chord_lo[:, None] * direction
+        length = float(np.linalg.norm(direction))
+        unit = direction / length
+        tri, ray, where = self._rays.intersects_id(start, np.tile(unit, (rows.size, 1)),
+                                                   multiple_hits=True, return_locations=True)
+        t = chord_lo[ray] + ((where - start[ray]) @ unit) / length
+        keep = t <= chord_hi[ray]
+        order = np.lexsort((t[keep], ray[keep]))
+        tri, ray, t = tri[keep][order], ray[keep][order], t[keep][order]
+        # Segments between consecutive hits of one ray, decided at their midpoints.
+        paired = np.flatnonzero(ray[1:] == ray[:-1])
+        mid = 0.5 * (t[paired] + t[paired + 1])
+        seg_ray = ray[paired]
+        inside = self.contains(bases[seg_ray] + mid[:, None] * direction)
+        counts = np.bincount(ray, minlength=rows.size)
+        first = np.cumsum(counts) - counts
+        parity = (paired - first[seg_ray]) % 2 == 0
+        doubtful = np.zeros(rows.size, dtype=bool)
+        doubtful[seg_ray[inside != parity]] = True
+        doubtful |= counts % 2 == 1
+        doubtful |= self._near_holes(bases, unit)
+        doubtful |= self._in_face_planes(bases, unit)
+        if not sample:
+            doubtful[:] = False
+        run_first, run_last = _run_bounds(seg_ray, inside & ~doubtful[seg_ray])
+        run_ray = seg_ray[run_first]
+        t_start, t_end = t[paired[run_first]], t[paired[run_last] + 1]
+        # An end on a cap: the winding number's surface is near it, not on it.
+        caps = tri >= len(self.faces)
+        if sample and caps.any():
+            before = run_first - 1
+            outer = np.where((before >= 0) & (seg_ray[np.maximum(before, 0)] == run_ray),
+                             mid[np.maximum(before, 0)], chord_lo[run_ray])
+            fix = np.flatnonzero(caps[paired[run_first]])
+            t_start[fix] = self._bisect(bases[run_ray[fix]], direction, mid[run_first[fix]],
+                                        outer[fix])
+            after = np.minimum(run_last + 1, mid.size - 1)
+            outer = np.where((run_last + 1 < mid.size) & (seg_ray[after] == run_ray),
+                             mid[after], chord_hi[run_ray])
+            fix = np.flatnonzero(caps[paired[run_last] + 1])
+            t_end[fix] = self._bisect(bases[run_ray[fix]], direction, mid[run_last[fix]],
+                                      outer[fix])
+        parts = [(rows[run_ray], t_start, t_end)]
+        suspect = np.flatnonzero(doubtful)
+        if suspect.size:
+            row, a, b = self._sampled_rows(bases[suspect], direction, chord_lo[suspect],
+                                           chord_hi[suspect], mid[doubtful[seg_ray]],
+                                           np.searchsorted(suspect, seg_ray[doubtful[seg_ray]]))
+            parts.append((rows[suspect][row], a, b))
+        return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
+
+    @cached_property
+    def _planes(self) -> tuple[FloatArray, FloatArray]:
+        """Unit normals (p, 3) and offsets (p,) of the distinct planes of the faces."""
+        v, f = self._surface
+        tri = v[f]
+        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        normal /= np.linalg.norm(normal, axis=1)[:, None]
+        offset = np.einsum("ij,ij->i", normal, tri[:, 0])
+        extent = float(np.max(self.bounds[1] - self.bounds[0]))
+        key = np.round(np.column_stack([normal, offset / extent]) * 1e9)
+        _, first = np.unique(key, axis=0, return_index=True)
+        return normal[first], offset[first]
+
+    def _in_face_planes(self, bases: FloatArray, unit: FloatArray) -> NDArray[np.bool_]:
+        """Rows lying in the plane of a face: rays along a face report no sure hits."""
+        normal, offset = self._planes
+        extent = float(np.max(self.bounds[1] - self.bounds[0]))
+        parallel = np.flatnonzero(np.abs(normal @ unit) <= 1e-12)
+        lying = np.zeros(len(bases), dtype=bool)
+        for start in range(0, parallel.size, 64):
+            pick = parallel[start:start + 64]
+            gap = np.abs(bases @ normal[pick].T - offset[pick])
+            lying |= (gap <= 1e-12 * extent).any(axis=1)
+        return lying
+
+    def _bisect(self, bases: FloatArray, direction: FloatArray, t_in: FloatArray,
+                t_out: FloatArray) -> FloatArray:
+        """Where each row crosses the boundary between an inside and an outside t."""
+        t_in, t_out = t_in.copy(), t_out.copy()
+        for _ in range(_BISECTIONS):
+            open_ = np.flatnonzero(np.abs(t_out - t_in) > 1e-13 * (1.0 + np.abs(t_in)))
+            if open_.size == 0:
+                break
+            half = 0.5 * (t_in[open_] + t_out[open_])
+            inside = self.contains(bases[open_] + half[:, None] * direction)
+            t_in[open_[inside]] = half[inside]
+            t_out[open_[~inside]] = half[~inside]
+        return t_in
+
+    def _near_holes(self, origins: FloatArray, unit: FloatArray) -> NDArray[np.bool_]:
+        """Rows through the ball of a cap that is not flat, where the winding number leaves it.
+
+        Across a flat hole the winding number's surface is the cap itself
+        (each cap's winding number stays below 1/2 off its plane), so the
+        rays' hits on the cap cut such rows right.
+        """
+        if self._soup:
+            return np.ones(len(origins), dtype=bool)
+        caps: _Caps | None = self._caps_value
+        near = np.zeros(len(origins), dtype=bool)
+        if caps is None:
+            return near
+        reach = _cap_reach(len(caps.radii))
+        for centre, radius, flat in zip(caps.centres, caps.radii, caps.flat):
+            if flat:
+                continue
+            offset = centre - origins
+            across = offset - (offset @ unit)[:, None] * unit
+            near |= np.einsum("ij,ij->i", across, across) <= (reach * radius * 1.01) ** 2
+        return near
+
+    def _sampled_rows(self, bases, direction, t_lo, t_hi, extra_t, extra_owner):
+        """Stretches of doubtful rows from samples every half step (and ``extra_t``).
+
+        Each stretch's ends are placed by bisection between its outermost
+        inside sample and the outside sample next to it.
+        """
+        parts = []
+        steps = np.ceil(2.0 * (t_hi - t_lo)).astype(np.int64) + 1
+        per_chunk = max(1, _CHUNK // max(1, int(steps.max())))
+        for first in range(0, len(bases), per_chunk):
+            block = np.arange(first, min(first + per_chunk, len(bases)))
+            n = steps[block]
+            owner = np.repeat(block, n)
+            local = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+            sample_t = np.repeat(t_lo[block], n) + 0.5 * local
+            mine = (extra_owner >= block[0]) & (extra_owner <= block[-1])
+            owner = np.concatenate([owner, extra_owner[mine]])
+            sample_t = np.concatenate([sample_t, extra_t[mine]])
+            order = np.lexsort((sample_t, owner))
+            owner, sample_t = owner[order], sample_t[order]
+            inside = self.contains(bases[owner] + sample_t[:, None] * direction)
+            run_first, run_last = _run_bounds(owner, inside)
+            row = owner[run_first]
+            before, after = run_first - 1, np.minimum(run_last + 1, owner.size - 1)
+            outer_lo = np.where((run_first > 0) & (owner[np.maximum(before, 0)] == row),
+                                sample_t[np.maximum(before, 0)], t_lo[row])
+            outer_hi = np.where((run_last + 1 < owner.size) & (owner[after] == row),
+                                sample_t[after], t_hi[row])
+            a = self._bisect(bases[row], direction, sample_t[run_first], outer_lo)
+            b = self._bisect(bases[row], direction, sample_t[run_last], outer_hi)
+            parts.append((row, a, b))
+        return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
+
+    # --- description --------------------------------------------------------------
+
+    def spec(self) -> dict[str, Any]:
+        """``{"kind": "mesh", ...}``: the file and unit scale, or the arrays inline."""
+        spec: dict[str, Any] = {"kind": "mesh"}
+        if self.source is not None:
+            spec.update(path=self.source, unit_scale=self.unit_scale, sha256=self.source_sha256)
+        else:
+            spec.update(vertices=self.vertices.tolist(), faces=self.faces.tolist())
+            if len(self.faces) > _INLINE_FACES:
+                spec["note"] = f"{len(self.faces)} faces inline: save the mesh to a file"
+        if self.distance_band is not None:
+            spec["distance_band"] = self.band
+        if self.notes:
+            spec["notes"] = list(self.notes)
+        return spec
+
+    def __repr__(self) -> str:
+        where = f"{self.source!r}, unit_scale={self.unit_scale!r}" if self.source else "inline"
+        state = "watertight" if self.watertight else "; ".join(self.notes)
+        error = "" if self.watertight else f" +- {self.volume_rel_error:.2g} (relative)"
+        return (f"Mesh({where}, {len(self.faces)} faces, {state}, "
+                f"volume {self.volume:.6g}{error})")
