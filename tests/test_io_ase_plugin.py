@@ -83,3 +83,13 @@ def test_particle_set_write_picks_the_format_by_extension(atoms, tmp_path):
     ps.write(tmp_path / "a.lmp")
     assert (tmp_path / "a.in").exists()
     assert ParticleSet.read(tmp_path / "a.lmp").n == ps.n
+
+
+def test_ase_info_lists_modes_and_whole_extensions():
+    # ASE's own listing: read/write flags found, extensions not split into letters.
+    result = subprocess.run([sys.executable, "-m", "ase", "info", "--formats"],
+                            capture_output=True, text=True, timeout=120)
+    lines = {line.split()[0]: line for line in result.stdout.splitlines() if "(ase_sph)" in line}
+    assert "[rw/single, ext=lmp]" in lines["lammps-sph"]
+    assert "[rw/single, ext=h5part]" in lines["sph-h5part"]
+    assert all("rw/single" in line for line in lines.values())
