@@ -339,19 +339,41 @@ class _AlignedPath:
                 yield self._block(b, first, min(first + per_piece, plane + count))
 
     def _block(self, b: int, first: int, stop: int) -> LatticePoints:
+        size = int((stop - first) * self.axes[b][1].size * self.axes[b][2].size)
+        out = LatticePoints(np.empty((size, 3)), np.empty((size, 3), dtype=np.int32),
+                            np.empty(size, dtype=np.int8))
+        self._write_block(b, first, stop, out)
+        return out
+
+    def _write_block(self, b: int, first: int, stop: int, out: LatticePoints) -> None:
+        """Broadcast the block's coordinates and keys straight into ``out``'s arrays."""
         axes = (self.axes[b][0][first:stop], self.axes[b][1], self.axes[b][2])
         indices = (self.indices[b][0][first:stop], self.indices[b][1], self.indices[b][2])
         shape = tuple(a.size for a in axes)
-        size = int(np.prod(shape))
-        points = np.empty((size, 3))
-        cell_index = np.empty((size, 3), dtype=np.int32)
-        view, keys = points.reshape(*shape, 3), cell_index.reshape(*shape, 3)
+        view, keys = out.positions.reshape(*shape, 3), out.cell_index.reshape(*shape, 3)
         for k in range(3):
             expand: list[slice | None] = [None, None, None]
             expand[k] = slice(None)
             view[..., k] = axes[k][tuple(expand)]
             keys[..., k] = indices[k][tuple(expand)]
-        return LatticePoints(points, cell_index, np.full(size, b, dtype=np.int8))
+        out.site[:] = b
+
+    def write_into(self, out: LatticePoints) -> int:
+        """Every point, in the order of :meth:`pieces`, written into ``out``; the count.
+
+        The in-memory fill's fast path: no temporary piece, no second copy.
+        """
+        sizes = self._plane_sizes()
+        filled = 0
+        for b, plane, count in self._segments(0, int(sum(self.planes))):
+            per_piece = max(1, _SLAB_POINTS // max(1, int(sizes[b])))
+            for first in range(plane, plane + count, per_piece):
+                stop = min(first + per_piece, plane + count)
+                size = int((stop - first) * sizes[b])
+                part = LatticePoints(*(a[filled : filled + size] for a in out))
+                self._write_block(b, first, stop, part)
+                filled += size
+        return filled
 
     def ranges(self) -> np.ndarray:
         """(s, 3, 2) int64: per site and axis the first and last cell index kept (empty: 1, 0)."""
@@ -1029,6 +1051,9 @@ def _collect(path: Path, bound: Callable[[float], None] | None) -> LatticePoints
             bound(int(path.segment_counts().sum()))
     out = LatticePoints(np.empty((upper, 3)), np.empty((upper, 3), np.int32),
                         np.empty(upper, np.int8))
+    if isinstance(path, _AlignedPath):
+        path.write_into(out)
+        return out
     filled = 0
     for part in rebatch(path.pieces(), _COLLECT_POINTS):
         size = len(part.site)
