@@ -151,8 +151,24 @@ def domain_dim(domain: object) -> int:
     return 3
 
 
-def _corner(name: str, value: object) -> FloatArray:
-    if isinstance(value, (bool, np.bool_)):
+def _has_bool(value: object) -> bool:
+    # numpy turns [True, False, True] into (1, 0, 1): a slip, not a point.
+    try:
+        items = np.asarray(value, dtype=object).reshape(-1)
+    except (TypeError, ValueError):
+        return False
+    return any(isinstance(v, (bool, np.bool_)) for v in items)
+
+
+def vector3(name: str, value: object) -> FloatArray:
+    """``value`` as a read-only (3,) float64 of finite numbers (booleans refused).
+
+    Raises
+    ------
+    DomainError
+        Naming ``name`` and the value.
+    """
+    if _has_bool(value):
         raise DomainError(f"{name} must be three finite numbers, got {value!r}")
     try:
         array = np.array(value, dtype=np.float64).reshape(-1)
@@ -160,7 +176,9 @@ def _corner(name: str, value: object) -> FloatArray:
         raise DomainError(f"{name} must be three finite numbers, got {value!r}") from None
     if array.shape != (3,) or not np.isfinite(array).all():
         raise DomainError(f"{name} must be three finite numbers, got {value!r}")
+    array.flags.writeable = False
     return array
+
 
 
 def validate_domain(domain: object) -> tuple[float, FloatArray, FloatArray]:
@@ -191,7 +209,7 @@ def validate_domain(domain: object) -> tuple[float, FloatArray, FloatArray]:
             f"{type(domain).__name__}.bounds must be two corners (lo, hi) of 3 numbers each, "
             f"got {bounds!r}"
         ) from None
-    lo, hi = _corner("domain bounds lo", lo), _corner("domain bounds hi", hi)
+    lo, hi = vector3("domain bounds lo", lo), vector3("domain bounds hi", hi)
     if not (hi >= lo).all():
         raise DomainError(f"domain bounds need hi >= lo, got lo={lo.tolist()}, hi={hi.tolist()}")
     return volume, lo, hi

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import DomainError, validate_positive
 from .csg import CSGOperators
+from .protocol import vector3
 
 __all__ = ["Box", "Cylinder", "Sphere"]
 
@@ -61,26 +62,8 @@ def _float_power(base: float, exponent: int) -> float:
         return float(np.float64(base) ** exponent)
 
 
-def _has_bool(value: object) -> bool:
-    # numpy turns [True, False, True] into (1, 0, 1): a slip, not a point.
-    try:
-        items = np.asarray(value, dtype=object).reshape(-1)
-    except (TypeError, ValueError):
-        return False
-    return any(isinstance(v, (bool, np.bool_)) for v in items)
-
-
-def _vector(name: str, value: object) -> np.ndarray:
-    if _has_bool(value):
-        raise DomainError(f"{name} must be three finite numbers, got {value!r}")
-    try:
-        array = np.array(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise DomainError(f"{name} must be three finite numbers, got {value!r}") from None
-    if array.shape != (3,) or not np.isfinite(array).all():
-        raise DomainError(f"{name} must be three finite numbers, got {value!r}")
-    array.flags.writeable = False
-    return array
+#: Kept under its old name for the modules that import it from here.
+_vector = vector3
 
 
 def _points(points: np.ndarray) -> np.ndarray:

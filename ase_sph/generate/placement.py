@@ -213,15 +213,7 @@ def _inside(domain: object, points: np.ndarray, eps: float) -> np.ndarray:
     """Membership with the boundary rule: within ``eps`` of the boundary is inside."""
     name = type(domain).__name__
     if isinstance(domain, DistanceDomain):
-        distance = np.asarray(domain.signed_distance(points))
-        if distance.shape != (len(points),) or distance.dtype.kind != "f":
-            raise DomainError(
-                f"{name}.signed_distance() returned {_describe(distance)}; it must return "
-                f"a ({len(points)},) float array"
-            )
-        if np.isnan(distance).any():
-            raise DomainError(f"{name}.signed_distance() returned NaN")
-        return distance <= eps
+        return _checked_distance(domain, points) <= eps
     inside = np.asarray(getattr(domain, "contains")(points))
     if inside.shape != (len(points),) or inside.dtype != np.bool_:
         raise DomainError(
