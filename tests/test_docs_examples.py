@@ -36,3 +36,10 @@ def test_tables_have_one_width(page):
         widths = {len(row) for row in table}
         assert len(widths) == 1, f"{page.name}: a table with rows of {sorted(widths)} cells: {table[0]}"
         assert set(table[1][0]) <= set("-: "), f"{page.name}: no header separator in {table[0]}"
+
+
+def test_the_api_reference_lists_every_public_name():
+    import ase_sph
+
+    listed = set(re.findall(r"^   (\w+)$", (ROOT / "docs" / "api.rst").read_text(), re.M))
+    assert listed == set(ase_sph.__all__) - {"__version__"}
