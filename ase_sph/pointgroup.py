@@ -18,14 +18,12 @@ name a point group.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import threading
-import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any, Callable, Iterator
+from typing import Any, Callable
 
 import numpy as np
 import spglib
@@ -38,6 +36,7 @@ from .nets import as_atoms
 from .particles import ParticleSet, is_uniform
 from .provenance import Net
 from .spacegroup import _dataset
+from .spacegroup import spglib_errors as _spglib_errors
 
 __all__ = ["PointGroupReport", "expected_point_group", "point_group"]
 
@@ -191,25 +190,6 @@ def _format_point(point: np.ndarray) -> str:
 
 
 # --- spglib ------------------------------------------------------------------------
-
-
-@contextlib.contextmanager
-def _spglib_errors(what: str) -> Iterator[None]:
-    """Quiet spglib's deprecation warnings and turn its failures into SymmetryError."""
-    errors = getattr(spglib, "error", None)
-    error_type = getattr(errors, "SpglibError", RuntimeError)
-    old_handling = getattr(errors, "OLD_ERROR_HANDLING", None)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
-        if errors is not None and old_handling is not None:
-            errors.OLD_ERROR_HANDLING = False
-        try:
-            yield
-        except error_type as exc:
-            raise SymmetryError(f"spglib failed to find {what}: {exc}") from exc
-        finally:
-            if errors is not None and old_handling is not None:
-                errors.OLD_ERROR_HANDLING = old_handling
 
 
 @dataclass(frozen=True, eq=False)

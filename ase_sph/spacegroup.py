@@ -7,10 +7,11 @@ spglib.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Iterator, cast
 
 import numpy as np
 import spglib
@@ -98,6 +99,32 @@ class SymmetryReport:
         }
 
 
+@contextlib.contextmanager
+def spglib_errors(what: str | None = None) -> Iterator[None]:
+    """Quiet spglib's deprecation warnings and turn its failures into SymmetryError.
+
+    spglib 2.7-2.x reports failures through exceptions only when asked to
+    (``OLD_ERROR_HANDLING = False``); older ones return None. Ask, and restore
+    the caller's setting afterwards.
+    """
+    errors = getattr(spglib, "error", None)
+    error_type = getattr(errors, "SpglibError", RuntimeError)
+    old_handling = getattr(errors, "OLD_ERROR_HANDLING", None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        # old_handling is None whenever errors is; testing both narrows errors.
+        if errors is not None and old_handling is not None:
+            errors.OLD_ERROR_HANDLING = False
+        try:
+            yield
+        except error_type as exc:
+            found = "" if what is None else f" to find {what}"
+            raise SymmetryError(f"spglib failed{found}: {exc}") from exc
+        finally:
+            if errors is not None and old_handling is not None:
+                errors.OLD_ERROR_HANDLING = old_handling
+
+
 def _dataset(net: Atoms, symprec: float) -> SpglibDataset:
     # spglib's internal tolerances are absolute: a millimetre net in metres
     # fails its space-group search. Symmetry does not depend on scale, so the
@@ -112,24 +139,8 @@ def _dataset(net: Atoms, symprec: float) -> SpglibDataset:
     # accepts numpy arrays (it converts them itself); an ndarray is not a
     # Sequence to mypy, hence the cast.
     spg_cell = cast("SpgCell", cell)
-    errors = getattr(spglib, "error", None)
-    error_type = getattr(errors, "SpglibError", RuntimeError)
-    # spglib 2.7-2.x reports failures through exceptions only when asked to
-    # (OLD_ERROR_HANDLING = False); older ones return None. Ask, and restore
-    # the caller's setting afterwards.
-    old_handling = getattr(errors, "OLD_ERROR_HANDLING", None)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
-        # old_handling is None whenever errors is; testing both narrows errors.
-        if errors is not None and old_handling is not None:
-            errors.OLD_ERROR_HANDLING = False
-        try:
-            dataset = spglib.get_symmetry_dataset(spg_cell, symprec=symprec)
-        except error_type as exc:
-            raise SymmetryError(f"spglib failed: {exc}") from exc
-        finally:
-            if errors is not None and old_handling is not None:
-                errors.OLD_ERROR_HANDLING = old_handling
+    with spglib_errors():
+        dataset = spglib.get_symmetry_dataset(spg_cell, symprec=symprec)
         if dataset is None:
             message = spglib.get_error_message() or "no space group found"
             raise SymmetryError(f"spglib failed: {message}")
