@@ -51,3 +51,25 @@ def integer_shells(members, max_norm: int):
         if 0 < norm <= max_norm and members(v):
             counts[norm] = counts.get(norm, 0) + 1
     return counts
+
+
+class UserBall:
+    """A user's ball: contains, volume and bounds only (no dim, no intervals).
+
+    The shape a user would write, so fills take the filtering path.
+    """
+
+    def __init__(self, center, radius):
+        self.c, self.r = np.asarray(center, dtype=float), float(radius)
+
+    @property
+    def volume(self):
+        return 4.0 / 3.0 * math.pi * self.r**3
+
+    @property
+    def bounds(self):
+        return self.c - self.r, self.c + self.r
+
+    def contains(self, points):
+        return ((np.asarray(points) - self.c) ** 2).sum(axis=1) <= self.r**2
+

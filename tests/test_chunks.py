@@ -13,24 +13,7 @@ import ase_sph
 from ase_sph import InputError, fill
 from ase_sph.domains import Box, Cylinder, Sphere
 from ase_sph.generate.chunks import count, iter_chunks, plan_fill
-
-
-class UserBall:
-    """A user's ball: contains, volume and bounds only (the filtered path)."""
-
-    def __init__(self, center, radius):
-        self.c, self.r = np.asarray(center, dtype=float), float(radius)
-
-    @property
-    def volume(self):
-        return 4.0 / 3.0 * math.pi * self.r**3
-
-    @property
-    def bounds(self):
-        return self.c - self.r, self.c + self.r
-
-    def contains(self, points):
-        return ((np.asarray(points) - self.c) ** 2).sum(axis=1) <= self.r**2
+from brute import UserBall
 
 
 class UserRowBall(UserBall):

@@ -14,6 +14,8 @@ import math
 import numpy as np
 import pytest
 
+from brute import UserBall
+
 import ase_sph
 from ase_sph.domains import (
     AxisBoxDomain,
@@ -486,24 +488,6 @@ class TestCylinderContract(DomainContract):
         dz = np.abs(local[:, 2]) - half
         outside = np.hypot(np.maximum(dr, 0), np.maximum(dz, 0))
         return np.where(outside > 0, outside, np.maximum(dr, dz))
-
-
-class UserBall:
-    """A user's ball: contains, volume and bounds only (no dim, no intervals)."""
-
-    def __init__(self, center, radius):
-        self.c, self.r = np.asarray(center, dtype=float), float(radius)
-
-    @property
-    def volume(self):
-        return 4.0 / 3.0 * math.pi * self.r**3
-
-    @property
-    def bounds(self):
-        return self.c - self.r, self.c + self.r
-
-    def contains(self, points):
-        return ((np.asarray(points) - self.c) ** 2).sum(axis=1) <= self.r**2
 
 
 @pytest.mark.parametrize("origin", ["centre", [0.0123, -0.0456, 0.0789]],
