@@ -378,13 +378,6 @@ class _AlignedPath:
         return out
 
 
-def _aligned_box_points(cell, fractions, origin, lo, hi, eps: float,
-                        bound: Callable[[float], None]) -> LatticePoints:
-    """Exact fill of a box by an axis-aligned cell: per-axis ranges, no filter."""
-    return _collect(_AlignedPath.make(*_aligned_axes(cell, fractions, origin, lo, hi, eps, None)),
-                    bound)
-
-
 # --- the filtered path ------------------------------------------------------
 
 
@@ -791,12 +784,6 @@ class _RowRanges(NamedTuple):
     single: np.ndarray  # (k,) bool: the kept points are one run of n2
 
 
-def _row_points(cell, fractions, origin, domain, lo, hi, eps: float = 0.0,
-                bound: Callable[[float], None] | None = None) -> LatticePoints:
-    """Row fill: each lattice row along cell[2] keeps the stretches its intervals allow."""
-    return _collect(_RowPath.make(cell, fractions, origin, domain, lo, hi, eps, None), bound)
-
-
 # --- exact membership of keys (what lattice-aware statistics ask) ------------
 
 
@@ -1144,19 +1131,3 @@ def lattice_keys(positions: np.ndarray, cell: np.ndarray, fractions: np.ndarray,
     if len(best) and best.max() > 1e-6:
         return None
     return LatticePoints(np.asarray(positions), index.astype(np.int32), site)
-
-
-def with_lattice_keys(ps):
-    """``ps`` with ``site`` and ``cell_index`` found again from its net and origin.
-
-    Formats that cannot store the keys call this on reading; a set whose
-    provenance lacks one net and origin, or whose points are off the net,
-    is returned without them.
-    """
-    body = ps.provenance.single
-    if body is None or body.net is None or body.origin is None:
-        return ps
-    keys = lattice_keys(ps.positions, body.net.cell, body.net.basis, body.origin)
-    if keys is None:
-        return ps
-    return ps.with_columns(site=keys.site, cell_index=keys.cell_index)
