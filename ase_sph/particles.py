@@ -21,7 +21,7 @@ from ase import Atoms
 
 from .errors import ColumnError, InputError, MemoryLimitError
 from .provenance import Body, Net, Provenance, decode_json, encode_json
-from .schema import COLUMNS, REQUIRED, dtypes, ordered, validate_column
+from .schema import COLUMNS, REQUIRED, as_dtype, dtypes, ordered, validate_column
 
 if TYPE_CHECKING:
     from .kernels import Kernel
@@ -484,7 +484,8 @@ class ParticleSet:
         typed = {}
         for name, array in columns.items():
             dtype = kinds.get(name, [None])[0]
-            typed[name] = np.asarray(array) if dtype is None else _cast(name, array, dtype)
+            array = np.asarray(array)
+            typed[name] = array if dtype is None else as_dtype(name, array, np.dtype(dtype))
         cell = info.get("sph_cell")
         return cls(
             typed,
@@ -541,15 +542,6 @@ def _take(array: np.ndarray, index: np.ndarray) -> np.ndarray:
         # A uniform column stays one value, whatever the selection.
         return np.broadcast_to(array[:1], (index.size, *array.shape[1:]))
     return array[index]
-
-
-def _cast(name: str, array: np.ndarray, dtype: str) -> np.ndarray:
-    array = np.asarray(array)
-    target = np.dtype(dtype)
-    if target.kind in "iub" and array.dtype.kind == "f":
-        if not np.isfinite(array).all() or not (array == np.round(array)).all():
-            raise ColumnError(f"column {name!r} should hold whole numbers ({dtype}), got fractions")
-    return array.astype(target)
 
 
 def _provenance_from_metadata(info: Mapping[str, Any], path: str) -> Provenance:

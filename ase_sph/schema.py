@@ -135,13 +135,20 @@ def column_spec(name: str, array: np.ndarray | None = None) -> Column:
     return Column(name, array.dtype.str, width, "?", "user column", flat_names(name, width))
 
 
-def _as_dtype(name: str, array: np.ndarray, dtype: np.dtype) -> np.ndarray:
+def as_dtype(name: str, array: np.ndarray, dtype: np.dtype) -> np.ndarray:
+    """``array`` as ``dtype``, refusing fractions for integer or boolean columns and overflow.
+
+    Raises
+    ------
+    ColumnError
+        Naming the column.
+    """
     if array.dtype == dtype:
         return array
+    if dtype.kind in "iub" and array.dtype.kind == "f":
+        if not np.isfinite(array).all() or not (array == np.round(array)).all():
+            raise ColumnError(f"column {name!r} must hold whole numbers")
     if dtype.kind in "iu":
-        if array.dtype.kind == "f":
-            if not np.isfinite(array).all() or not (array == np.round(array)).all():
-                raise ColumnError(f"column {name!r} must hold whole numbers")
         info = np.iinfo(dtype)
         if array.size and (array.min() < info.min or array.max() > info.max):
             raise ColumnError(
@@ -207,7 +214,7 @@ def validate_column(name: str, value: object, n: int, *, copy: bool = True,
     if array.shape != expected:
         raise ColumnError(f"column {name!r} must have shape {expected}, got {array.shape}")
     if name in COLUMNS:
-        array = _as_dtype(name, array, np.dtype(spec.dtype))
+        array = as_dtype(name, array, np.dtype(spec.dtype))
     if check_values:
         if array.dtype.kind == "f" and not np.isfinite(array).all():
             raise ColumnError(f"column {name!r} must hold finite numbers")
