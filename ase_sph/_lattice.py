@@ -20,7 +20,7 @@ MAX_TRANSLATIONS = 8_000_000
 _COINCIDENCE = 1e-9
 
 
-def translations(cell: np.ndarray, radius: float) -> np.ndarray:
+def translations(cell: np.ndarray, radius: float, periodic: object = None) -> np.ndarray:
     """Return every lattice translation needed to reach ``radius``.
 
     Parameters
@@ -29,6 +29,9 @@ def translations(cell: np.ndarray, radius: float) -> np.ndarray:
         Cell vectors as rows, in any length unit.
     radius : float
         Largest separation of interest, in the unit of ``cell``.
+    periodic : (3,) bool, optional
+        Which cell vectors repeat (default all): a two-dimensional net has
+        ``(True, True, False)`` and no images along its third vector.
 
     Returns
     -------
@@ -42,6 +45,7 @@ def translations(cell: np.ndarray, radius: float) -> np.ndarray:
     # Wrapped basis differences add less than one cell in each direction.
     with np.errstate(over="ignore", invalid="ignore"):
         reach = radius * np.linalg.norm(np.linalg.inv(cell), axis=0)
+        reach = np.where(repeats(periodic), reach, -1.0)
         # Counted in floats: a huge radius must not overflow int64 on the way.
         count = float(np.prod(2.0 * (np.ceil(reach) + 1.0) + 1.0))
     if not np.isfinite(count) or count > MAX_TRANSLATIONS:
@@ -51,19 +55,32 @@ def translations(cell: np.ndarray, radius: float) -> np.ndarray:
             f"translations, more than {MAX_TRANSLATIONS:,}; use a smaller radius (or h)"
         )
     nmax = np.ceil(reach).astype(np.int64) + 1
+    nmax[reach < 0] = 0
     axes = [np.arange(-n, n + 1) for n in nmax]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     return grid.astype(np.float64) @ cell
 
 
-def wrapped_positions(cell: np.ndarray, positions: np.ndarray) -> np.ndarray:
-    """Return ``positions`` moved into the cell by whole lattice vectors."""
+def repeats(periodic: object) -> np.ndarray:
+    """``periodic`` as a (3,) bool array; None means periodic along every vector."""
+    if periodic is None:
+        return np.ones(3, dtype=bool)
+    return np.asarray(periodic, dtype=bool).reshape(3)
+
+
+def wrapped_positions(cell: np.ndarray, positions: np.ndarray,
+                      periodic: object = None) -> np.ndarray:
+    """Return ``positions`` moved into the cell by whole lattice vectors.
+
+    Only along the periodic vectors: a two-dimensional net keeps its plane.
+    """
     fractional = np.linalg.solve(cell.T, positions.T).T
-    return (fractional - np.floor(fractional)) @ cell
+    shift = np.where(repeats(periodic), np.floor(fractional), 0.0)
+    return (fractional - shift) @ cell
 
 
 def site_separations(
-    cell: np.ndarray, positions: np.ndarray, radius: float
+    cell: np.ndarray, positions: np.ndarray, radius: float, periodic: object = None
 ) -> list[np.ndarray]:
     """Return, for each basis particle, its neighbours' separation vectors.
 
@@ -75,6 +92,8 @@ def site_separations(
         Basis particles, in the unit of ``cell``.
     radius : float
         Neighbours farther than this are left out.
+    periodic : (3,) bool, optional
+        Which cell vectors repeat (default all).
 
     Returns
     -------
@@ -88,8 +107,8 @@ def site_separations(
     NetError
         If two particles of the net coincide.
     """
-    basis = wrapped_positions(cell, positions)
-    shifts = translations(cell, radius)
+    basis = wrapped_positions(cell, positions, periodic)
+    shifts = translations(cell, radius, periodic)
     images = (basis[None, :, :] + shifts[:, None, :]).reshape(-1, 3)
     scale = float(np.abs(cell).max())
     result = []
@@ -110,19 +129,20 @@ def site_separations(
 
 
 def site_distances(
-    cell: np.ndarray, positions: np.ndarray, radius: float
+    cell: np.ndarray, positions: np.ndarray, radius: float, periodic: object = None
 ) -> list[np.ndarray]:
     """Return, for each basis particle, the sorted distances to its neighbours.
 
     See :func:`site_separations`; this keeps only the lengths.
     """
     return [
-        np.linalg.norm(v, axis=1) for v in site_separations(cell, positions, radius)
+        np.linalg.norm(v, axis=1)
+        for v in site_separations(cell, positions, radius, periodic)
     ]
 
 
 def periodic_images(
-    positions: np.ndarray, cell: np.ndarray, reach: float
+    positions: np.ndarray, cell: np.ndarray, reach: float, periodic: object = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Periodic images of a set's particles within ``reach`` of the set.
 
@@ -135,6 +155,8 @@ def periodic_images(
     reach : float
         Images farther than this outside the particles' bounding box are
         left out.
+    periodic : (3,) bool, optional
+        Which cell vectors repeat (default all).
 
     Returns
     -------
@@ -143,7 +165,7 @@ def periodic_images(
     owner : (m,) int64
         The particle each image is a copy of.
     """
-    shifts = translations(cell, reach)
+    shifts = translations(cell, reach, periodic)
     # The zero shift first, so that image k < n is particle k itself.
     shifts = shifts[np.argsort(np.linalg.norm(shifts, axis=1), kind="stable")]
     images = (positions[None, :, :] + shifts[:, None, :]).reshape(-1, 3)

@@ -27,7 +27,9 @@ __all__ = [
     "cubic_net",
     "fcc_net",
     "hcp_net",
+    "hexagonal_net",
     "net",
+    "net_dim",
     "net_name",
     "net_names",
     "net_spec",
@@ -35,6 +37,7 @@ __all__ = [
     "as_atoms",
     "nearest_neighbour_distance",
     "spacing_symbol",
+    "square_net",
     "validate_net",
     "volume_per_particle",
 ]
@@ -163,6 +166,71 @@ def bcc_net(*, h0: float) -> Atoms:
         return _label(atoms, "bcc", h0)
 
 
+#: ``pbc`` of a two-dimensional net: periodic in its plane (x, y), not along z.
+PLANE_PBC = (True, True, False)
+
+
+def _plane_net(cell: list[list[float]], positions: list[list[float]], name: str,
+               spacing: float) -> Atoms:
+    with _quiet_overflow():
+        atoms = Atoms(_ELEMENT * len(positions), positions=positions, cell=cell, pbc=PLANE_PBC)
+        return _label(atoms, name, spacing)
+
+
+def hexagonal_net(*, h0: float) -> Atoms:
+    """Two-dimensional hexagonal (triangular) net: the close packing of the plane.
+
+    Parameters
+    ----------
+    h0 : float
+        Nearest-neighbour distance (length unit). Every particle has 6
+        neighbours at ``h0`` and owns the area ``sqrt(3) / 2 * h0**2``.
+
+    Returns
+    -------
+    ase.Atoms
+        Rectangular cell ``h0 x sqrt(3) h0`` in the plane z = 0 with 2
+        particles, ``pbc = (True, True, False)``, so that the net fills
+        rectangles. The third cell vector ``(0, 0, h0)`` only completes the
+        cell: the net does not repeat along it.
+
+    Raises
+    ------
+    InputError
+        If ``h0`` is not a positive finite number.
+    """
+    h0 = validate_positive("h0", h0)
+    with _quiet_overflow():
+        width = math.sqrt(3.0) * h0
+        return _plane_net([[h0, 0.0, 0.0], [0.0, width, 0.0], [0.0, 0.0, h0]],
+                          [[0.0, 0.0, 0.0], [0.5 * h0, 0.5 * width, 0.0]], "hexagonal", h0)
+
+
+def square_net(*, c: float) -> Atoms:
+    """Two-dimensional square net of side ``c``.
+
+    Parameters
+    ----------
+    c : float
+        Side of the square, equal to the nearest-neighbour distance (length
+        unit); each particle owns the area ``c**2``.
+
+    Returns
+    -------
+    ase.Atoms
+        Square cell in the plane z = 0 with 1 particle,
+        ``pbc = (True, True, False)``.
+
+    Raises
+    ------
+    InputError
+        If ``c`` is not a positive finite number.
+    """
+    c = validate_positive("c", c)
+    return _plane_net([[c, 0.0, 0.0], [0.0, c, 0.0], [0.0, 0.0, c]], [[0.0, 0.0, 0.0]],
+                      "square", c)
+
+
 @dataclass(frozen=True)
 class NetSpec:
     """What the registry knows about a named net.
@@ -178,9 +246,13 @@ class NetSpec:
     h_factor : float
         Default smoothing length over the nearest-neighbour distance.
     space_group : int
-        International space-group number of the ideal net.
+        International space-group number of the ideal net; for a
+        two-dimensional net its layer-group number (1..80), the group
+        spglib finds for a layer.
     description : str
         One line for listings.
+    dim : int
+        Space dimensions the net fills (2 or 3).
     """
 
     name: str
@@ -189,6 +261,7 @@ class NetSpec:
     h_factor: float
     space_group: int
     description: str
+    dim: int = 3
 
 
 _NETS: dict[str, NetSpec] = {
@@ -202,9 +275,16 @@ _NETS: dict[str, NetSpec] = {
                 "simple cubic of side c"),
         NetSpec("bcc", lambda s: bcc_net(h0=s), "h0", 1.2, 229,
                 "body-centred cubic"),
+        # Layer groups p6/mmm (80) and p4/mmm (61): a flat layer's plane
+        # groups p6mm and p4mm with the mirror of its own plane.
+        NetSpec("hexagonal", lambda s: hexagonal_net(h0=s), "h0", 1.0, 80,
+                "two-dimensional hexagonal (triangular) net, the close packing of the plane",
+                dim=2),
+        NetSpec("square", lambda s: square_net(c=s), "c", 1.5, 61,
+                "two-dimensional square net of side c", dim=2),
     )
 }
-_ALIASES = {"hexagonal-compact": "fcc", "sc": "cubic"}
+_ALIASES = {"hexagonal-compact": "fcc", "sc": "cubic", "triangular": "hexagonal"}
 
 #: Smoothing length over nearest-neighbour distance for a net not named here.
 CUSTOM_H_FACTOR = 1.2
@@ -238,8 +318,9 @@ def net(name: str | Atoms, *, spacing: float | None = None) -> Atoms:
     ----------
     name : str or ase.Atoms
         ``'fcc'`` (alias ``'hexagonal-compact'``), ``'hcp'``, ``'cubic'``
-        (alias ``'sc'``) or ``'bcc'``; or any periodic ``Atoms`` (a CIF read
-        with ASE, say), used as the net.
+        (alias ``'sc'``) or ``'bcc'``; the two-dimensional ``'hexagonal'``
+        (alias ``'triangular'``) or ``'square'``; or any periodic ``Atoms`` (a
+        CIF read with ASE, say), used as the net.
     spacing : float
         Nearest-neighbour distance (length unit). Required for a named net.
         A structure is scaled uniformly (cell and positions) so that its
@@ -303,27 +384,57 @@ def as_atoms(value: object) -> Atoms:
 def validate_net(atoms: object) -> Atoms:
     """Check that ``atoms`` can serve as a periodic net and return it.
 
+    A net is periodic in all three directions, or it is two-dimensional:
+    ``pbc = (True, True, False)``, its first two cell vectors in the plane
+    z = const, the third along z, and every particle in that plane.
+
     Raises
     ------
     NetError
-        If ``atoms`` is not an ``ase.Atoms``, holds no particle, is not
-        periodic in all three directions, has a degenerate cell or non-finite
-        positions.
+        If ``atoms`` is not an ``ase.Atoms``, holds no particle, is neither
+        periodic in all three directions nor a flat two-dimensional net, has
+        a degenerate cell or non-finite positions.
     """
     if not isinstance(atoms, Atoms):
         raise NetError(f"a net must be an ase.Atoms, got {type(atoms).__name__}")
     if len(atoms) == 0:
         raise NetError("a net must hold at least one particle, got an empty Atoms")
-    if not atoms.pbc.all():
+    pbc = tuple(bool(p) for p in atoms.pbc)
+    if pbc not in ((True, True, True), PLANE_PBC):
         raise NetError(
-            f"a net must be periodic in all three directions, got pbc={atoms.pbc.tolist()}"
+            "a net must be periodic in all three directions, or in x and y only for a "
+            f"two-dimensional net, got pbc={list(pbc)}"
         )
     cell = np.asarray(atoms.cell[:], dtype=np.float64)
     if not np.isfinite(cell).all() or abs(np.linalg.det(cell)) <= 1e-12 * np.abs(cell).max() ** 3:
         raise NetError(f"a net needs a cell of non-zero volume, got cell {cell.tolist()}")
     if not np.isfinite(atoms.positions).all():
         raise NetError("a net's positions must be finite numbers")
+    if pbc == PLANE_PBC:
+        _check_flat(cell, np.asarray(atoms.positions, dtype=np.float64))
     return atoms
+
+
+def _check_flat(cell: np.ndarray, positions: np.ndarray) -> None:
+    """Refuse a two-dimensional net that does not lie in one plane z = const."""
+    scale = float(np.abs(cell).max())
+    off_plane = np.abs(cell[:2, 2]).max() > 1e-12 * scale or np.abs(cell[2, :2]).max() > 1e-12 * scale
+    if off_plane:
+        raise NetError(
+            "a two-dimensional net (pbc (True, True, False)) needs its first two cell vectors "
+            f"in the x-y plane and the third along z, got cell {cell.tolist()}"
+        )
+    heights = positions[:, 2]
+    if np.ptp(heights) > 1e-12 * scale:
+        raise NetError(
+            "a two-dimensional net needs every particle in one plane z = const, got z from "
+            f"{heights.min():.6g} to {heights.max():.6g}"
+        )
+
+
+def net_dim(atoms: Atoms) -> int:
+    """Space dimensions of a net: 2 for ``pbc = (True, True, False)``, else 3."""
+    return 2 if tuple(bool(p) for p in atoms.pbc) == PLANE_PBC else 3
 
 
 def read_net(path: str | os.PathLike) -> Atoms:
@@ -377,8 +488,11 @@ def _same_environments(atoms: Atoms, reference: Atoms, spacing: float) -> bool:
     one environment, so each site is compared with the reference's first.
     """
     radius = _FINGERPRINT_REACH * spacing
-    wanted = site_distances(np.asarray(reference.cell[:]), reference.positions, radius)[0]
-    for found in site_distances(np.asarray(atoms.cell[:]), atoms.positions, radius):
+    if net_dim(atoms) != net_dim(reference):
+        return False
+    wanted = site_distances(np.asarray(reference.cell[:]), reference.positions, radius,
+                            reference.pbc)[0]
+    for found in site_distances(np.asarray(atoms.cell[:]), atoms.positions, radius, atoms.pbc):
         if found.shape != wanted.shape or not np.allclose(found, wanted, rtol=1e-9, atol=0):
             return False
     return True
@@ -413,21 +527,27 @@ def nearest_neighbour_distance(atoms: Atoms) -> float:
     """
     validate_net(atoms)
     cell = np.asarray(atoms.cell[:], dtype=np.float64)
-    # Each particle has images at every cell vector, so the shortest cell
-    # vector bounds the nearest-neighbour distance from above.
-    radius = float(np.linalg.norm(cell, axis=1).min()) * (1.0 + 1e-9)
-    distances = site_distances(cell, atoms.positions, radius)
+    # Each particle has images at every periodic cell vector, so the
+    # shortest one bounds the nearest-neighbour distance from above.
+    periodic = np.asarray(atoms.pbc, dtype=bool)
+    radius = float(np.linalg.norm(cell[periodic], axis=1).min()) * (1.0 + 1e-9)
+    distances = site_distances(cell, atoms.positions, radius, periodic)
     return float(min(d[0] for d in distances))
 
 
 def volume_per_particle(atoms: Atoms) -> float:
     """Return the volume each particle owns: cell volume over particle count.
 
+    For a two-dimensional net, the *area* each particle owns (cell area in
+    the plane over particle count).
+
     Returns
     -------
     float
         Volume (length unit cubed); ``h0**3 / sqrt(2)`` for fcc and hcp,
-        ``c**3`` for the cubic net.
+        ``c**3`` for the cubic net. Area (length unit squared) for a
+        two-dimensional net: ``sqrt(3) / 2 * h0**2`` for the hexagonal net,
+        ``c**2`` for the square one.
 
     Raises
     ------
@@ -435,4 +555,11 @@ def volume_per_particle(atoms: Atoms) -> float:
         If ``atoms`` is not a valid net.
     """
     validate_net(atoms)
-    return float(abs(np.linalg.det(atoms.cell[:]))) / len(atoms)
+    return cell_measure(np.asarray(atoms.cell[:], dtype=np.float64), net_dim(atoms)) / len(atoms)
+
+
+def cell_measure(cell: np.ndarray, dim: int) -> float:
+    """Volume of a cell, or for ``dim = 2`` the area its first two vectors span."""
+    if dim == 2:
+        return float(abs(cell[0, 0] * cell[1, 1] - cell[0, 1] * cell[1, 0]))
+    return float(abs(np.linalg.det(cell)))

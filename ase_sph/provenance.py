@@ -49,7 +49,8 @@ class Net:
     spacing : float
         Nearest-neighbour distance (length unit).
     dim : int
-        Space dimensions (3).
+        Space dimensions: 3, or 2 for a net periodic in its plane only
+        (``pbc = (True, True, False)``).
     note : str
         How the net came to be, where it matters (``'structure at its own
         size'``, ``'structure scaled to spacing 0.001'``); empty otherwise.
@@ -67,6 +68,8 @@ class Net:
         object.__setattr__(self, "basis", _frozen(self.basis).reshape(-1, 3))
         if not self.basis.shape[0]:
             raise NetError("a net needs at least one basis particle")
+        if self.dim not in (2, 3) or isinstance(self.dim, bool):
+            raise NetError(f"a net's dim must be 2 or 3, got {self.dim!r}")
 
     @classmethod
     def from_atoms(cls, atoms: Atoms) -> "Net":
@@ -77,7 +80,7 @@ class Net:
         NetError
             If ``atoms`` is not a valid periodic net.
         """
-        from .nets import NOTE_KEY, nearest_neighbour_distance, net_name
+        from .nets import NOTE_KEY, nearest_neighbour_distance, net_dim, net_name
         from .generate.placement import basis_fractions
 
         spacing = nearest_neighbour_distance(atoms)
@@ -86,18 +89,19 @@ class Net:
             cell=np.asarray(atoms.cell[:], dtype=np.float64),
             basis=basis_fractions(atoms),
             spacing=spacing,
+            dim=net_dim(atoms),
             note=str(atoms.info.get(NOTE_KEY, "")),
         )
 
     def to_atoms(self) -> Atoms:
         """The net as a periodic ``Atoms`` (labelled with its name when named)."""
-        from .nets import NET_KEY, NOTE_KEY, SPACING_KEY
+        from .nets import NET_KEY, NOTE_KEY, PLANE_PBC, SPACING_KEY
 
         atoms = Atoms(
             symbols=["X"] * len(self.basis),
             scaled_positions=np.array(self.basis),
             cell=np.array(self.cell),
-            pbc=True,
+            pbc=PLANE_PBC if self.dim == 2 else True,
         )
         if self.name != "custom":
             atoms.info[NET_KEY] = self.name
@@ -107,9 +111,16 @@ class Net:
         return atoms
 
     @property
+    def periodic(self) -> tuple[bool, bool, bool]:
+        """Which cell vectors repeat: all three, or the first two for ``dim = 2``."""
+        return (True, True, self.dim == 3)
+
+    @property
     def volume_per_particle(self) -> float:
-        """Cell volume over basis count (length unit cubed)."""
-        return float(abs(np.linalg.det(self.cell))) / len(self.basis)
+        """Cell volume over basis count (length unit cubed); an area for ``dim = 2``."""
+        from .nets import cell_measure
+
+        return cell_measure(self.cell, self.dim) / len(self.basis)
 
     def as_dict(self) -> dict[str, Any]:
         return {"name": self.name, "cell": self.cell.tolist(), "basis": self.basis.tolist(),

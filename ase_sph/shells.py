@@ -329,13 +329,13 @@ def neighbour_shells(
 
     if r_max is not None:
         radius = r_max + gap
-        distances, counts = _group(site_distances(cell, positions, radius), gap)
+        distances, counts = _group(site_distances(cell, positions, radius, net.pbc), gap)
     else:
         # Without r_max, n_shells was given or defaulted to 5 above.
         assert n_shells is not None
         radius = 2.0 * nn
         while True:
-            distances, counts = _group(site_distances(cell, positions, radius), gap)
+            distances, counts = _group(site_distances(cell, positions, radius, net.pbc), gap)
             # The last wanted shell must lie clear of the enumeration's edge,
             # so that no image in its tolerance window was cut off.
             if distances.size > n_shells or (

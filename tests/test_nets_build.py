@@ -110,7 +110,11 @@ def test_spacing_is_keyword_only():
     [
         ("fcc", "must be an ase.Atoms"),
         (Atoms(), "at least one particle"),
-        (Atoms("X", cell=[1, 1, 1], pbc=[True, True, False]), "periodic in all three"),
+        (Atoms("X", cell=[1, 1, 1], pbc=[True, False, True]), "periodic in all three"),
+            (Atoms("X2", positions=[[0, 0, 0], [0.5, 0.5, 0.25]], cell=[1, 1, 1],
+                   pbc=[True, True, False]), "one plane"),
+            (Atoms("X", cell=[[1, 0, 0.5], [0, 1, 0], [0, 0, 1]], pbc=[True, True, False]),
+             "x-y plane"),
         (Atoms("X", pbc=True), "non-zero volume"),
         (Atoms("X2", positions=[[0, 0, 0], [0, 0, 0]], cell=[1, 1, 1], pbc=True), "coincides"),
     ],

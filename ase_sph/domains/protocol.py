@@ -56,12 +56,12 @@ class Domain(Protocol):
 
     @property
     def dim(self) -> int:
-        """Number of space dimensions (3)."""
+        """Number of space dimensions: 3, or 2 for a region of the plane z = 0."""
         ...
 
     @property
     def volume(self) -> float:
-        """Exact volume of the domain (length unit cubed)."""
+        """Exact volume of the domain (length unit cubed; an area for ``dim = 2``)."""
         ...
 
     @property
@@ -144,11 +144,18 @@ class DescribedDomain(Protocol):
 
 
 def domain_dim(domain: object) -> int:
-    """The domain's ``dim``, 3 where it does not say."""
+    """The domain's ``dim``, 3 where it does not say.
+
+    Raises
+    ------
+    DomainError
+        Unless ``dim`` is 2 (a region of the plane z = 0) or 3.
+    """
     dim = getattr(domain, "dim", 3)
-    if dim != 3:
-        raise DomainError(f"only three-dimensional domains can be filled, got dim={dim!r}")
-    return 3
+    if dim not in (2, 3) or isinstance(dim, bool):
+        raise DomainError(f"a domain's dim must be 2 (a region of the plane z = 0) or 3, "
+                          f"got dim={dim!r}")
+    return int(dim)
 
 
 def _has_bool(value: object) -> bool:
@@ -188,7 +195,7 @@ def validate_domain(domain: object) -> tuple[float, FloatArray, FloatArray]:
     ------
     DomainError
         If ``domain`` lacks ``contains``, ``volume`` or ``bounds``, they are
-        not finite and positive, or its ``dim`` is not 3.
+        not finite and positive, or its ``dim`` is neither 2 nor 3.
     """
     missing = [name for name in ("contains", "volume", "bounds") if not hasattr(domain, name)]
     if missing:

@@ -27,9 +27,9 @@ from typing import Iterator
 import numpy as np
 from ase import Atoms
 
-from ..domains import AxisBoxDomain, validate_domain
+from ..domains import AxisBoxDomain, domain_dim, validate_domain
 from ..domains.shapes import _vector
-from ..errors import InputError, validate_positive, validate_positive_int
+from ..errors import DomainError, InputError, validate_positive, validate_positive_int
 from ..nets import as_atoms
 from ..provenance import Net
 from ..shells import DEFAULT_TOL
@@ -138,6 +138,24 @@ class FillSetup:
         return f"filling {self.domain!r} at spacing {self.net.spacing:.6g}"
 
 
+def check_same_dim(domain: object, net: Net) -> None:
+    """Refuse a two-dimensional net in a solid, or a three-dimensional one in a plane.
+
+    Raises
+    ------
+    DomainError
+        Naming both dimensions.
+    """
+    dim = domain_dim(domain)
+    if dim != net.dim:
+        hint = ("use a two-dimensional domain (Rectangle, Disc, Polygon)" if net.dim == 2
+                else "use a two-dimensional net ('hexagonal', 'square')")
+        raise DomainError(
+            f"a {net.dim}-dimensional {net.name} net cannot fill the {dim}-dimensional "
+            f"domain {domain!r}; {hint}"
+        )
+
+
 def prepare(domain: object, net: object, *, origin: object = None, periodic: bool = False,
             tol: float = DEFAULT_TOL, max_particles: int | None = None,
             net_value: Net | None = None, stacklevel: int = 4) -> FillSetup:
@@ -162,6 +180,7 @@ def prepare(domain: object, net: object, *, origin: object = None, periodic: boo
     if net_value is None:
         net_value = Net.from_atoms(atoms)
     volume, lo, hi = validate_domain(domain)
+    check_same_dim(domain, net_value)
     cell = None
     if periodic:
         if not isinstance(domain, AxisBoxDomain):
@@ -169,6 +188,9 @@ def prepare(domain: object, net: object, *, origin: object = None, periodic: boo
         check_commensurate(atoms, domain)
         box_lo, box_hi = (np.asarray(v, dtype=np.float64) for v in domain.axis_box())
         cell = np.diag(box_hi - box_lo)
+        if net_value.dim == 2:
+            # A plane repeats in x and y; its cell keeps the net's third vector.
+            cell[2] = net_value.cell[2]
     tol = validate_tol(tol)
     if max_particles is not None:
         # A quick refusal from the volume; the lattice rows bound the real count later.
@@ -348,7 +370,9 @@ def plan_fill(domain: object, net: object, *, origin: object = None, periodic: b
 def plan_from_setup(setup: FillSetup) -> FillPlan:
     cut_hi = None
     if setup.periodic:
-        cut_hi = np.asarray(getattr(setup.domain, "axis_box")()[1], dtype=np.float64)
+        cut_hi = np.array(getattr(setup.domain, "axis_box")()[1], dtype=np.float64)
+        if setup.net.dim == 2:
+            cut_hi[2] = np.inf  # the plane has no upper face along z to leave out
     path = make_path(setup.atoms, setup.domain, setup.origin, setup.lo, setup.hi,
                      eps=setup.eps, cut_hi=cut_hi)
     return FillPlan(setup, path)

@@ -148,7 +148,11 @@ def default_origin(domain: object, net: Atoms) -> np.ndarray:
         return np.asarray(domain.center, dtype=np.float64) - fractions[0] @ cell
     lo = np.asarray(getattr(domain, "bounds")[0], dtype=np.float64)
     shift = _cartesian_centring(cell, fractions)
-    return lo + (shift if shift is not None else _centring_shift(fractions) @ cell)
+    origin = lo + (shift if shift is not None else _centring_shift(fractions) @ cell)
+    if not net.pbc[2]:
+        # A two-dimensional net is one layer: it goes into the domain's plane.
+        origin[2] = lo[2] - (fractions[0] @ cell)[2]
+    return origin
 
 
 # --- counting, and refusing before allocating ------------------------------
