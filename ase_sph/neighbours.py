@@ -14,7 +14,7 @@ from typing import Any, Iterator
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._lattice import MAX_TRANSLATIONS, periodic_images
+from ._lattice import MAX_TRANSLATIONS, periodic_images, repeats
 from .domains import AxisBoxDomain, DistanceDomain
 from .errors import AseSphError, InputError, MemoryLimitError, validate_bool, validate_positive
 from .kernels import Kernel, get_kernel
@@ -70,7 +70,8 @@ class SiteOffsets:
         return int(self.distance.size)
 
 
-def site_offsets(cell: np.ndarray, fractions: np.ndarray, radius: float) -> tuple[SiteOffsets, ...]:
+def site_offsets(cell: np.ndarray, fractions: np.ndarray, radius: float,
+                 periodic: object = None) -> tuple[SiteOffsets, ...]:
     """Every neighbour key offset within ``radius`` of each basis site, the site itself left out.
 
     Parameters
@@ -81,6 +82,8 @@ def site_offsets(cell: np.ndarray, fractions: np.ndarray, radius: float) -> tupl
         Basis sites' fractional coordinates, in [0, 1).
     radius : float
         Neighbours at most this far (length unit), inclusive.
+    periodic : (3,) bool, optional
+        Which cell vectors repeat (default all; a 2D net's third does not).
 
     Raises
     ------
@@ -89,11 +92,13 @@ def site_offsets(cell: np.ndarray, fractions: np.ndarray, radius: float) -> tupl
     """
     with np.errstate(over="ignore", invalid="ignore"):
         reach = radius * np.linalg.norm(np.linalg.inv(cell), axis=0)
+        reach = np.where(repeats(periodic), reach, -1.0)
         size = float(np.prod(2.0 * (np.ceil(reach) + 1.0) + 1.0)) * len(fractions)
     if not np.isfinite(size) or size > MAX_TRANSLATIONS:
         raise MemoryLimitError(f"neighbour offsets to r = {radius:.6g} over this cell need about "
                                f"{size:.3g} candidates, more than {MAX_TRANSLATIONS:,}")
     nmax = np.ceil(reach).astype(np.int64) + 1
+    nmax[reach < 0] = 0
     grid = np.stack(np.meshgrid(*[np.arange(-n, n + 1) for n in nmax], indexing="ij"),
                     axis=-1).reshape(-1, 3)
     out = []
@@ -371,7 +376,9 @@ def lattice_neighbourhood(source: Any, radius: float, *,
         if not isinstance(domain, AxisBoxDomain):
             return None, "a periodic set whose domain is not an axis-aligned box"
         box_lo, box_hi = (np.asarray(v, dtype=np.float64) for v in domain.axis_box())
-        if not np.array_equal(np.asarray(source.cell), np.diag(box_hi - box_lo)):
+        planes = 2 if source.dim == 2 else 3  # a plane's cell keeps the net's third vector
+        if not np.array_equal(np.asarray(source.cell)[:planes],
+                              np.diag(box_hi - box_lo)[:planes]):
             return None, "the periodic cell is not the domain's box"
     if not images and not _signed_distance_is_exact(domain):
         return None, f"{type(domain).__name__} has no exact signed distance"
@@ -380,7 +387,8 @@ def lattice_neighbourhood(source: Any, radius: float, *,
             warnings.simplefilter("ignore")
             plan = plan_fill(domain, body.net.to_atoms(), origin=body.origin, periodic=periodic)
             membership = plan.membership()
-            offsets = site_offsets(np.asarray(body.net.cell), np.asarray(body.net.basis), radius)
+            offsets = site_offsets(np.asarray(body.net.cell), np.asarray(body.net.basis), radius,
+                                   body.net.periodic)
     except AseSphError as exc:
         return None, f"the fill cannot be planned again ({exc})"
     if membership is None:
@@ -504,7 +512,7 @@ def neighbour_counts(
     query_radii = np.asarray(radii) + (margin if inclusive else -margin)
     if ps.periodic:
         points, _ = periodic_images(np.asarray(ps.positions), np.asarray(ps.cell),
-                                    float(np.max(query_radii)))
+                                    float(np.max(query_radii)), ps.pbc)
         tree = cKDTree(points)
     else:
         tree = own_tree

@@ -155,8 +155,10 @@ class ParticleSet:
         finite set.
     provenance : Provenance
         How the set was made (the bodies: net, domain, masses).
-    dim : int
-        Space dimensions (3).
+    dim : int, optional
+        Space dimensions: 3, or 2 for a set in the plane z = 0 (positions
+        stay (n, 3) with z = 0; volumes are areas and masses are per unit
+        thickness). Default: the dimension of the set's nets, else 3.
 
     Attributes
     ----------
@@ -168,7 +170,8 @@ class ParticleSet:
     columns: Mapping[str, Any]
     cell: np.ndarray | None = None
     provenance: Provenance = field(default_factory=Provenance)
-    dim: int = 3
+    # None until settled: the nets' dimension (an int on every settled set).
+    dim: int = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         self._settle(copy=True, check_values=True)
@@ -187,12 +190,19 @@ class ParticleSet:
             object.__setattr__(self, "cell", cell)
         if not isinstance(self.provenance, Provenance):
             raise InputError(f"provenance must be a Provenance, got {type(self.provenance).__name__}")
-        if self.dim != 3:
-            raise InputError(f"only three-dimensional sets are supported, got dim={self.dim!r}")
+        object.__setattr__(self, "dim", _resolve_dim(self.dim, self.provenance))
+        if check_values and self.dim == 2:
+            _check_planar(self.columns["positions"])
+
+    @property
+    def pbc(self) -> tuple[bool, bool, bool]:
+        """Periodic directions: none for a finite set; x and y only for a 2D periodic set."""
+        periodic = self.cell is not None
+        return (periodic, periodic, periodic and self.dim == 3)
 
     @classmethod
     def _adopt(cls, columns: Mapping[str, np.ndarray], *, cell=None,
-               provenance: Provenance | None = None) -> "ParticleSet":
+               provenance: Provenance | None = None, dim: int | None = None) -> "ParticleSet":
         """A set over arrays ase_sph made from checked inputs and hands over.
 
         No copy and no scan of the values: fill, selection and concat make
@@ -202,7 +212,7 @@ class ParticleSet:
         object.__setattr__(ps, "columns", columns)
         object.__setattr__(ps, "cell", cell)
         object.__setattr__(ps, "provenance", provenance or Provenance())
-        object.__setattr__(ps, "dim", 3)
+        object.__setattr__(ps, "dim", dim)
         ps._settle(copy=False, check_values=False)
         return ps
 
@@ -222,7 +232,8 @@ class ParticleSet:
             selection = [int(selection)]
         index = np.arange(len(self))[selection]
         columns = {name: _take(array, index) for name, array in self.columns.items()}
-        return ParticleSet._adopt(columns, cell=self.cell, provenance=self.provenance)
+        return ParticleSet._adopt(columns, cell=self.cell, provenance=self.provenance,
+                                  dim=self.dim)
 
     def with_columns(self, **columns: object) -> "ParticleSet":
         """A new set with columns added or replaced (validated like any other).
@@ -234,7 +245,7 @@ class ParticleSet:
         """
         merged: dict[str, object] = dict(self.columns)
         merged.update(columns)
-        return ParticleSet(merged, cell=self.cell, provenance=self.provenance)
+        return ParticleSet(merged, cell=self.cell, provenance=self.provenance, dim=self.dim)
 
     def without_columns(self, *names: str) -> "ParticleSet":
         """A new set without the named optional columns."""
@@ -245,7 +256,7 @@ class ParticleSet:
         if unknown:
             raise ColumnError(f"no columns {unknown}; the set has {list(self.columns)}")
         kept = {k: v for k, v in self.columns.items() if k not in names}
-        return ParticleSet._adopt(kept, cell=self.cell, provenance=self.provenance)
+        return ParticleSet._adopt(kept, cell=self.cell, provenance=self.provenance, dim=self.dim)
 
     @property
     def n(self) -> int:
@@ -456,6 +467,7 @@ class ParticleSet:
         }
         if self.cell is not None:
             info["sph_cell"] = self.cell.reshape(-1)
+        info["sph_dim"] = int(self.dim or 3)
         return info
 
     @classmethod
@@ -491,6 +503,7 @@ class ParticleSet:
             typed,
             cell=None if cell is None else np.reshape(np.asarray(cell, dtype=float), (3, 3)),
             provenance=_provenance_from_metadata(info, path),
+            dim=_metadata_dim(info, path),  # type: ignore[arg-type]  # None: from the nets
         )
 
     # --- the ASE adapter and I/O facades ---------------------------------
@@ -578,6 +591,45 @@ def _format1_body(info: Mapping[str, Any]) -> Body:
 _ZERO_BY_DEFAULT = ("velocity", "internal_energy", "pressure", "normal")
 
 
+def _resolve_dim(dim: object, provenance: Provenance) -> int:
+    """The set's dimension: as given, else its nets', else 3; given and nets' must agree."""
+    nets = {body.net.dim for body in provenance.bodies if body.net is not None}
+    if dim is None:
+        if len(nets) > 1:
+            raise InputError(f"a set's bodies have nets of different dimensions {sorted(nets)}")
+        return nets.pop() if nets else 3
+    if dim not in (2, 3) or isinstance(dim, bool):
+        raise InputError(f"dim must be 2 or 3, got {dim!r}")
+    if nets and nets != {dim}:
+        raise InputError(f"dim={dim!r} disagrees with the set's nets (dim {sorted(nets)})")
+    return int(dim)  # type: ignore[call-overload]
+
+
+def _check_planar(positions: np.ndarray) -> None:
+    """Refuse a two-dimensional set whose particles leave the plane z = 0."""
+    if positions.shape[0] and np.abs(positions[:, 2]).max() > 0.0:
+        worst = int(np.argmax(np.abs(positions[:, 2])))
+        raise InputError(
+            f"a two-dimensional set lies in the plane z = 0, but particle {worst} has "
+            f"z = {positions[worst, 2]!r}"
+        )
+
+
+def _metadata_dim(info: Mapping[str, Any], path: str) -> int | None:
+    value = info.get("sph_dim")
+    if value is None:
+        return None
+    try:
+        dim = int(np.asarray(value).reshape(-1)[0])
+    except (TypeError, ValueError, IndexError):
+        dim = -1
+    if dim not in (2, 3):
+        from .errors import FormatError
+
+        raise FormatError(f"{path!r}: sph_dim must be 2 or 3, got {value!r}")
+    return dim
+
+
 def concat(*sets: ParticleSet) -> ParticleSet:
     """Join particle sets into one.
 
@@ -607,8 +659,11 @@ def concat(*sets: ParticleSet) -> ParticleSet:
         columns[name] = np.concatenate([_part_column(ps, name) for ps in sets])
     if "ids" in names:
         columns["ids"] = _renumbered_ids(sets)
+    dims = sorted({ps.dim for ps in sets})
+    if len(dims) > 1:
+        raise InputError(f"concat cannot join sets of different dimensions, got dim {dims}")
     bodies = tuple(body for ps in sets for body in ps.provenance.bodies)
-    return ParticleSet._adopt(columns, cell=cell, provenance=Provenance(bodies))
+    return ParticleSet._adopt(columns, cell=cell, provenance=Provenance(bodies), dim=dims[0])
 
 
 def _part_column(ps: ParticleSet, name: str) -> np.ndarray:

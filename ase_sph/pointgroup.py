@@ -111,6 +111,11 @@ class PointGroupReport:
     tol : float
         Tolerance used: of the particles' images relative to the spacing,
         or of the shape tests relative to the domain's size.
+    plane_symbol : str or None
+        For a two-dimensional set (or net), the point group of the plane:
+        the operations kept that leave z unchanged (``'6mm'`` for a
+        hexagonal disc, whose group in space, ``'6/mmm'``, adds the mirror
+        of the plane); None in three dimensions.
     """
 
     symbol: str
@@ -125,6 +130,7 @@ class PointGroupReport:
     method: str
     n: int | None
     tol: float
+    plane_symbol: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "operations", _readonly(self.operations).reshape(-1, 3, 3))
@@ -153,6 +159,8 @@ class PointGroupReport:
             f"{_format_point(self.center)}, within the net's {self.net_symbol} "
             f"(order {self.net_order}); {self.method}, tol {self.tol:g}"
         ]
+        if self.plane_symbol is not None:
+            lines[0] += f"; in the plane: {self.plane_symbol}"
         if self.lost_labels:
             if self.failures is None:
                 lost = ", ".join(self.lost_labels)
@@ -172,6 +180,7 @@ class PointGroupReport:
             "order": self.order,
             "net_symbol": self.net_symbol,
             "net_order": self.net_order,
+            "plane_symbol": self.plane_symbol,
             "center": self.center.tolist(),
             "method": self.method,
             "n": self.n,
@@ -201,6 +210,30 @@ class _NetGroup:
     basis: np.ndarray      #: (3, 3) conventional basis vectors as columns (length unit)
     labels: tuple[str, ...]
     symbol: str
+
+
+# Layers of a plane stacked this many spacings apart: a ratio no in-plane
+# distance of a named net shares, so that the stack gains no symmetry the
+# plane lacks (a square net stacked at its own side would be cubic).
+_STACKING = math.pi
+
+
+def _solid(net: Atoms) -> Atoms:
+    """A two-dimensional net as a stack of its planes (a solid net unchanged).
+
+    spglib's tables list the rotations of space groups; a plane's point
+    group, with the mirror of the plane, is that of the stack.
+    """
+    if net.pbc.all():
+        return net
+    from .nets import nearest_neighbour_distance
+
+    stack = net.copy()
+    cell = np.array(stack.cell[:], dtype=np.float64)
+    cell[2] = [0.0, 0.0, _STACKING * nearest_neighbour_distance(net)]
+    stack.set_cell(cell, scale_atoms=False)
+    stack.pbc = True
+    return stack
 
 
 def _orthogonal(matrices: np.ndarray) -> np.ndarray:
@@ -315,9 +348,15 @@ def _symbol(integer: np.ndarray, cartesian: np.ndarray, basis: np.ndarray) -> st
 
 
 def _report(group: _NetGroup, kept: np.ndarray, failures: np.ndarray | None, *,
-            center: np.ndarray, method: str, n: int | None, tol: float) -> PointGroupReport:
+            center: np.ndarray, method: str, n: int | None, tol: float,
+            plane: bool = False) -> PointGroupReport:
     _check_closed(group.integer[kept], tol)
     lost = ~kept
+    plane_symbol = None
+    if plane:
+        # The plane's own group: the operations kept that leave z alone.
+        in_plane = kept & (group.cartesian[:, 2, 2] > 0.5)
+        plane_symbol = _spglib_symbol(group.integer[in_plane])
     return PointGroupReport(
         symbol=_symbol(group.integer[kept], group.cartesian[kept], group.basis),
         order=int(kept.sum()),
@@ -327,6 +366,7 @@ def _report(group: _NetGroup, kept: np.ndarray, failures: np.ndarray | None, *,
         lost_labels=tuple(label for label, k in zip(group.labels, lost) if k),
         failures=None if failures is None else failures[lost],
         center=center, net_symbol=group.symbol, method=method, n=n, tol=tol,
+        plane_symbol=plane_symbol,
     )
 
 
@@ -655,12 +695,12 @@ def point_group(
     symprec = validate_positive("symprec", symprec)
     net = _set_net(ps)
     c = _default_center(ps) if center is None else _validate_center(center)
-    group = _net_group(net.to_atoms(), symprec)
+    group = _net_group(_solid(net.to_atoms()), symprec)
     points = np.ascontiguousarray((np.asarray(ps.positions, dtype=np.float64) - c).T)
     eps = tol * net.spacing
     failures = _failures(group, points, _matcher(points, eps, net.spacing), _same_kind(ps))
     return _report(group, failures == 0, failures, center=c, method="particles",
-                   n=len(ps), tol=tol)
+                   n=len(ps), tol=tol, plane=net.dim == 2)
 
 
 def expected_point_group(
@@ -730,12 +770,13 @@ def expected_point_group(
         c = 0.5 * (lo + hi) if found is None else found
     else:
         c = _validate_center(center)
-    group = _net_group(atoms, symprec)
+    group = _net_group(_solid(atoms), symprec)
     size = float(np.abs(hi - lo).max())
     scale = max(size, float(np.abs(c).max()), volume ** (1.0 / 3.0))
     kept, method = _domain_kept(domain, group.cartesian, c, scale, lo, hi, samples, seed)
     return _report(group, kept, None, center=c, method=method, n=None,
-                   tol=SHAPE_RTOL if method != "sampled" else 1.0 / samples)
+                   tol=SHAPE_RTOL if method != "sampled" else 1.0 / samples,
+                   plane=not atoms.pbc[2])
 
 
 def _described(domain: object) -> dict[str, Any]:

@@ -18,7 +18,7 @@ import spglib
 from ase import Atoms
 
 from .errors import SymmetryError, validate_positive
-from .nets import nearest_neighbour_distance, validate_net
+from .nets import nearest_neighbour_distance, net_dim, validate_net
 
 if TYPE_CHECKING:
     from spglib.spg import SpgCell, SpglibDataset
@@ -42,33 +42,46 @@ def spglib_version() -> str:
     return str(spglib.__version__)
 
 
-def _crystal_system(number: int) -> str:
-    for upper, name in _CRYSTAL_SYSTEMS:
+# Upper layer-group number of each two-dimensional crystal system.
+_LAYER_SYSTEMS = ((7, "oblique"), (48, "rectangular"), (64, "square"), (80, "hexagonal"))
+
+#: Group numbers of each kind: space groups of a solid, layer groups of a plane.
+_GROUP_COUNT = {"space": 230, "layer": 80}
+
+
+def _crystal_system(number: int, group: str = "space") -> str:
+    for upper, name in _LAYER_SYSTEMS if group == "layer" else _CRYSTAL_SYSTEMS:
         if number <= upper:
             return name
-    raise SymmetryError(f"spglib returned space-group number {number}, outside 1..230")
+    raise SymmetryError(f"spglib returned {group}-group number {number}, "
+                        f"outside 1..{_GROUP_COUNT[group]}")
 
 
 @dataclass(frozen=True)
 class SymmetryReport:
-    """Space group of a net, as spglib finds it.
+    """Space group of a net (layer group of a two-dimensional net), as spglib finds it.
 
     Attributes
     ----------
     number : int
-        International space-group number, 1..230.
+        International space-group number, 1..230; for a two-dimensional
+        net its layer-group number, 1..80 (spglib's layer groups: the
+        plane group of the net with the mirror of its own plane).
     international : str
-        Hermann-Mauguin symbol, e.g. ``'Fm-3m'``.
+        Hermann-Mauguin symbol, e.g. ``'Fm-3m'`` (``'p6/mmm'`` for a layer).
     hall_number : int
-        spglib's Hall number, 1..530.
+        spglib's Hall number, 1..530 (0 for a layer group).
     crystal_system : str
-        ``'cubic'``, ``'hexagonal'``, ...
+        ``'cubic'``, ``'hexagonal'``, ...; for a layer ``'oblique'``,
+        ``'rectangular'``, ``'square'`` or ``'hexagonal'``.
     n_operations : int
         Symmetry operations of the cell given (rotations with translations).
     pointgroup : str
         Point-group symbol.
     symprec : float
         Distance tolerance used, relative to the nearest-neighbour distance.
+    group : str
+        ``'space'`` for a three-dimensional net, ``'layer'`` for a plane.
     """
 
     number: int
@@ -78,11 +91,14 @@ class SymmetryReport:
     n_operations: int
     pointgroup: str
     symprec: float
+    group: str = "space"
 
     def __str__(self) -> str:
+        kind = "layer group " if self.group == "layer" else ""
+        hall = f"Hall number {self.hall_number}, " if self.group == "space" else ""
         return (
-            f"{self.international} (No. {self.number}), {self.crystal_system}, "
-            f"point group {self.pointgroup}, Hall number {self.hall_number}, "
+            f"{self.international} ({kind}No. {self.number}), {self.crystal_system}, "
+            f"point group {self.pointgroup}, {hall}"
             f"{self.n_operations} operations (symprec {self.symprec:g})"
         )
 
@@ -96,6 +112,7 @@ class SymmetryReport:
             "n_operations": self.n_operations,
             "pointgroup": self.pointgroup,
             "symprec": self.symprec,
+            "group": self.group,
         }
 
 
@@ -140,7 +157,11 @@ def _dataset(net: Atoms, symprec: float) -> SpglibDataset:
     # Sequence to mypy, hence the cast.
     spg_cell = cast("SpgCell", cell)
     with spglib_errors():
-        dataset = spglib.get_symmetry_dataset(spg_cell, symprec=symprec)
+        if net_dim(net) == 2:
+            # A plane's symmetry is a layer group: z is the aperiodic direction.
+            dataset = spglib.get_symmetry_layerdataset(spg_cell, aperiodic_dir=2, symprec=symprec)
+        else:
+            dataset = spglib.get_symmetry_dataset(spg_cell, symprec=symprec)
         if dataset is None:
             message = spglib.get_error_message() or "no space group found"
             raise SymmetryError(f"spglib failed: {message}")
@@ -154,7 +175,8 @@ def symmetry(net: Atoms, *, symprec: float = 1e-5) -> SymmetryReport:
     ----------
     net : ase.Atoms
         A periodic net. Species are taken from ``net.numbers``, so that a
-        two-species cell is analysed as such.
+        two-species cell is analysed as such. A two-dimensional net
+        (``pbc = (True, True, False)``) gets its layer group.
     symprec : float
         Distance tolerance *relative to the nearest-neighbour distance*
         (spglib's ``symprec`` for the net scaled to a nearest-neighbour
@@ -177,14 +199,16 @@ def symmetry(net: Atoms, *, symprec: float = 1e-5) -> SymmetryReport:
     validate_net(net)
     symprec = validate_positive("symprec", symprec)
     data = _dataset(net, symprec)
+    group = "layer" if net_dim(net) == 2 else "space"
     return SymmetryReport(
         number=int(data.number),
         international=str(data.international),
-        hall_number=int(data.hall_number),
-        crystal_system=_crystal_system(int(data.number)),
+        hall_number=int(data.hall_number) if group == "space" else 0,
+        crystal_system=_crystal_system(int(data.number), group),
         n_operations=int(len(data.rotations)),
         pointgroup=str(data.pointgroup),
         symprec=symprec,
+        group=group,
     )
 
 
@@ -200,7 +224,8 @@ def check_symmetry(
     expected : int or str
         Space-group number (``225``) or international symbol (``'Fm-3m'``;
         spaces and underscores are ignored, so ``'P6_3/mmc'`` and
-        ``'P 63/m m c'`` are the same).
+        ``'P 63/m m c'`` are the same); for a two-dimensional net the
+        layer-group number (``80``) or symbol (``'p6/mmm'``).
     symprec : float
         Distance tolerance relative to the nearest-neighbour distance, as in
         :func:`symmetry`.
@@ -218,12 +243,15 @@ def check_symmetry(
         If ``expected`` is neither a number in 1..230 nor a string.
     """
     report = symmetry(net, symprec=symprec)
+    count = _GROUP_COUNT[report.group]
     if isinstance(expected, (int, np.integer)) and not isinstance(expected, bool):
-        if not 1 <= int(expected) <= 230:
-            raise SymmetryError(f"expected space-group number must be in 1..230, got {expected!r}")
+        if not 1 <= int(expected) <= count:
+            raise SymmetryError(
+                f"expected {report.group}-group number must be in 1..{count}, got {expected!r}"
+            )
         matches = report.number == int(expected)
     elif isinstance(expected, str) and expected.strip():
-        if _normalise(expected) not in _known_symbols():
+        if report.group == "space" and _normalise(expected) not in _known_symbols():
             raise SymmetryError(
                 f"{expected!r} is not an international space-group symbol (such as 'Fm-3m', "
                 "'P6_3/mmc', 'Im-3m' or 'Pm-3m')"
@@ -235,7 +263,7 @@ def check_symmetry(
         )
     if not matches:
         raise SymmetryError(
-            f"expected space group {expected!r}, found {report.international} "
+            f"expected {report.group} group {expected!r}, found {report.international} "
             f"(No. {report.number}) at symprec {report.symprec:g}"
         )
     return report

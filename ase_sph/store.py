@@ -446,6 +446,12 @@ class StoredSet:
         return self.cell is not None
 
     @property
+    def dim(self) -> int:
+        """Space dimensions: those of the store's nets (3 where none says)."""
+        nets = {body.net.dim for body in self.provenance.bodies if body.net is not None}
+        return nets.pop() if len(nets) == 1 else 3
+
+    @property
     def positions(self) -> Any:
         """(n, 3) dask array of positions (length unit)."""
         return self.columns["positions"]

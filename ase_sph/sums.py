@@ -26,7 +26,7 @@ from scipy.spatial import cKDTree
 from ._lattice import periodic_images, site_separations
 from .errors import InputError, validate_positive
 from .kernels import Kernel, get_kernel
-from .nets import nearest_neighbour_distance, net_name, validate_net
+from .nets import nearest_neighbour_distance, net_dim, net_name, validate_net
 from .nets import volume_per_particle
 from .generate.fill import default_h_factor
 from .neighbours import LatticeNeighbourhood, _is_stored, lattice_for_set, validate_method
@@ -77,7 +77,7 @@ def _pairs(ps: ParticleSet, radius: float, periodic: bool) -> Iterator[_PairChun
             dx = tuple(c[j] - c[i] for c in columns)
             yield _PairChunk(i, j, dx, symmetric=True)  # type: ignore[arg-type]
         return
-    images, owner = periodic_images(positions, np.asarray(ps.cell), radius)
+    images, owner = periodic_images(positions, np.asarray(ps.cell), radius, ps.pbc)
     matrix = cKDTree(positions).sparse_distance_matrix(
         cKDTree(images), radius, output_type="ndarray"
     )
@@ -96,6 +96,11 @@ def _accumulate(chunk: _PairChunk, for_i: np.ndarray, for_j: np.ndarray | None, 
     if chunk.symmetric:
         total += np.bincount(chunk.j, weights=for_j, minlength=n)
     return total
+
+
+def _set_dim(ps: object) -> int:
+    """A set's dimension (its kernels' normalisation): 3 where it does not say."""
+    return int(getattr(ps, "dim", None) or 3)
 
 
 def _resolve_periodic(ps: ParticleSet, periodic: bool | None) -> bool:
@@ -128,8 +133,8 @@ def _lattice_sums_for(ps: ParticleSet, radius: float,
 
 
 def _density_weights(lattice: LatticeNeighbourhood, kern: Kernel, mass: float,
-                     h: float) -> list[np.ndarray]:
-    return [(mass * kern.W(o.distance, h))[:, None] for o in lattice.offsets]
+                     h: float, dim: int) -> list[np.ndarray]:
+    return [(mass * kern.W(o.distance, h, dim))[:, None] for o in lattice.offsets]
 
 
 def _density_block(lattice: LatticeNeighbourhood, positions, cell_index, site, *,
@@ -142,14 +147,14 @@ _PAIRS = [(a, b) for a in range(3) for b in range(a, 3)]
 
 
 def _moment_weights(lattice: LatticeNeighbourhood, kern: Kernel, volume: float,
-                    h: float) -> list[np.ndarray]:
+                    h: float, dim: int) -> list[np.ndarray]:
     """Per site (k, 10): V W, V W dx (3), V g dx_a dx_b (6), g = -dW/dr / r."""
     out = []
     for o in lattice.offsets:
         r, dx = o.distance, o.separation
-        w = kern.W(r, h)
+        w = kern.W(r, h, dim)
         with np.errstate(invalid="ignore", divide="ignore"):
-            g = np.where(r > 0, -kern.dW_dr(r, h) / r, 0.0)
+            g = np.where(r > 0, -kern.dW_dr(r, h, dim) / r, 0.0)
         columns = [volume * w] + [volume * w * dx[:, a] for a in range(3)]
         columns += [volume * g * dx[:, a] * dx[:, b] for a, b in _PAIRS]
         out.append(np.column_stack(columns) if len(r) else np.zeros((0, 10)))
@@ -163,7 +168,7 @@ def _moments_block(lattice: LatticeNeighbourhood, positions, cell_index, site, *
     return sums
 
 
-def _report_from_sums(sums, h: float, kernel: str) -> "ConsistencyReport":
+def _report_from_sums(sums, h: float, kernel: str, dim: int = 3) -> "ConsistencyReport":
     """The report from (n, 10) moment sums (numpy or dask)."""
     zeroth, first = sums[:, 0], sums[:, 1:4]
     columns = {}
@@ -172,7 +177,7 @@ def _report_from_sums(sums, h: float, kernel: str) -> "ConsistencyReport":
     stack = np.stack if isinstance(sums, np.ndarray) else _dask_stack
     gradient = stack([stack([columns[a, b] for b in range(3)], axis=1) for a in range(3)], axis=1)
     return ConsistencyReport(zeroth=zeroth, first=first, gradient=gradient, h=h, kernel=kernel,
-                             source="set")
+                             source="set", dim=dim)
 
 
 def _dask_stack(arrays, axis):
@@ -233,6 +238,7 @@ def summation_density(
     if _is_stored(ps):
         return _stored_density(ps, kern, periodic)
     periodic = _resolve_periodic(ps, periodic)
+    dim = _set_dim(ps)
     masses, h = np.asarray(ps.masses), np.asarray(ps.h)
     if method != "tree":
         mass, h_value = _one_value(masses), _one_value(h)
@@ -240,18 +246,18 @@ def summation_density(
         if mass is not None and h_value is not None:
             lattice, reason = _lattice_sums_for(ps, kern.support * h_value, periodic)
         if lattice is not None and mass is not None and h_value is not None:
-            weights = _density_weights(lattice, kern, mass, h_value)
+            weights = _density_weights(lattice, kern, mass, h_value, dim)
             return _density_block(lattice, ps.positions, ps.columns["cell_index"],
                                   ps.columns["site"], weights=weights,
-                                  self_term=float(mass * kern.W(0.0, h_value)))
+                                  self_term=float(mass * kern.W(0.0, h_value, dim)))
         if method == "lattice":
             raise InputError(f"method='lattice' cannot sum over this set: {reason}")
     n = len(ps)
-    rho = masses * kern.W(0.0, h)
+    rho = masses * kern.W(0.0, h, dim)
     uniform_h = is_uniform(h)
     for chunk in _pairs(ps, kern.support * float(h.max()), periodic):
         h_ij = h[0] if uniform_h else 0.5 * (h[chunk.i] + h[chunk.j])
-        w = kern.W(chunk.r, h_ij)
+        w = kern.W(chunk.r, h_ij, dim)
         rho += _accumulate(chunk, masses[chunk.j] * w, masses[chunk.i] * w, n)
     return rho
 
@@ -261,10 +267,12 @@ def _stored_density(stored: Any, kern: Kernel, periodic: bool | None):
     if images and not stored.periodic:
         raise InputError("periodic=True needs a periodic set (one with a cell)")
     mass, h = _stored_uniform(stored, "masses"), _stored_uniform(stored, "h")
+    dim = _set_dim(stored)
 
     def block(lattice: LatticeNeighbourhood, *arrays) -> np.ndarray:
-        return _density_block(lattice, *arrays, weights=_density_weights(lattice, kern, mass, h),
-                              self_term=float(mass * kern.W(0.0, h)))
+        return _density_block(lattice, *arrays,
+                              weights=_density_weights(lattice, kern, mass, h, dim),
+                              self_term=float(mass * kern.W(0.0, h, dim)))
 
     return stored.lattice_map(block, kern.support * h, images=images, dtype=np.float64)
 
@@ -280,7 +288,8 @@ class ConsistencyReport:
     first : (n, 3) float64
         ``sum_j V_j (x_j - x_i) W_ij`` (length unit); ideal 0.
     gradient : (n, 3, 3) float64
-        ``sum_j V_j (x_j - x_i) (x) grad_i W_ij``; ideal the identity.
+        ``sum_j V_j (x_j - x_i) (x) grad_i W_ij``; ideal the identity (in
+        two dimensions the identity of the plane: its zz entry is 0).
     h : float
         Smoothing length (the largest, where it varies).
     kernel : str
@@ -295,6 +304,12 @@ class ConsistencyReport:
     h: float
     kernel: str
     source: str
+    dim: int = 3
+
+    @property
+    def ideal_gradient(self) -> np.ndarray:
+        """The gradient matrix a consistent sum gives: the identity of the set's space."""
+        return np.diag([1.0] * self.dim + [0.0] * (3 - self.dim))
 
     @property
     def zeroth_error(self) -> np.ndarray:
@@ -309,7 +324,7 @@ class ConsistencyReport:
     @property
     def gradient_error(self) -> np.ndarray:
         """Largest entry of ``|B - I|`` per particle."""
-        return np.abs(self.gradient - np.eye(3)).max(axis=(1, 2))
+        return np.abs(self.gradient - self.ideal_gradient).max(axis=(1, 2))
 
     def summary(self) -> dict:
         """Worst and mean errors, as plain Python types."""
@@ -337,16 +352,16 @@ class ConsistencyReport:
 
 
 def _moments_from_separations(
-    separations: list[np.ndarray], volume: float, h: float, kern: Kernel
+    separations: list[np.ndarray], volume: float, h: float, kern: Kernel, dim: int = 3
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Moments of each basis site of an infinite net from its neighbour vectors."""
     zeroth, first, gradient = [], [], []
     for dx in separations:  # dx = x_j - x_i, one (k, 3) array per basis site
         r = np.linalg.norm(dx, axis=1)
-        w = kern.W(r, h)
-        zeroth.append(volume * (kern.W(0.0, h) + w.sum()))
+        w = kern.W(r, h, dim)
+        zeroth.append(volume * (kern.W(0.0, h, dim) + w.sum()))
         first.append(volume * (w[:, None] * dx).sum(axis=0))
-        grad_i = kern.gradient(-dx, h)  # x_i - x_j = -dx
+        grad_i = kern.gradient(-dx, h, dim)  # x_i - x_j = -dx
         gradient.append(volume * np.einsum("ka,kb->ab", dx, grad_i))
     return np.array(zeroth), np.array(first), np.array(gradient)
 
@@ -397,17 +412,19 @@ def consistency(
         net = validate_net(ps_or_net)
         h_value = _net_h(net, h)
         cell = np.asarray(net.cell[:], dtype=np.float64)
-        separations = site_separations(cell, net.positions, kern.support * h_value)
+        separations = site_separations(cell, net.positions, kern.support * h_value, net.pbc)
+        dim = net_dim(net)
         moments = _moments_from_separations(
-            separations, volume_per_particle(net), h_value, kern
+            separations, volume_per_particle(net), h_value, kern, dim
         )
-        return ConsistencyReport(*moments, h=h_value, kernel=kern.name, source="net")
+        return ConsistencyReport(*moments, h=h_value, kernel=kern.name, source="net", dim=dim)
     if not isinstance(ps_or_net, ParticleSet):
         raise InputError(
             f"consistency needs a ParticleSet or a periodic ase.Atoms, got {type(ps_or_net).__name__}"
         )
     ps = ps_or_net
     periodic = _resolve_periodic(ps, periodic)
+    dim = _set_dim(ps)
     n = len(ps)
     hs = np.full(n, validate_positive("h", h)) if h is not None else np.asarray(ps.h)
     volumes = np.asarray(ps.volumes)
@@ -419,19 +436,19 @@ def consistency(
         if lattice is not None and volume is not None and one_h is not None:
             sums = _moments_block(lattice, ps.positions, ps.columns["cell_index"],
                                   ps.columns["site"],
-                                  weights=_moment_weights(lattice, kern, volume, one_h),
-                                  self_term=float(volume * kern.W(0.0, one_h)))
-            return _report_from_sums(sums, one_h, kern.name)
+                                  weights=_moment_weights(lattice, kern, volume, one_h, dim),
+                                  self_term=float(volume * kern.W(0.0, one_h, dim)))
+            return _report_from_sums(sums, one_h, kern.name, dim)
         if method == "lattice":
             raise InputError(f"method='lattice' cannot sum over this set: {reason}")
-    zeroth = volumes * kern.W(0.0, hs)
+    zeroth = volumes * kern.W(0.0, hs, dim)
     first = np.zeros((n, 3))
     gradient = np.zeros((n, 3, 3))
     uniform_h = is_uniform(hs)
     for chunk in _pairs(ps, kern.support * float(hs.max()), periodic):
         i, j, dx, r = chunk.i, chunk.j, chunk.dx, chunk.r
         h_ij = hs[0] if uniform_h else 0.5 * (hs[i] + hs[j])
-        w = kern.W(r, h_ij)
+        w = kern.W(r, h_ij, dim)
         v_i, v_j = volumes[i], volumes[j]
         zeroth += _accumulate(chunk, v_j * w, v_i * w, n)
         # dx = x_j - x_i points the other way seen from j: the first moment flips.
@@ -439,7 +456,7 @@ def consistency(
             first[:, a] += _accumulate(chunk, v_j * w * dx[a], -v_i * w * dx[a], n)
         # (x_j - x_i) (x) grad_i W = -(dW/dr / r) dx (x) dx, the same seen from j.
         with np.errstate(invalid="ignore", divide="ignore"):
-            g = np.where(r > 0, -kern.dW_dr(r, h_ij) / r, 0.0)
+            g = np.where(r > 0, -kern.dW_dr(r, h_ij, dim) / r, 0.0)
         for a in range(3):
             for b in range(a, 3):
                 term = g * dx[a] * dx[b]
@@ -449,7 +466,7 @@ def consistency(
                     gradient[:, b, a] += value
     return ConsistencyReport(
         zeroth=zeroth, first=first, gradient=gradient,
-        h=float(hs.max()) if n else float("nan"), kernel=kern.name, source="set",
+        h=float(hs.max()) if n else float("nan"), kernel=kern.name, source="set", dim=dim,
     )
 
 
@@ -460,15 +477,16 @@ def _stored_consistency(stored: Any, kern: Kernel, h: float | None,
         raise InputError("periodic=True needs a periodic set (one with a cell)")
     h_value = validate_positive("h", h) if h is not None else _stored_uniform(stored, "h")
     volume = _stored_uniform(stored, "volume")
+    dim = _set_dim(stored)
 
     def block(lattice: LatticeNeighbourhood, *arrays) -> np.ndarray:
         return _moments_block(lattice, *arrays,
-                              weights=_moment_weights(lattice, kern, volume, h_value),
-                              self_term=float(volume * kern.W(0.0, h_value)))
+                              weights=_moment_weights(lattice, kern, volume, h_value, dim),
+                              self_term=float(volume * kern.W(0.0, h_value, dim)))
 
     sums = stored.lattice_map(block, kern.support * h_value, images=images, dtype=np.float64,
                               tail=(10,))
-    return _report_from_sums(sums, h_value, kern.name)
+    return _report_from_sums(sums, h_value, kern.name, dim)
 
 
 @dataclass(frozen=True, eq=False)

@@ -243,8 +243,10 @@ def test_lying_intervals_are_caught():
 @pytest.mark.parametrize("atoms, kwargs, match", [
     (Atoms("X2", positions=[[0, 0, 0], [0, 0, 0]]), {"volume": 1.0}, "atoms [01] and [01] coincide"),
     (Atoms("X2", positions=[[0, 0, np.nan], [0, 0, 0]]), {"volume": 1.0}, "atom 0 has a non-finite"),
+    (Atoms("X2", positions=[[0, 0, 0], [0, 0, 1]], cell=[2, 2, 2], pbc=[1, 0, 1]), {"volume": 1.0},
+     r"pbc=\[True, False, True\]"),
     (Atoms("X2", positions=[[0, 0, 0], [0, 0, 1]], cell=[2, 2, 2], pbc=[1, 1, 0]), {"volume": 1.0},
-     r"pbc=\[True, True, False\]"),
+     "must lie in the plane z = 0"),
 ])
 def test_adapter_refuses_what_it_cannot_make(atoms, kwargs, match):
     with pytest.raises(InputError, match=match):

@@ -524,6 +524,4 @@ def test_fcc_oriented_111_in_a_cylinder_along_z_keeps_minus_3m():
     assert kept == 12
 
 
-@pytest.mark.skip(reason="needs two-dimensional nets, not built yet")
-def test_two_dimensional_nets():
-    """A 2D square net in a disc: 4mm; a hexagonal net: 6mm."""
+# Two-dimensional sets (hexagonal and square discs): tests/test_two_dimensional.py.

@@ -1,7 +1,9 @@
 """Fill a domain with a net, or adapt any ``ase.Atoms``: masses, h and provenance.
 
 Units: any consistent system (SI in the examples): lengths in m, densities
-in kg/m^3, masses in kg, volumes in m^3.
+in kg/m^3, masses in kg, volumes in m^3. A two-dimensional fill (a 2D net in
+a 2D domain) has areas in m^2 for volumes and masses ``rho * area`` in kg/m,
+per unit thickness, as 2D SPH codes take them.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from ase import Atoms
 from ..domains import describe, validate_domain
 from ..errors import EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
-from ..nets import CUSTOM_H_FACTOR, as_atoms, nearest_neighbour_distance, net_spec
+from ..nets import CUSTOM_H_FACTOR, PLANE_PBC, as_atoms, nearest_neighbour_distance, net_spec
 from ..particles import ParticleSet, uniform
 from ..provenance import Body, Net, Provenance
 from ..shells import DEFAULT_TOL
@@ -102,12 +104,16 @@ def fill(
     ----------
     domain : Domain
         :class:`~ase_sph.domains.Box`, :class:`~ase_sph.domains.Sphere`,
-        :class:`~ase_sph.domains.Cylinder` or any object with ``contains``,
-        ``volume`` and ``bounds`` (:class:`~ase_sph.domains.Domain`).
+        :class:`~ase_sph.domains.Cylinder`, a mesh, a combination, or any
+        object with ``contains``, ``volume`` and ``bounds``
+        (:class:`~ase_sph.domains.Domain`); for a two-dimensional net a
+        region of the plane z = 0 (``Rectangle``, ``Disc``, ``Polygon``).
     net : ase.Atoms or Net
-        Any periodic net (:func:`ase_sph.net` or a user's cell).
+        Any periodic net (:func:`ase_sph.net` or a user's cell), of the
+        domain's dimension.
     density : float
-        Material density rho (mass / length**3).
+        Material density rho (mass / length**3). In two dimensions the
+        masses are ``rho * area``, per unit thickness (mass / length).
     mass : {'consistent', 'nominal'}
         ``'consistent'``: every particle gets ``m = rho * V / n`` (V the
         domain's exact volume, n the particle count), so the set holds the
@@ -226,15 +232,21 @@ def particles_from_atoms(
     density = validate_positive("density", density)
     n = len(atoms)
     pbc = np.asarray(atoms.pbc, dtype=bool)
-    if pbc.any() and not pbc.all():
+    if pbc.any() and not pbc.all() and tuple(pbc.tolist()) != PLANE_PBC:
         raise InputError(
-            f"particles_from_atoms takes a cell periodic in all three directions or a finite "
-            f"cluster (pbc all False), got pbc={pbc.tolist()}"
+            f"particles_from_atoms takes a cell periodic in all three directions, a plane "
+            f"periodic in x and y (pbc (True, True, False)) or a finite cluster (pbc all "
+            f"False), got pbc={pbc.tolist()}"
         )
     if not np.isfinite(atoms.positions).all():
         bad = int(np.flatnonzero(~np.isfinite(atoms.positions).all(axis=1))[0])
         raise InputError(f"atom {bad} has a non-finite position {atoms.positions[bad].tolist()}")
-    periodic = bool(pbc.all())
+    periodic = bool(pbc.any())
+    if periodic and not pbc.all() and np.abs(atoms.positions[:, 2]).max() > 0.0:
+        raise InputError(
+            "a two-dimensional Atoms (pbc (True, True, False)) must lie in the plane z = 0, "
+            f"got z up to {float(np.abs(atoms.positions[:, 2]).max())!r}; shift its positions"
+        )
     net_value: Net | None = None
     if periodic:
         net_value = Net.from_atoms(as_atoms(atoms))

@@ -34,7 +34,7 @@ def to_atoms(ps: ParticleSet) -> Atoms:
     atoms = Atoms(
         numbers=np.zeros(len(ps), dtype=int),
         positions=np.array(ps.positions),
-        pbc=ps.periodic,
+        pbc=ps.pbc,
         cell=ps.cell if ps.periodic else None,
     )
     atoms.set_masses(np.array(ps.masses))
@@ -76,7 +76,7 @@ def from_atoms(atoms: Atoms, *, rounded_by: str | None = None) -> ParticleSet:
         if key.startswith(_PREFIX):
             columns[key[len(_PREFIX):]] = np.array(array)
     info = {k: v for k, v in atoms.info.items() if k != "sph_cell"}
-    if atoms.pbc.all():
+    if atoms.pbc.any():  # a plane is periodic in x and y only
         info["sph_cell"] = np.array(atoms.cell[:]).reshape(-1)
     if rounded_by is not None:
         columns = restore_uniform(columns, info, rounded_by, "Atoms.info")

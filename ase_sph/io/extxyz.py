@@ -115,7 +115,7 @@ def _header(ps: ParticleSet, properties) -> str:
     if ps.periodic:
         info["Lattice"] = " ".join(FLOAT % x for x in np.asarray(ps.cell).reshape(-1))
     info["Properties"] = "species:S:1:" + ":".join(f"{k}:{t}:{w}" for k, t, w, _ in properties)
-    info["pbc"] = np.array([ps.periodic] * 3)
+    info["pbc"] = np.array(ps.pbc)
     return key_val_dict_to_str(info)
 
 

@@ -184,7 +184,22 @@ def _periodic_origin(ps: ParticleSet, lengths: np.ndarray) -> np.ndarray:
 
 
 def _box(ps: ParticleSet, support: float) -> tuple[np.ndarray, np.ndarray, str]:
-    """Box bounds ``lo``, ``hi`` (3,) (length unit) and the LAMMPS boundary."""
+    """Box bounds ``lo``, ``hi`` (3,) (length unit) and the LAMMPS boundary.
+
+    A two-dimensional set (``dimension 2``) gets the z range LAMMPS asks of
+    one: periodic and straddling z = 0 (here ``-support .. support``).
+    """
+    if ps.dim == 2:
+        if ps.periodic:
+            lengths = _cell_lengths(ps)[:2]
+            lo = _periodic_origin(ps, _cell_lengths(ps))[:2]
+            boundary = "p p p"
+        else:
+            positions = np.asarray(ps.positions)[:, :2]
+            lo, lengths = positions.min(axis=0) - support, np.ptp(positions, axis=0) + 2 * support
+            boundary = "f f p"
+        return (np.array([lo[0], lo[1], -support]),
+                np.array([lo[0] + lengths[0], lo[1] + lengths[1], support]), boundary)
     if ps.periodic:
         lengths = _cell_lengths(ps)
         lo = _periodic_origin(ps, lengths)
@@ -256,7 +271,7 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, kernel: str = "cubic_sp
             f"({kern.name}).",
             "# sph/rhosum sums the quadric kernel (ase_sph kernel 'lammps_quadric').",
             f"units           {units}",
-            "dimension       3",
+            f"dimension       {ps.dim}",
             f"boundary        {boundary}",
             "atom_style      sph",
             f"read_data       {quoted}",

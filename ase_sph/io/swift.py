@@ -14,7 +14,8 @@ swiftsimio ``metadata/objects.py`` and ``metadata/field/attr_reader.py``):
     is in ``Masses``), ``Time`` and ``Redshift`` (one-element arrays, 0;
     swiftsimio reads element ``[0]``), ``BoxSize``, ``NumFilesPerSnapshot``
     = 1, ``Flag_Entropy_ICs`` (6 zeros: ``InternalEnergy`` is an energy, not
-    an entropy; SWIFT reads element 0) and ``Dimension`` = [3]. GADGET-4
+    an entropy; SWIFT reads element 0) and ``Dimension`` = [3] ([2] for a
+    two-dimensional set: SWIFT refuses ICs of another dimension). GADGET-4
     checks the size of every attribute it reads (6 for the tables, 1 for
     the rest) and stops at a mismatch.
 ``BoxSize``
@@ -373,7 +374,7 @@ def _datasets(ps: ParticleSet, coordinates: np.ndarray, ids: np.ndarray,
     return data
 
 
-def _header(counts: np.ndarray, box: _Box) -> dict[str, Any]:
+def _header(counts: np.ndarray, box: _Box, dim: int = 3) -> dict[str, Any]:
     return {
         "NumPart_ThisFile": counts.astype(np.uint64),
         "NumPart_Total": (counts & 0xFFFFFFFF).astype(np.uint32),
@@ -384,7 +385,8 @@ def _header(counts: np.ndarray, box: _Box) -> dict[str, Any]:
         "BoxSize": box.box_size(),
         "NumFilesPerSnapshot": np.int32(1),
         "Flag_Entropy_ICs": np.zeros(NTYPES, dtype=np.int32),
-        "Dimension": np.array([3], dtype=np.int32),
+        # SWIFT refuses ICs whose Dimension is not the one it was built for.
+        "Dimension": np.array([dim], dtype=np.int32),
     }
 
 
@@ -450,7 +452,7 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, units: str | Mapping[st
     def write(temporary: str) -> None:
         with h5py.File(temporary, "w") as handle:
             handle.attrs.update(root)
-            handle.create_group("Header").attrs.update(_header(counts, box))
+            handle.create_group("Header").attrs.update(_header(counts, box, ps.dim))
             handle.create_group("Units").attrs.update(_units_group(system))
             starts = np.concatenate([[0], np.cumsum(counts)])
             for part in np.flatnonzero(counts):
