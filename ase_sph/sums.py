@@ -471,6 +471,11 @@ def _stored_consistency(stored: Any, kern: Kernel, h: float | None,
     return _report_from_sums(sums, h_value, kern.name)
 
 
+def _markdown_row(cells: list[str]) -> str:
+    """One markdown table row; a ``|`` in a cell escaped, as GitHub-flavoured markdown needs."""
+    return "| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |"
+
+
 @dataclass(frozen=True, eq=False)
 class HScan:
     """Neighbour counts and consistency errors of an infinite net against h.
@@ -513,10 +518,14 @@ class HScan:
         return header, rows
 
     def to_markdown(self) -> str:
-        """Render the scan as a markdown table."""
+        """Render the scan as a markdown table.
+
+        A ``|`` inside a cell (``max |B - I|``) is escaped as ``\\|``, so that
+        it does not split the cell.
+        """
         header, rows = self._rows()
-        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        lines += ["| " + " | ".join(r) + " |" for r in rows]
+        lines = [_markdown_row(header), "|" + "---|" * len(header)]
+        lines += [_markdown_row(r) for r in rows]
         return "\n".join(lines)
 
     def to_text(self) -> str:

@@ -1,4 +1,5 @@
 import math
+import re
 
 import numpy as np
 import pytest
@@ -143,3 +144,41 @@ def test_bad_arguments():
         consistency(ps, h=-1.0)
     with pytest.raises(InputError, match="ParticleSet or a periodic"):
         consistency("fcc")
+
+
+def _cells(line):
+    """The cells of a markdown table row: split at every ``|`` not escaped as ``\\|``."""
+    assert line.startswith("| ") and line.endswith(" |"), line
+    return [cell.strip().replace("\\|", "|") for cell in re.split(r"(?<!\\)\|", line[1:-1])]
+
+
+def test_scan_h_markdown_table_keeps_its_columns():
+    scan = scan_h(net("fcc", spacing=1.0), kernel="cubic_spline", h_over_spacing=[1.0, 1.5])
+    lines = scan.to_markdown().splitlines()
+    header = _cells(lines[0])
+    # Seven quantities; two of them are written with |...| (absolute values).
+    assert header[5] == "max |sum V dx W| / h" and header[6] == "max |B - I|"
+    assert len(header) == 7
+    assert lines[1] == "|" + "---|" * 7
+    assert len(lines) == 2 + 2
+    for line in lines[2:]:
+        assert len(_cells(line)) == len(header)
+    assert [_cells(line)[2] for line in lines[2:]] == ["54", "176"]
+
+
+def test_scan_h_markdown_table_parses_as_gfm():
+    markdown_it = pytest.importorskip("markdown_it")
+    scan = scan_h(net("fcc", spacing=1.0), kernel="cubic_spline", h_over_spacing=[1.0, 1.5, 2.0])
+    tokens = markdown_it.MarkdownIt("commonmark").enable("table").parse(scan.to_markdown())
+    rows, cells = [], None
+    for token in tokens:
+        if token.type == "tr_open":
+            cells = []
+        elif token.type == "inline" and cells is not None:
+            cells.append(token.content)
+        elif token.type == "tr_close":
+            rows.append(cells)
+            cells = None
+    assert len(rows) == 1 + 3
+    assert all(len(row) == 7 for row in rows)
+    assert rows[0][5] == "max |sum V dx W| / h" and rows[0][6] == "max |B - I|"
