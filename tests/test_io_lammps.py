@@ -53,6 +53,55 @@ def test_too_many_types_is_refused(tmp_path):
         ps.write(tmp_path / "x.lmp")
 
 
+def test_too_many_combinations_of_few_masses_and_h_are_refused(tmp_path):
+    # 11 masses and 10 h, every pair: 110 triples, though each column has at most 11 values.
+    n = 110
+    k = np.arange(n)
+    ps = ParticleSet({"positions": np.arange(3 * n, dtype=float).reshape(n, 3),
+                      "masses": 1.0 + k % 11, "h": 1.0 + (k // 11) * 0.1, "rho": np.ones(n)})
+    with pytest.raises(InputError, match="110 distinct \\(type, mass, h\\) triples"):
+        ps.write(tmp_path / "x.lmp")
+
+
+def _reference_types(ps):
+    """Atom types as np.unique of the (type, mass, h) rows numbers them."""
+    kinds = np.asarray(ps.columns["type"]) if "type" in ps.columns else np.zeros(len(ps))
+    rows = np.column_stack([kinds, ps.masses, ps.h])
+    unique, inverse = np.unique(rows, axis=0, return_inverse=True)
+    return unique, np.asarray(inverse).reshape(-1) + 1
+
+
+def test_atom_types_are_numbered_as_the_sorted_triples():
+    from ase_sph.io.lammps import _types
+
+    rng = np.random.default_rng(7)
+    n = 500
+    ps = ParticleSet({"positions": rng.random((n, 3)), "masses": rng.choice([3.0, 1.0, 2.5], n),
+                      "h": rng.choice([0.2, 0.1], n), "rho": np.ones(n),
+                      "type": rng.choice([4, 0, 2], n)})
+    unique, types = _types(ps)
+    expected_unique, expected_types = _reference_types(ps)
+    assert len(expected_unique) == 18
+    np.testing.assert_array_equal(unique, expected_unique)
+    np.testing.assert_array_equal(types, expected_types)
+
+
+def test_a_fill_needs_no_sort_for_its_atom_types(tmp_path, monkeypatch):
+    from ase_sph.io import lammps
+
+    ps = fill(Box([0, 0, 0], [6, 6, 6]), net("cubic", spacing=1.0), density=2.0)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("np.unique sorted a column of one value")
+
+    # Uniform masses and h (one value, stored once) and no type column: one atom type.
+    monkeypatch.setattr(lammps.np, "unique", refuse)
+    unique, types = lammps._types(ps)
+    monkeypatch.undo()
+    np.testing.assert_array_equal(unique, [[0.0, ps.masses[0], ps.h[0]]])
+    assert types.shape == (len(ps),) and (types == 1).all()
+
+
 def test_non_orthogonal_periodic_cell_is_refused(tmp_path):
     from ase.build import bulk
 

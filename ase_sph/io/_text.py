@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from typing import TextIO
+from typing import Sequence, TextIO
 
 import numpy as np
 
@@ -18,15 +18,29 @@ FLOAT = "%.17g"
 _ROWS_PER_CHUNK = 100_000
 
 
-def write_rows(handle: TextIO, table: np.ndarray, row: str) -> None:
-    """Write ``table`` (n, k) with one ``%``-format per chunk of rows.
+def write_rows(handle: TextIO, columns: np.ndarray | Sequence[np.ndarray], row: str) -> None:
+    """Write the rows of ``columns`` with one ``%``-format per block of rows.
 
-    The loop runs over chunks of 100 000 rows, not over particles.
+    Parameters
+    ----------
+    columns : (n, k) array, or a sequence of (n,) and (n, w) arrays
+        The values; a sequence is put together one block at a time (as
+        float64), so that no (n, k) table of the whole set is ever made.
+    row : str
+        The ``%``-format of one row's values.
+
+    The loop runs over blocks of 100 000 rows, not over particles; progress
+    is reported from the start (0 rows) and after every block.
     """
-    for start in range(0, len(table), _ROWS_PER_CHUNK):
-        block = table[start : start + _ROWS_PER_CHUNK]
-        handle.write((row * len(block)) % tuple(block.ravel().tolist()))
-        report("writing", start + len(block), len(table))
+    parts = [columns] if isinstance(columns, np.ndarray) else list(columns)
+    n = len(parts[0]) if parts else 0
+    report("writing", 0, n)
+    for start in range(0, n, _ROWS_PER_CHUNK):
+        stop = min(start + _ROWS_PER_CHUNK, n)
+        block = np.column_stack([np.asarray(part[start:stop], dtype=np.float64)
+                                 for part in parts])
+        handle.write((row * (stop - start)) % tuple(block.ravel().tolist()))
+        report("writing", stop, n)
 
 
 def ends_with_newline(path) -> bool:

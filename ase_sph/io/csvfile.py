@@ -48,13 +48,12 @@ def files(ps: ParticleSet, target):
 
     def write(temporary: str) -> None:
         flat = flatten(ps)
-        table = np.column_stack([np.asarray(a, dtype=np.float64) for a in flat.values()])
         with open(temporary, "w", encoding="ascii") as handle:
             # metadata_to_json escapes every non-ASCII character and newline.
             handle.write(_MAGIC + metadata_to_json(file_metadata(ps)) + "\n")
             handle.write(_units_line(ps))
             handle.write(",".join(flat) + "\n")
-            write_rows(handle, table, ",".join([FLOAT] * len(flat)) + "\n")
+            write_rows(handle, list(flat.values()), ",".join([FLOAT] * len(flat)) + "\n")
 
     return {target: write}
 

@@ -126,9 +126,9 @@ def write_extxyz_stream(handle, ps: ParticleSet) -> None:
     fields = []
     for _, letter, width, values in properties:
         fields += [FLOAT if letter == "R" else _INT] * width
-    # One float64 table: integers up to 2**53 print exactly through %d.
-    table = np.column_stack([values.astype(np.float64) for *_, values in properties])
-    write_rows(handle, table, "X " + " ".join(fields) + "\n")
+    # The columns go to one float64 block at a time: integers up to 2**53
+    # print exactly through %d.
+    write_rows(handle, [values for *_, values in properties], "X " + " ".join(fields) + "\n")
 
 
 def files(ps: ParticleSet, target):

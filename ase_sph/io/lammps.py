@@ -44,6 +44,7 @@ from ..domains.protocol import AxisBoxDomain
 from ..errors import FormatError, InputError, LammpsExportError
 from ..kernels import get_kernel
 from ..particles import ParticleSet
+from ..progress import report
 from ..provenance import decode_json
 from ._text import FLOAT, metadata_from_json, metadata_to_json, write_rows
 
@@ -129,18 +130,63 @@ def _quoted_name(name: str) -> str:
                             f"double quotes, got {name!r}; rename the data file")
 
 
+def _codes(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct values of a column, sorted, and each entry's index into them.
+
+    ``np.unique`` sorts every entry; a fill's columns are mostly one value
+    (stored once, stride 0) or few small integers, which take a look or a
+    count instead: 5e6 particles in milliseconds, not seconds.
+    """
+    values = np.asarray(values)
+    n = values.shape[0]
+    if n and (values.strides[0] == 0 or bool((values == values[0]).all())):
+        return values[:1].copy(), np.broadcast_to(np.intp(0), (n,))
+    if n and values.dtype.kind in "iub":
+        low = int(values.min())
+        shifted = values.astype(np.int64) - low
+        if int(shifted.max()) < 1 << 20:
+            present = np.bincount(shifted) > 0
+            rank = np.cumsum(present) - 1
+            return np.flatnonzero(present) + low, rank[shifted]
+    unique, inverse = np.unique(values, return_inverse=True)
+    return unique, np.asarray(inverse).reshape(-1)
+
+
 def _types(ps: ParticleSet) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct (type, mass, h) triples (k, 3) and each particle's atom type (1..k)."""
+    """The distinct (type, mass, h) triples (k, 3) and each particle's atom type (1..k).
+
+    The atom types 1..k are in the order of ``np.unique(..., axis=0)`` of
+    the rows (type, mass, h), made column by column.
+    """
+    n = len(ps)
     body_type = ps.columns.get("type")
-    kinds = np.zeros(len(ps)) if body_type is None else np.asarray(body_type, dtype=np.float64)
-    triples = np.column_stack([kinds, np.asarray(ps.masses), np.asarray(ps.h)])
-    unique, inverse = np.unique(triples, axis=0, return_inverse=True)
-    if len(unique) > MAX_TYPES:
+    columns = [np.broadcast_to(np.int16(0), (n,)) if body_type is None else body_type,
+               ps.masses, ps.h]
+    codes = [_codes(column) for column in columns]
+    if any(len(unique) > MAX_TYPES for unique, _ in codes):
+        # More distinct values of one column than types: the triples are more still.
+        count = len(np.unique(np.column_stack(columns).astype(np.float64), axis=0))
         raise LammpsExportError(
             f"LAMMPS's SPH package takes mass and h per atom type; this set has "
-            f"{len(unique)} distinct (type, mass, h) triples, more than {MAX_TYPES} types"
+            f"{count} distinct (type, mass, h) triples, more than {MAX_TYPES} types"
         )
-    return unique, np.asarray(inverse).reshape(-1) + 1
+    # One integer per particle, ordered as the rows are: at most MAX_TYPES**3.
+    combined: np.ndarray = np.broadcast_to(np.int64(0), (n,))
+    for unique, inverse in codes:
+        combined = combined * len(unique) + inverse
+    kinds, inverse = _codes(combined)
+    if len(kinds) > MAX_TYPES:
+        raise LammpsExportError(
+            f"LAMMPS's SPH package takes mass and h per atom type; this set has "
+            f"{len(kinds)} distinct (type, mass, h) triples, more than {MAX_TYPES} types"
+        )
+    rows = np.empty((len(kinds), len(codes)))
+    rest = np.asarray(kinds, dtype=np.int64)
+    for k in range(len(codes) - 1, -1, -1):
+        unique = codes[k][0]
+        rows[:, k] = unique[rest % len(unique)]
+        rest = rest // len(unique)
+    return rows, inverse + 1
 
 
 def _cell_lengths(ps: ParticleSet) -> np.ndarray:
@@ -218,6 +264,8 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, kernel: str = "cubic_sp
         For an unknown kernel or unit style.
     """
     _check_carried(ps)
+    # The bar's clock starts here, before the atom types and the box are found.
+    report("writing", 0, len(ps))
     kern = get_kernel(kernel)
     units = _unit_style(units)
     target = Path(target)
@@ -242,11 +290,11 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, kernel: str = "cubic_sp
             for t, (_, mass, _) in enumerate(unique, start=1):
                 handle.write(f"{t} {FLOAT % mass}\n")
             handle.write("\nAtoms # sph\n\n")
-            table = np.column_stack([
-                atom_ids, types, np.asarray(ps.density),
-                np.zeros(len(ps)), np.ones(len(ps)), np.asarray(ps.positions),
-            ])
-            write_rows(handle, table, "%d %d " + " ".join([FLOAT] * 6) + "\n")
+            # The columns go to text a block at a time: no (n, 8) table is made.
+            n = len(ps)
+            columns = [atom_ids, types, ps.density, np.broadcast_to(0.0, (n,)),
+                       np.broadcast_to(1.0, (n,)), ps.positions]
+            write_rows(handle, columns, "%d %d " + " ".join([FLOAT] * 6) + "\n")
 
     def write_input(temporary: str) -> None:
         lines = [
