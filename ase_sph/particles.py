@@ -147,7 +147,8 @@ class ParticleSet:
         (n,) (length), ``rho`` (n,) material density (mass / length**3) and
         ``volume`` (n,) (length**3; default ``masses / rho``). Optional:
         ``type``, ``ids``, ``velocity``, ``internal_energy``, ``normal``,
-        ``site``, ``cell_index`` and columns of the user's own. The arrays
+        ``site``, ``numbers`` (atomic numbers, 0 for ASE's placeholder
+        ``X``), ``cell_index`` and columns of the user's own. The arrays
         are copied in, so later changes to the caller's arrays do not change
         the set.
     cell : (3, 3) float64, optional
@@ -574,8 +575,9 @@ def _format1_body(info: Mapping[str, Any]) -> Body:
                 consistent_mass=number("sph_consistent_mass"))
 
 
-#: Columns a part of a concat may lack: it gets zeros (at rest, no normal).
-_ZERO_BY_DEFAULT = ("velocity", "internal_energy", "pressure", "normal")
+#: Columns a part of a concat may lack: it gets zeros (at rest, no normal, no
+#: species: ASE's placeholder X).
+_ZERO_BY_DEFAULT = ("velocity", "internal_energy", "pressure", "normal", "numbers")
 
 
 def concat(*sets: ParticleSet) -> ParticleSet:
@@ -585,8 +587,9 @@ def concat(*sets: ParticleSet) -> ParticleSet:
     body's type, 0 by default) and its bodies; ``ids``, where any part has
     them, are renumbered part by part so that they stay unique (a part
     without ids gets 1..n first). A part without ``velocity``,
-    ``internal_energy``, ``pressure`` or ``normal`` gets zeros; other optional columns
-    must be in every part.
+    ``internal_energy``, ``pressure``, ``normal`` or ``numbers`` gets zeros
+    (``numbers`` 0: ASE's placeholder ``X``, a part made from a named net);
+    other optional columns must be in every part.
 
     Raises
     ------

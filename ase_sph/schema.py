@@ -23,6 +23,7 @@ from .errors import ColumnError
 __all__ = [
     "COLUMNS",
     "Column",
+    "MAX_ATOMIC_NUMBER",
     "REQUIRED",
     "column_spec",
     "flat_names",
@@ -87,10 +88,15 @@ COLUMNS: dict[str, Column] = {
         _spec("pressure", "float64", 1, "mass/(length time^2)", "initial pressure"),
         _spec("normal", "float64", 3, "1", "unit normal (walls)", ("nx", "ny", "nz")),
         _spec("site", "int8", 1, "1", "basis site of the net that made the particle"),
+        _spec("numbers", "int8", 1, "1",
+              "atomic number of the particle's species (0: none, ASE's placeholder X)"),
         _spec("cell_index", "int32", 3, "1", "integer lattice cell of the particle",
               ("cell_i", "cell_j", "cell_k")),
     )
 }
+
+#: The largest atomic number ASE knows (``ase.data.chemical_symbols``: X, H ... Og).
+MAX_ATOMIC_NUMBER = 118
 
 #: Columns every set has.
 REQUIRED: tuple[str, ...] = ("positions", "masses", "h", "rho", "volume")
@@ -230,6 +236,11 @@ def _check_values(name: str, array: np.ndarray) -> None:
             raise ColumnError("ids must be unique")
     elif name in ("type", "site") and array.size and array.min() < 0:
         raise ColumnError(f"column {name!r} must be >= 0, got {int(array.min())}")
+    elif name == "numbers" and array.size:
+        bad = array[(array < 0) | (array > MAX_ATOMIC_NUMBER)]
+        if bad.size:
+            raise ColumnError(f"column 'numbers' holds atomic numbers 0 (X) .. "
+                              f"{MAX_ATOMIC_NUMBER}, got {int(bad[0])}")
     elif name in ("masses", "h", "rho", "volume") and array.size and not (array > 0).all():
         raise ColumnError(f"column {name!r} must be positive")
 

@@ -108,6 +108,7 @@ def test_non_orthogonal_periodic_cell_is_refused(tmp_path):
     from ase_sph import particles_from_atoms
 
     ps = particles_from_atoms(bulk("Cu", "fcc", a=3.6), density=1.0)
+    assert int(ps.columns["numbers"][0]) == 29  # a data file carries the species
     with pytest.raises(InputError, match="orthogonal, axis-aligned cells only"):
         ps.write(tmp_path / "x.lmp")
 

@@ -73,6 +73,22 @@ def _masses(density: float, volume: float, v_p: float, n: int) -> tuple[float, f
     return nominal, consistent
 
 
+def species_column(numbers: np.ndarray, site: np.ndarray | None, n: int) -> np.ndarray | None:
+    """The ``numbers`` column of ``n`` particles: the species of each one's site.
+
+    ``numbers`` holds the atomic number of each site of the net (of each
+    atom, with ``site`` None). None for a net of ASE's placeholder ``X``
+    alone (the named nets), which adds no column; one value for every
+    particle where every site has the same species (8 bytes, not n).
+    """
+    numbers = np.asarray(numbers, dtype=np.int8)
+    if not numbers.any():
+        return None
+    if (numbers == numbers[0]).all():
+        return np.broadcast_to(numbers[:1], (n,))
+    return numbers if site is None else numbers[site]
+
+
 def _required_columns(positions, mass: float, h: float, density: float, n: int) -> dict:
     return {
         "positions": positions,
@@ -141,7 +157,10 @@ def fill(
     -------
     ParticleSet
         Columns positions, masses, h, rho, volume, ``site`` (the basis site)
-        and ``cell_index`` (the integer lattice cell) of every particle.
+        and ``cell_index`` (the integer lattice cell) of every particle, and
+        ``numbers`` (the atomic number of its site's species) when the net
+        is a structure with species (a CIF read with ASE): the named nets
+        are ASE's placeholder ``X`` and add no ``numbers`` column.
 
     Raises
     ------
@@ -182,6 +201,9 @@ def fill(
         array.flags.writeable = False
     columns = _required_columns(points.positions, chosen, h_value, density, n)
     columns.update(site=points.site, cell_index=points.cell_index)
+    numbers = species_column(atoms.numbers, points.site, n)
+    if numbers is not None:
+        columns["numbers"] = numbers
     body = Body(
         net=net_value, domain=domain, domain_spec=describe(domain), domain_text=repr(domain),
         domain_volume=volume, origin=setup.origin, density=density, mass_rule=mass,
@@ -215,6 +237,12 @@ def particles_from_atoms(
     h_factor : float, optional
         Smoothing length over the nearest-neighbour distance (default: as
         in :func:`fill`; 1.2 for a cluster).
+
+    Returns
+    -------
+    ParticleSet
+        Columns positions, masses, h, rho and volume, and ``numbers`` (the
+        atoms' atomic numbers) unless every atom is ASE's placeholder ``X``.
 
     Raises
     ------
@@ -258,6 +286,9 @@ def particles_from_atoms(
     consistent = density * volume / n
     columns = _required_columns(np.array(atoms.positions, dtype=np.float64), consistent,
                                 h_value, density, n)
+    numbers = species_column(atoms.numbers, None, n)
+    if numbers is not None:
+        columns["numbers"] = numbers
     body = Body(
         net=net_value, domain_text="Atoms cell" if periodic else "cluster",
         domain_volume=volume, density=density, mass_rule="consistent",

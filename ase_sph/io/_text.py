@@ -18,7 +18,8 @@ FLOAT = "%.17g"
 _ROWS_PER_CHUNK = 100_000
 
 
-def write_rows(handle: TextIO, columns: np.ndarray | Sequence[np.ndarray], row: str) -> None:
+def write_rows(handle: TextIO, columns: np.ndarray | Sequence[np.ndarray], row: str, *,
+               labels: str | np.ndarray | None = None) -> None:
     """Write the rows of ``columns`` with one ``%``-format per block of rows.
 
     Parameters
@@ -28,18 +29,32 @@ def write_rows(handle: TextIO, columns: np.ndarray | Sequence[np.ndarray], row: 
         float64), so that no (n, k) table of the whole set is ever made.
     row : str
         The ``%``-format of one row's values.
+    labels : str or (n,) array of str, optional
+        Text written before each row's values, and a space: one text for
+        every row, or one per row (the species of an extxyz file).
 
     The loop runs over blocks of 100 000 rows, not over particles; progress
     is reported from the start (0 rows) and after every block.
     """
     parts = [columns] if isinstance(columns, np.ndarray) else list(columns)
     n = len(parts[0]) if parts else 0
+    if isinstance(labels, str):
+        row, labels = labels.replace("%", "%%") + " " + row, None
+    elif labels is not None:
+        row = "%s " + row
     report("writing", 0, n)
     for start in range(0, n, _ROWS_PER_CHUNK):
         stop = min(start + _ROWS_PER_CHUNK, n)
         block = np.column_stack([np.asarray(part[start:stop], dtype=np.float64)
                                  for part in parts])
-        handle.write((row * (stop - start)) % tuple(block.ravel().tolist()))
+        if labels is not None:
+            labelled = np.empty((stop - start, block.shape[1] + 1), dtype=object)
+            labelled[:, 0] = labels[start:stop]
+            labelled[:, 1:] = block
+            values = labelled.ravel().tolist()
+        else:
+            values = block.ravel().tolist()
+        handle.write((row * (stop - start)) % tuple(values))
         report("writing", stop, n)
 
 

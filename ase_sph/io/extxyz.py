@@ -22,7 +22,7 @@ from ..particles import ParticleSet
 from ..provenance import decode_json
 from ._columns import check_count, checked_metadata, column_layout
 from ._text import FLOAT, ends_with_newline, write_rows
-from .atoms import ASE_FLOAT_FORMAT, array_key, from_atoms
+from .atoms import ASE_FLOAT_FORMAT, array_key, atoms_key, from_atoms
 
 __all__ = ["DIGITS_KEY", "files", "read", "read_with_ase", "write_extxyz", "write_extxyz_stream"]
 
@@ -38,6 +38,8 @@ def _properties(ps: ParticleSet) -> list[tuple[str, str, int, np.ndarray]]:
     """(extxyz name, type letter, width, (n, width) values) of every column."""
     found = []
     for name, array in ps.columns.items():
+        if name == "numbers":
+            continue  # the species column carries it
         key = {"positions": "pos", "masses": "masses"}.get(name, array_key(name))
         array = np.asarray(array)
         # The width from the shape, not reshape(n, -1): that fails for n = 0.
@@ -98,8 +100,7 @@ def _check_arrays(atoms, metadata: Mapping[str, Any], name: str) -> None:
     dropped from that list would otherwise vanish without a word.
     """
     listed = column_layout(metadata, name) if "sph_columns" in metadata else {}
-    keys = {column: {"positions": "positions", "masses": "masses"}.get(column, array_key(column))
-            for column in listed if column != "volume"}
+    keys = {column: atoms_key(column) for column in listed if column != "volume"}
     missing = sorted(column for column, key in keys.items() if key not in atoms.arrays)
     if missing:
         raise FormatError(f"{name!r}: lacks the columns {missing} that sph_columns lists")
@@ -119,6 +120,14 @@ def _header(ps: ParticleSet, properties) -> str:
     return key_val_dict_to_str(info)
 
 
+def _species(ps: ParticleSet) -> np.ndarray | None:
+    """The chemical symbol of every particle, from ``numbers``; None for a set of X."""
+    from ase.data import chemical_symbols
+
+    numbers = ps.columns.get("numbers")
+    return None if numbers is None else np.asarray(chemical_symbols)[np.asarray(numbers)]
+
+
 def write_extxyz_stream(handle, ps: ParticleSet) -> None:
     """Write ``ps`` to an open text file in extended XYZ (line 1: the particle count)."""
     properties = _properties(ps)
@@ -126,9 +135,11 @@ def write_extxyz_stream(handle, ps: ParticleSet) -> None:
     fields = []
     for _, letter, width, values in properties:
         fields += [FLOAT if letter == "R" else _INT] * width
+    species = _species(ps)
     # The columns go to one float64 block at a time: integers up to 2**53
     # print exactly through %d.
-    write_rows(handle, [values for *_, values in properties], "X " + " ".join(fields) + "\n")
+    write_rows(handle, [values for *_, values in properties], " ".join(fields) + "\n",
+               labels="X" if species is None else species)
 
 
 def files(ps: ParticleSet, target):

@@ -2,7 +2,7 @@
 
 The data file holds ``Atoms # sph`` lines ``id type rho esph cv x y z``
 (esph = 0, cv = 1), box bounds and one atom type per distinct (type, mass, h)
-triple. A periodic set's box is its own cell, placed where the set is (the
+triple (and species, for a set with a ``numbers`` column). A periodic set's box is its own cell, placed where the set is (the
 fill box's lower corner, when known): no particle is moved. A finite set's box
 is its bounds padded by the largest support radius, with ``boundary f f f``.
 The input file ``<stem>.in`` reads it (naming it in quotes) and sums the
@@ -20,7 +20,8 @@ recorded in the header; the set itself has no units, so reading checks the
 two agree and keeps nothing.
 
 What a data file holds: positions, masses and h (per atom type), rho, ids
-(the atom IDs) and the ``type`` column (through the atom types). ``volume``
+(the atom IDs), the ``type`` column and the species, ``numbers`` (through
+the atom types: a Masses line names its species in a comment). ``volume``
 is ``mass / rho``; ``site`` and ``cell_index`` are found again from the
 positions and the net. A set with other columns, or a volume that is not
 ``mass / rho``, is refused rather than written short; a file holding more
@@ -39,6 +40,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
+from ase.data import chemical_symbols
 
 from ..domains.protocol import AxisBoxDomain
 from ..errors import FormatError, InputError, LammpsExportError
@@ -57,8 +59,11 @@ MAX_TYPES = 100
 #: units, for electron force fields) is left out: it has no use in SPH.
 UNIT_STYLES = ("si", "cgs", "metal", "real", "lj", "micro", "nano")
 _MAGIC = "ase_sph particle set "
+#: Header key of the atomic number of each atom type (a set with a ``numbers`` column).
+_NUMBERS_KEY = "sph_lammps_numbers"
 #: Columns a data file holds, or that are found again on reading.
-_CARRIED = ("positions", "masses", "h", "rho", "volume", "ids", "type", "site", "cell_index")
+_CARRIED = ("positions", "masses", "h", "rho", "volume", "ids", "type", "site", "numbers",
+            "cell_index")
 #: The Atoms columns of ``atom_style sph``.
 _ATOM_COLUMNS = ("id", "type", "rho", "esph", "cv", "x", "y", "z")
 #: Header lines a data file from :func:`files` has: keyword and number of values.
@@ -153,15 +158,17 @@ def _codes(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _types(ps: ParticleSet) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct (type, mass, h) triples (k, 3) and each particle's atom type (1..k).
+    """The distinct (type, mass, h[, species]) of the set (k, 3 or 4), each particle's atom type.
 
     The atom types 1..k are in the order of ``np.unique(..., axis=0)`` of
-    the rows (type, mass, h), made column by column.
+    the rows (type, mass, h[, numbers]), made column by column.
     """
     n = len(ps)
     body_type = ps.columns.get("type")
     columns = [np.broadcast_to(np.int16(0), (n,)) if body_type is None else body_type,
                ps.masses, ps.h]
+    if "numbers" in ps.columns:
+        columns.append(ps.columns["numbers"])
     codes = [_codes(column) for column in columns]
     if any(len(unique) > MAX_TYPES for unique, _ in codes):
         # More distinct values of one column than types: the triples are more still.
@@ -170,7 +177,7 @@ def _types(ps: ParticleSet) -> tuple[np.ndarray, np.ndarray]:
             f"LAMMPS's SPH package takes mass and h per atom type; this set has "
             f"{count} distinct (type, mass, h) triples, more than {MAX_TYPES} types"
         )
-    # One integer per particle, ordered as the rows are: at most MAX_TYPES**3.
+    # One integer per particle, ordered as the rows are: at most MAX_TYPES**4.
     combined: np.ndarray = np.broadcast_to(np.int64(0), (n,))
     for unique, inverse in codes:
         combined = combined * len(unique) + inverse
@@ -271,13 +278,17 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, kernel: str = "cubic_sp
     target = Path(target)
     script = input_path(target)
     quoted = _quoted_name(target.name)
-    unique, types = _types(ps)
+    kinds, types = _types(ps)
+    unique = kinds[:, :3]  # (type, mass, h) of each atom type
+    species = kinds[:, 3].astype(int) if kinds.shape[1] == 4 else None
     support = kern.support * float(np.max(ps.h))
     lo, hi, boundary = _box(ps, support)
     ids = ps.columns.get("ids")
     atom_ids = np.arange(1, len(ps) + 1) if ids is None else np.asarray(ids)
     header = {**ps.metadata(), "sph_kernel": kern.name, "sph_kernel_support": kern.support,
               "sph_lammps_types": unique.tolist(), "sph_lammps_units": units}
+    if species is not None:
+        header[_NUMBERS_KEY] = species.tolist()
 
     def write_data(temporary: str) -> None:
         with open(temporary, "w", encoding="utf-8") as handle:
@@ -288,7 +299,8 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, kernel: str = "cubic_sp
                 handle.write(f"{FLOAT % a} {FLOAT % b} {axis}lo {axis}hi\n")
             handle.write("\nMasses\n\n")
             for t, (_, mass, _) in enumerate(unique, start=1):
-                handle.write(f"{t} {FLOAT % mass}\n")
+                named = "" if species is None else f" # {chemical_symbols[species[t - 1]]}"
+                handle.write(f"{t} {FLOAT % mass}{named}\n")
             handle.write("\nAtoms # sph\n\n")
             # The columns go to text a block at a time: no (n, 8) table is made.
             n = len(ps)
@@ -568,6 +580,17 @@ def _recorded_types(metadata: Mapping[str, Any], n_types: int, name: str) -> np.
     return recorded
 
 
+def _recorded_numbers(metadata: Mapping[str, Any], n_types: int, name: str) -> np.ndarray:
+    """The header's atomic number of each atom type (n_types,), for a set with species."""
+    values = metadata.get(_NUMBERS_KEY)
+    if (not isinstance(values, list) or len(values) != n_types
+            or not all(isinstance(v, int) and not isinstance(v, bool) for v in values)):
+        raise FormatError(f"{name!r}: lists a numbers column, so {_NUMBERS_KEY} must hold "
+                          f"the atomic number of each of its {n_types} atom types, got "
+                          f"{values!r:.80}")
+    return np.asarray(values, dtype=np.int64)
+
+
 def _listed_columns(metadata: Mapping[str, Any], name: str) -> list[str]:
     """The columns the header lists, each one a data file carries."""
     if "sph_columns" not in metadata:
@@ -728,6 +751,8 @@ def read(path: str | os.PathLike) -> ParticleSet:
         if recorded is None:
             raise FormatError(f"{name!r}: lists a type column but records no sph_lammps_types")
         columns["type"] = recorded[types - 1, 0].astype(np.int64)
+    if "numbers" in listed:
+        columns["numbers"] = _recorded_numbers(metadata, n_types, name)[types - 1]
     return _particle_set(columns, metadata, listed, name)
 
 

@@ -31,7 +31,7 @@ from typing import Callable
 from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from .atomic import atomic_write, atomic_write_files
-from .atoms import array_key
+from .atoms import atoms_key
 
 __all__ = ["FORMATS", "Format", "format_names", "read", "resolve_format", "write", "writer_for"]
 
@@ -189,7 +189,7 @@ def _write_checked(temporary: str, atoms, name: str, ps: ParticleSet) -> None:
         raise FormatError(f"ASE cannot read back the {name!r} file it wrote: {exc}") from None
     back = back[-1] if isinstance(back, list) else back
     dropped = [column for column in ps.columns
-               if column not in ("positions", "masses") and array_key(column) not in back.arrays]
+               if column not in ("positions", "masses") and atoms_key(column) not in back.arrays]
     if "masses" not in back.arrays:
         dropped.insert(0, "masses")
     if dropped:
