@@ -1,3 +1,5 @@
+import base64
+import json
 import math
 import os
 import stat
@@ -155,11 +157,15 @@ def test_csv_has_a_readable_header(ps, tmp_path):
     target = tmp_path / "s.csv"
     ps.write(target)
     lines = target.read_text().splitlines()
-    assert lines[0].startswith("# ase_sph particle set {")
-    assert "units" in lines[1]
-    # The required columns first, then the lattice keys fill() keeps.
-    assert lines[2] == "x,y,z,mass,h,rho,volume,site,cell_i,cell_j,cell_k"
-    assert len(lines) == 3 + len(ps)
+    fields = lines[0].split(",")
+    # The required columns first, then the lattice keys fill() keeps, then the metadata.
+    assert fields[:-1] == "x,y,z,mass,h,rho,volume,site,cell_i,cell_j,cell_k".split(",")
+    assert fields[-1].startswith("sph_metadata:")
+    metadata = json.loads(base64.b64decode(fields[-1][len("sph_metadata:"):]))
+    assert metadata["sph_count"] == len(ps)
+    assert metadata["sph_units"]["x"] == "length" and metadata["sph_units"]["rho"] == "mass/length^3"
+    assert len(lines) == 1 + len(ps)
+    assert all(line.count(",") == 10 for line in lines[1:])
 
 
 def _edited(ps, column):
@@ -213,9 +219,9 @@ def test_a_hand_edited_csv_row_is_kept(ps, tmp_path):
     target = tmp_path / "set.csv"
     ps.write(target)
     lines = target.read_text().splitlines()
-    fields = lines[3].split(",")
+    fields = lines[1].split(",")
     fields[3] = repr(float(fields[3]) * 1.0009)  # the mass of the first particle
-    lines[3] = ",".join(fields)
+    lines[1] = ",".join(fields)
     target.write_text("\n".join(lines) + "\n")
     back = ParticleSet.read(target)
     assert back.masses[0] == pytest.approx(ps.masses[0] * 1.0009, rel=1e-15)

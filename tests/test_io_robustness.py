@@ -20,7 +20,7 @@ from conftest import optional
 FORMATS = ("sph-csv", "extxyz", "sph-h5part", "sph-vtu")
 TEXT_FORMATS = ("sph-csv", "extxyz")
 NEEDS = {"sph-vtu": "meshio", "sph-h5part": "h5py"}
-CSV_MAGIC = "# ase_sph particle set "
+CSV_FIELD = "sph_metadata:"
 VTU_MAGIC = b"<!--ase_sph particle set "
 
 #: A domain text with every character that has broken a header: a newline,
@@ -117,6 +117,31 @@ def _extxyz_field(target, flat):
     raise KeyError(flat)
 
 
+def _csv_metadata(header):
+    """The metadata of a csv header line (its last field, base64 JSON)."""
+    field = header.split(",")[-1]
+    assert field.startswith(CSV_FIELD), field[:40]
+    return json.loads(base64.b64decode(field[len(CSV_FIELD):]))
+
+
+def _csv_header(header, metadata):
+    """The header line with its metadata field replaced by ``metadata``."""
+    fields = header.split(",")
+    fields[-1] = CSV_FIELD + base64.b64encode(json.dumps(metadata).encode()).decode()
+    return ",".join(fields)
+
+
+def _csv_header_edit(edit):
+    """A corruption that replaces the csv's metadata field by ``edit(field)``."""
+    def rewrite(data):
+        header, rest = data.decode().split("\n", 1)
+        fields = header.split(",")
+        fields[-1] = edit(fields[-1])
+        return (",".join(fields) + "\n" + rest).encode()
+
+    return rewrite
+
+
 def _vtu_rewrite(target, edit_mesh):
     """Rewrite a VTU through meshio after ``edit_mesh(mesh)``, keeping its metadata comment."""
     import meshio
@@ -134,9 +159,9 @@ def _set_metadata(target, name, key, value):
     """Put ``key = value`` into the metadata of a written file, as the format spells it."""
     if name == "sph-csv":
         lines = _lines(target)
-        metadata = json.loads(lines[0][len(CSV_MAGIC):])
+        metadata = _csv_metadata(lines[0])
         metadata[key] = value
-        lines[0] = CSV_MAGIC + json.dumps(metadata)
+        lines[0] = _csv_header(lines[0], metadata)
         _write_lines(target, lines)
     elif name == "extxyz":
         from ase.io.extxyz import key_val_dict_to_str
@@ -164,9 +189,9 @@ def _set_value(target, name, flat, row, value):
     """Put ``value`` (text for text formats) into flat column ``flat`` at ``row``."""
     if name == "sph-csv":
         lines = _lines(target)
-        fields = lines[3 + row].split(",")
-        fields[lines[2].split(",").index(flat)] = value
-        lines[3 + row] = ",".join(fields)
+        fields = lines[1 + row].split(",")
+        fields[lines[0].split(",").index(flat)] = value
+        lines[1 + row] = ",".join(fields)
         _write_lines(target, lines)
     elif name == "extxyz":
         key = {"x": "pos", "mass": "masses"}.get(flat, f"sph_{flat}")
@@ -206,7 +231,7 @@ def test_text_file_cut_at_a_line_boundary_is_refused_with_both_counts(odd, tmp_p
 
 def test_csv_states_its_particle_count(odd, tmp_path):
     target = _written(odd, tmp_path, "sph-csv")
-    metadata = json.loads(_lines(target)[0][len(CSV_MAGIC):])
+    metadata = _csv_metadata(_lines(target)[0])
     assert metadata["sph_count"] == len(odd)
 
 
@@ -412,9 +437,9 @@ def test_the_empty_set_is_refused_by_vtu_before_writing(odd, tmp_path):
 def test_an_empty_csv_without_a_count_is_refused(odd, tmp_path):
     target = _written(odd, tmp_path, "sph-csv")
     lines = _lines(target)
-    metadata = json.loads(lines[0][len(CSV_MAGIC):])
+    metadata = _csv_metadata(lines[0])
     del metadata["sph_count"]
-    _write_lines(target, [CSV_MAGIC + json.dumps(metadata)] + lines[1:3] + [""])
+    _write_lines(target, [_csv_header(lines[0], metadata), ""])
     _refused(target, "sph-csv", "no rows")
 
 
@@ -438,7 +463,7 @@ def _replace(old, new, count=1):
 def _csv_row(edit):
     def rewrite(data):
         lines = data.decode().split("\n")
-        lines[4] = edit(lines[4].split(","))
+        lines[2] = edit(lines[2].split(","))
         return "\n".join(lines).encode("utf-8", "surrogateescape")
 
     return rewrite
@@ -469,10 +494,13 @@ CORRUPTIONS = {
         "field-extra": _csv_row(lambda f: ",".join(f + ["1"])),
         "short-header": lambda data: data.replace(b"x,y,z,", b"x,y,", 1),
         "repeated-header": lambda data: data.replace(b"x,y,z,", b"x,x,z,", 1),
-        "metadata-not-json": _replace(b'{"sph_format"', b'{sph_format"'),
-        "metadata-not-object": lambda data: (b"# ase_sph particle set [1]\n"
-                                             + data.split(b"\n", 1)[1]),
-        "only-comments": lambda data: b"\n".join(data.split(b"\n")[:2]) + b"\n",
+        "metadata-not-base64": _csv_header_edit(lambda field: field + "%%"),
+        "metadata-not-json": _csv_header_edit(
+            lambda field: CSV_FIELD + base64.b64encode(b'{sph_format"').decode()),
+        "metadata-not-object": _csv_header_edit(
+            lambda field: CSV_FIELD + base64.b64encode(b"[1]").decode()),
+        "metadata-twice": lambda data: (b"# ase_sph particle set {}\n" + data),
+        "only-header": lambda data: data.split(b"\n", 1)[0] + b"\n",
         "binary-row": _csv_row(lambda f: "\udcff".join(f)),
     },
     "extxyz": {

@@ -1,19 +1,30 @@
-"""Comma-separated columns with a commented header.
+"""Comma-separated columns, one header row, as ``pandas.read_csv`` and ``sarracen.read_csv`` read them.
 
 Layout::
 
-    # ase_sph particle set {json metadata}
-    # units: any consistent system; x: length (position) ...
-    x,y,z,mass,h,rho,volume,...
+    x,y,z,mass,h,rho,volume,...,sph_metadata:BASE64-JSON
     ...one row per particle, 17 significant digits...
 
-Every column of the set is written, under the flat names of
-:mod:`ase_sph.schema` (``x``, ``y``, ``z`` for positions, ``vx`` ... for
-velocity, ``name_0`` ... for a user's vector column).
+The first line is the header row (no comment lines, which ``pandas.read_csv``
+with its default arguments would take for rows); every column of the set is
+written under the flat names of :mod:`ase_sph.schema` (``x``, ``y``, ``z``
+for positions, ``vx`` ... for velocity, ``name_0`` ... for a user's vector
+column), which are also the names sarracen looks for (``x``, ``y``, ``z``,
+``h``, ``mass``, ``rho``). The last header field names one more column,
+``sph_metadata:`` followed by the set's metadata (provenance, dtypes, the
+particle count, the units of every column) as base64 of JSON, so that it is
+one field without commas or quotes. The rows have no value for it:
+``pandas.read_csv`` and ``sarracen.read_csv`` give an empty (NaN) column,
+and the header holds the metadata even for an empty set.
+
+Files written by ase_sph 0.2 and before (``# ase_sph particle set {json}``
+and ``# units:`` comment lines before the header) are read too.
 """
 
 from __future__ import annotations
 
+import base64
+import binascii
 import warnings
 
 import numpy as np
@@ -25,51 +36,79 @@ from ._columns import (COUNT_KEY, build_set, check_count, checked_metadata, colu
                        file_metadata, flatten, unflatten)
 from ._text import FLOAT, ends_with_newline, metadata_from_json, metadata_to_json, write_rows
 
-__all__ = ["files", "read"]
+__all__ = ["METADATA_FIELD", "files", "read"]
 
+#: The last header field: this prefix, then base64 of the metadata's JSON.
+METADATA_FIELD = "sph_metadata:"
+#: The first line of files written by ase_sph 0.2 and before.
 _MAGIC = "# ase_sph particle set "
+#: Metadata key of the csv's units, ``{flat name: unit}`` (written, not read back).
+UNITS_KEY = "sph_units"
 
 
-def _units_line(ps: ParticleSet) -> str:
-    parts = []
+def _units(ps: ParticleSet) -> dict[str, str]:
+    units = {}
     for name, array in ps.columns.items():
         spec = column_spec(name, np.asarray(array))
         width = 1 if np.ndim(array) == 1 else np.shape(array)[1]
-        parts.append(f"{'/'.join(flat_names(name, width))}: {spec.unit}")
-    return "# units: any consistent system; " + "; ".join(parts) + "\n"
+        units.update(dict.fromkeys(flat_names(name, width), spec.unit))
+    return units
+
+
+def metadata_field(metadata: dict) -> str:
+    """The header field that carries ``metadata``: :data:`METADATA_FIELD` and base64 JSON."""
+    text = metadata_to_json(metadata)  # ASCII: json.dumps escapes the rest
+    return METADATA_FIELD + base64.b64encode(text.encode("ascii")).decode("ascii")
 
 
 def files(ps: ParticleSet, target):
     """The one file this format writes: ``{target: write}``.
 
-    The metadata line holds ``sph_count``, so that a file cut short at a
-    line boundary is refused on reading; an empty set is a header without rows.
+    The metadata holds ``sph_count``, so that a file cut short at a line
+    boundary is refused on reading; an empty set is a header without rows.
     """
 
     def write(temporary: str) -> None:
         flat = flatten(ps)
+        metadata = {**file_metadata(ps), UNITS_KEY: _units(ps)}
         with open(temporary, "w", encoding="ascii") as handle:
-            # metadata_to_json escapes every non-ASCII character and newline.
-            handle.write(_MAGIC + metadata_to_json(file_metadata(ps)) + "\n")
-            handle.write(_units_line(ps))
-            handle.write(",".join(flat) + "\n")
+            handle.write(",".join([*flat, metadata_field(metadata)]) + "\n")
             write_rows(handle, list(flat.values()), ",".join([FLOAT] * len(flat)) + "\n")
 
     return {target: write}
 
 
+def _field_metadata(field: str, name: str) -> dict:
+    """The metadata of the header's last field (checked)."""
+    encoded = field[len(METADATA_FIELD):]
+    try:
+        text = base64.b64decode(encoded, validate=True).decode("ascii")
+    except (binascii.Error, UnicodeDecodeError):
+        raise FormatError(f"{name!r}: its {METADATA_FIELD} header field is not base64 "
+                          "JSON") from None
+    return checked_metadata(metadata_from_json(text, name), name)
+
+
 def _read_header(path, name: str) -> tuple[dict, list[str], int]:
     """The metadata (checked), the column names and the number of lines before the rows."""
     metadata: dict = {}
+    commented = False
     header_lines = 0
     # errors="replace": a binary file shows up as a bad header, not a UnicodeDecodeError.
     with open(path, encoding="ascii", errors="replace") as handle:
         for line in handle:
             header_lines += 1
-            if line.startswith(_MAGIC):
+            if line.startswith(_MAGIC):  # written by ase_sph 0.2 or before
                 metadata = checked_metadata(metadata_from_json(line[len(_MAGIC):], name), name)
+                commented = True
             elif not line.startswith("#"):
-                return metadata, _column_names(line, name), header_lines
+                header = _column_names(line, name)
+                if header and header[-1].startswith(METADATA_FIELD):
+                    if commented:
+                        raise FormatError(f"{name!r}: holds metadata twice (a comment line "
+                                          f"and a {METADATA_FIELD} header field)")
+                    metadata = _field_metadata(header.pop(), name)
+                return metadata, header, header_lines
     raise FormatError(f"{name!r}: no column header; not an ase_sph csv file")
 
 
