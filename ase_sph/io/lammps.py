@@ -2,7 +2,7 @@
 
 The data file holds ``Atoms # sph`` lines ``id type rho esph cv x y z``
 (esph = 0, cv = 1), box bounds and one atom type per distinct (type, mass, h)
-triple. A periodic set's box is its own cell, placed where the set is (the
+triple (and species, for a set with a ``numbers`` column). A periodic set's box is its own cell, placed where the set is (the
 fill box's lower corner, when known): no particle is moved. A finite set's box
 is its bounds padded by the largest support radius, with ``boundary f f f``.
 The input file ``<stem>.in`` reads it (naming it in quotes) and sums the
@@ -20,7 +20,8 @@ recorded in the header; the set itself has no units, so reading checks the
 two agree and keeps nothing.
 
 What a data file holds: positions, masses and h (per atom type), rho, ids
-(the atom IDs) and the ``type`` column (through the atom types). ``volume``
+(the atom IDs), the ``type`` column and the species, ``numbers`` (through
+the atom types: a Masses line names its species in a comment). ``volume``
 is ``mass / rho``; ``site`` and ``cell_index`` are found again from the
 positions and the net. A set with other columns, or a volume that is not
 ``mass / rho``, is refused rather than written short; a file holding more
@@ -39,11 +40,13 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
+from ase.data import chemical_symbols
 
 from ..domains.protocol import AxisBoxDomain
 from ..errors import FormatError, InputError, LammpsExportError
 from ..kernels import get_kernel
 from ..particles import ParticleSet
+from ..progress import report
 from ..provenance import decode_json
 from ._text import FLOAT, metadata_from_json, metadata_to_json, write_rows
 
@@ -56,8 +59,11 @@ MAX_TYPES = 100
 #: units, for electron force fields) is left out: it has no use in SPH.
 UNIT_STYLES = ("si", "cgs", "metal", "real", "lj", "micro", "nano")
 _MAGIC = "ase_sph particle set "
+#: Header key of the atomic number of each atom type (a set with a ``numbers`` column).
+_NUMBERS_KEY = "sph_lammps_numbers"
 #: Columns a data file holds, or that are found again on reading.
-_CARRIED = ("positions", "masses", "h", "rho", "volume", "ids", "type", "site", "cell_index")
+_CARRIED = ("positions", "masses", "h", "rho", "volume", "ids", "type", "site", "numbers",
+            "cell_index")
 #: The Atoms columns of ``atom_style sph``.
 _ATOM_COLUMNS = ("id", "type", "rho", "esph", "cv", "x", "y", "z")
 #: Header lines a data file from :func:`files` has: keyword and number of values.
@@ -129,18 +135,65 @@ def _quoted_name(name: str) -> str:
                             f"double quotes, got {name!r}; rename the data file")
 
 
+def _codes(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct values of a column, sorted, and each entry's index into them.
+
+    ``np.unique`` sorts every entry; a fill's columns are mostly one value
+    (stored once, stride 0) or few small integers, which take a look or a
+    count instead: 5e6 particles in milliseconds, not seconds.
+    """
+    values = np.asarray(values)
+    n = values.shape[0]
+    if n and (values.strides[0] == 0 or bool((values == values[0]).all())):
+        return values[:1].copy(), np.broadcast_to(np.intp(0), (n,))
+    if n and values.dtype.kind in "iub":
+        low = int(values.min())
+        shifted = values.astype(np.int64) - low
+        if int(shifted.max()) < 1 << 20:
+            present = np.bincount(shifted) > 0
+            rank = np.cumsum(present) - 1
+            return np.flatnonzero(present) + low, rank[shifted]
+    unique, inverse = np.unique(values, return_inverse=True)
+    return unique, np.asarray(inverse).reshape(-1)
+
+
 def _types(ps: ParticleSet) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct (type, mass, h) triples (k, 3) and each particle's atom type (1..k)."""
+    """The distinct (type, mass, h[, species]) of the set (k, 3 or 4), each particle's atom type.
+
+    The atom types 1..k are in the order of ``np.unique(..., axis=0)`` of
+    the rows (type, mass, h[, numbers]), made column by column.
+    """
+    n = len(ps)
     body_type = ps.columns.get("type")
-    kinds = np.zeros(len(ps)) if body_type is None else np.asarray(body_type, dtype=np.float64)
-    triples = np.column_stack([kinds, np.asarray(ps.masses), np.asarray(ps.h)])
-    unique, inverse = np.unique(triples, axis=0, return_inverse=True)
-    if len(unique) > MAX_TYPES:
+    columns = [np.broadcast_to(np.int16(0), (n,)) if body_type is None else body_type,
+               ps.masses, ps.h]
+    if "numbers" in ps.columns:
+        columns.append(ps.columns["numbers"])
+    codes = [_codes(column) for column in columns]
+    if any(len(unique) > MAX_TYPES for unique, _ in codes):
+        # More distinct values of one column than types: the triples are more still.
+        count = len(np.unique(np.column_stack(columns).astype(np.float64), axis=0))
         raise LammpsExportError(
             f"LAMMPS's SPH package takes mass and h per atom type; this set has "
-            f"{len(unique)} distinct (type, mass, h) triples, more than {MAX_TYPES} types"
+            f"{count} distinct (type, mass, h) triples, more than {MAX_TYPES} types"
         )
-    return unique, np.asarray(inverse).reshape(-1) + 1
+    # One integer per particle, ordered as the rows are: at most MAX_TYPES**4.
+    combined: np.ndarray = np.broadcast_to(np.int64(0), (n,))
+    for unique, inverse in codes:
+        combined = combined * len(unique) + inverse
+    kinds, inverse = _codes(combined)
+    if len(kinds) > MAX_TYPES:
+        raise LammpsExportError(
+            f"LAMMPS's SPH package takes mass and h per atom type; this set has "
+            f"{len(kinds)} distinct (type, mass, h) triples, more than {MAX_TYPES} types"
+        )
+    rows = np.empty((len(kinds), len(codes)))
+    rest = np.asarray(kinds, dtype=np.int64)
+    for k in range(len(codes) - 1, -1, -1):
+        unique = codes[k][0]
+        rows[:, k] = unique[rest % len(unique)]
+        rest = rest // len(unique)
+    return rows, inverse + 1
 
 
 def _cell_lengths(ps: ParticleSet) -> np.ndarray:
@@ -233,18 +286,24 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, kernel: str = "cubic_sp
         For an unknown kernel or unit style.
     """
     _check_carried(ps)
+    # The bar's clock starts here, before the atom types and the box are found.
+    report("writing", 0, len(ps))
     kern = get_kernel(kernel)
     units = _unit_style(units)
     target = Path(target)
     script = input_path(target)
     quoted = _quoted_name(target.name)
-    unique, types = _types(ps)
+    kinds, types = _types(ps)
+    unique = kinds[:, :3]  # (type, mass, h) of each atom type
+    species = kinds[:, 3].astype(int) if kinds.shape[1] == 4 else None
     support = kern.support * float(np.max(ps.h))
     lo, hi, boundary = _box(ps, support)
     ids = ps.columns.get("ids")
     atom_ids = np.arange(1, len(ps) + 1) if ids is None else np.asarray(ids)
     header = {**ps.metadata(), "sph_kernel": kern.name, "sph_kernel_support": kern.support,
               "sph_lammps_types": unique.tolist(), "sph_lammps_units": units}
+    if species is not None:
+        header[_NUMBERS_KEY] = species.tolist()
 
     def write_data(temporary: str) -> None:
         with open(temporary, "w", encoding="utf-8") as handle:
@@ -255,13 +314,14 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, kernel: str = "cubic_sp
                 handle.write(f"{FLOAT % a} {FLOAT % b} {axis}lo {axis}hi\n")
             handle.write("\nMasses\n\n")
             for t, (_, mass, _) in enumerate(unique, start=1):
-                handle.write(f"{t} {FLOAT % mass}\n")
+                named = "" if species is None else f" # {chemical_symbols[species[t - 1]]}"
+                handle.write(f"{t} {FLOAT % mass}{named}\n")
             handle.write("\nAtoms # sph\n\n")
-            table = np.column_stack([
-                atom_ids, types, np.asarray(ps.density),
-                np.zeros(len(ps)), np.ones(len(ps)), np.asarray(ps.positions),
-            ])
-            write_rows(handle, table, "%d %d " + " ".join([FLOAT] * 6) + "\n")
+            # The columns go to text a block at a time: no (n, 8) table is made.
+            n = len(ps)
+            columns = [atom_ids, types, ps.density, np.broadcast_to(0.0, (n,)),
+                       np.broadcast_to(1.0, (n,)), ps.positions]
+            write_rows(handle, columns, "%d %d " + " ".join([FLOAT] * 6) + "\n")
 
     def write_input(temporary: str) -> None:
         lines = [
@@ -535,6 +595,17 @@ def _recorded_types(metadata: Mapping[str, Any], n_types: int, name: str) -> np.
     return recorded
 
 
+def _recorded_numbers(metadata: Mapping[str, Any], n_types: int, name: str) -> np.ndarray:
+    """The header's atomic number of each atom type (n_types,), for a set with species."""
+    values = metadata.get(_NUMBERS_KEY)
+    if (not isinstance(values, list) or len(values) != n_types
+            or not all(isinstance(v, int) and not isinstance(v, bool) for v in values)):
+        raise FormatError(f"{name!r}: lists a numbers column, so {_NUMBERS_KEY} must hold "
+                          f"the atomic number of each of its {n_types} atom types, got "
+                          f"{values!r:.80}")
+    return np.asarray(values, dtype=np.int64)
+
+
 def _listed_columns(metadata: Mapping[str, Any], name: str) -> list[str]:
     """The columns the header lists, each one a data file carries."""
     if "sph_columns" not in metadata:
@@ -695,6 +766,8 @@ def read(path: str | os.PathLike) -> ParticleSet:
         if recorded is None:
             raise FormatError(f"{name!r}: lists a type column but records no sph_lammps_types")
         columns["type"] = recorded[types - 1, 0].astype(np.int64)
+    if "numbers" in listed:
+        columns["numbers"] = _recorded_numbers(metadata, n_types, name)[types - 1]
     return _particle_set(columns, metadata, listed, name)
 
 
