@@ -238,3 +238,18 @@ def test_lattice_equals_tree_for_any_fill(ps):
     a, b = consistency(ps, method="tree"), consistency(ps, method="lattice")
     _close(b.zeroth, a.zeroth, float(np.abs(a.zeroth).max()))
     _close(b.gradient, a.gradient, float(np.abs(a.gradient).max()))
+
+
+@pytest.mark.parametrize("seed", [175, 182, 185, 191, 7, 42])
+def test_sites_a_rounding_error_off_a_cell_face(seed):
+    # Random rotations of fcc leave some basis fractions at 1 - 1e-16 (found
+    # by hypothesis: 24 of 200 such rotations once broke the lattice keys).
+    from scipy.spatial.transform import Rotation
+
+    from ase_sph.orient import orient
+
+    atoms = orient(ase_sph.net("fcc", spacing=88.76385180072107),
+                   rotation=Rotation.random(random_state=seed).as_matrix())
+    ps = fill(Box([0, 0, 0], [177.5277036] * 3), atoms, density=1.0)
+    np.testing.assert_array_equal(neighbour_counts(ps, method="lattice"),
+                                  neighbour_counts(ps, method="tree"))
