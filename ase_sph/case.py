@@ -5,7 +5,8 @@ Example (lengths in m, density in kg/m^3)::
     [net]
     lattice = "fcc"          # or structure = "cell.cif" (scaled to the
     spacing = 0.001          # spacing; without one it keeps its own size)
-
+    orient = { z = [1, 1, 1], x = [1, -1, 0] }   # optional: see ase_sph.orient
+                                        # or rotation = [[...], [...], [...]]
     [domain]
     box = [0, 0, 0, 0.02, 0.01, 0.01]   # or sphere = [cx, cy, cz, r]
                                         # or cylinder = [cx, cy, cz, ax, ay, az, r, l]
@@ -24,11 +25,32 @@ Example (lengths in m, density in kg/m^3)::
     format = "extxyz"
     force = false
 
+A domain is one key naming its kind. Box, sphere and cylinder take the flat
+list above or a table of named fields, the fields of
+:func:`ase_sph.domains.from_spec` (box: lo, hi; sphere: center, radius;
+cylinder: center, axis, radius, length); a mesh takes a file, relative to
+the case file (path; optional unit_scale, distance_band, sha256); union,
+intersection and difference take a list of domains, each a table of one
+kind, nested as deep as wished (a difference is its first domain less the
+others). TOML wants each inline table on one line; arrays may span lines::
+
+    [domain.difference]
+    domains = [
+      { box = { lo = [0, 0, 0], hi = [0.03, 0.02, 0.01] } },
+      { cylinder = { center = [0.01, 0.01, 0.005], axis = [0, 0, 1], radius = 0.003, length = 0.01 } },
+      { union = { domains = [
+        { sphere = { center = [0.02, 0.01, 0.01], radius = 0.004 } },
+        { mesh = { path = "pocket.stl", unit_scale = 0.001 } },
+      ] } },
+    ]
+
+``[domain]`` holds exactly one such key; so does a body (or its ``walls``).
+
 A whole case replaces ``[domain]`` and ``[material]`` with named bodies
 (type 0, 1, ... in the order written), all on the one net and origin::
 
     [bodies.fluid]
-    box = [0, 0, 0, 0.03, 0.02, 0.016]    # or sphere, cylinder
+    box = [0, 0, 0, 0.03, 0.02, 0.016]    # or any domain, as above
     density = 1000
     velocity = [0, 0, 0]                  # optional: internal_energy, mass, h, h_factor
     hydrostatic = { c0 = 20, surface = 0.016 }   # optional: g, gamma
@@ -40,7 +62,8 @@ A whole case replaces ``[domain]`` and ``[material]`` with named bodies
 
 The shared origin is ``[particles] origin`` when given, else the one a fill
 of the first walled domain uses (else of the first body's domain), so that
-fluid and walls interlock.
+fluid and walls interlock. For the same reason the net, and its
+orientation, belong to ``[net]``, never to one body.
 
 Read with the standard library's ``tomllib``; every error names the key.
 """
@@ -55,7 +78,7 @@ from typing import Any, Callable
 
 from ase import Atoms
 
-from .domains import from_flat
+from .domains import DOMAIN_KINDS, from_flat, from_spec
 from .errors import CaseError, InputError
 from .generate.fill import DEFAULT_MAX_PARTICLES, fill
 from .particles import ParticleSet
@@ -109,18 +132,6 @@ def _mass_rule(key: str, value: Any) -> str:
     return value
 
 
-# Every key a case file may hold: section -> key -> check.
-SCHEMA: dict[str, dict[str, Callable[[str, Any], Any]]] = {
-    "net": {"lattice": _string, "structure": _string, "spacing": _positive},
-    "domain": {"box": _numbers(6), "sphere": _numbers(4), "cylinder": _numbers(8)},
-    "material": {"density": _positive},
-    "particles": {"mass": _mass_rule, "h": _positive, "h_factor": _positive, "origin": _numbers(3),
-                  "periodic": _boolean, "max_particles": _integer},
-    "output": {"path": _string, "format": _string, "force": _boolean},
-}
-_REQUIRED = {"net": (), "domain": (), "material": ("density",)}
-
-
 def _strings(key: str, value: Any) -> list[str]:
     if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
         raise CaseError(f"{key} must be a list of strings, got {value!r}")
@@ -142,6 +153,103 @@ def _table(keys: dict[str, Callable[[str, Any], Any]], required: tuple[str, ...]
     return check
 
 
+def _matrix(key: str, value: Any) -> list[list[float]]:
+    if not isinstance(value, list) or len(value) != 3 or not all(
+            isinstance(row, list) and len(row) == 3 for row in value):
+        raise CaseError(f"{key} must be a 3 x 3 matrix [[...], [...], [...]], got {value!r}")
+    return [[_number(f"{key}[{i}][{j}]", v) for j, v in enumerate(row)]
+            for i, row in enumerate(value)]
+
+
+# --- domains: one key naming the kind, its fields those of domains.from_spec ---
+
+_COMBINATIONS = ("union", "intersection", "difference")
+_MESH_FIELDS: dict[str, Callable[[str, Any], Any]] = {
+    "path": _string, "unit_scale": _positive, "distance_band": _positive, "sha256": _string}
+
+
+def _fields(kind: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The required and the optional fields of a domain table of this kind."""
+    if kind in _COMBINATIONS:
+        return ("domains",), ()
+    if kind == "mesh":
+        return ("path",), ("unit_scale", "distance_band", "sha256")
+    return tuple(name for name, _ in DOMAIN_KINDS[kind][1]), ()
+
+
+def _flat_size(kind: str) -> int:
+    return sum(width for _, width in DOMAIN_KINDS[kind][1])
+
+
+def _forms(kind: str) -> str:
+    """How a domain of this kind is written, for error messages."""
+    required, optional = _fields(kind)
+    table = "a table of " + ", ".join(required) + \
+        (f" (optional: {', '.join(optional)})" if optional else "")
+    if _flat_size(kind):
+        return f"a list of {_flat_size(kind)} numbers or {table}"
+    return table
+
+
+def _domain(kind: str) -> Callable[[str, Any], Any]:
+    """The check of a domain of this kind: its shape and field names (values: at build)."""
+
+    def check(key: str, value: Any) -> Any:
+        if isinstance(value, list) and _flat_size(kind):
+            if len(value) != _flat_size(kind):
+                raise CaseError(f"{key} must be {_forms(kind)}, got {value!r}")
+            return [_number(f"{key}[{i}]", v) for i, v in enumerate(value)]
+        if not isinstance(value, dict):
+            raise CaseError(f"{key} must be {_forms(kind)}, got {value!r}")
+        required, optional = _fields(kind)
+        bad = sorted(set(value) - set(required) - set(optional))
+        if bad:
+            raise CaseError(f"unknown keys in {key}: {bad}; known: {sorted(required + optional)}")
+        missing = [k for k in required if k not in value]
+        if missing:
+            raise CaseError(f"{key} needs {missing}")
+        if kind == "mesh":
+            return {k: _MESH_FIELDS[k](f"{key}.{k}", v) for k, v in value.items()}
+        if kind not in _COMBINATIONS:
+            return dict(value)  # the numbers are from_spec's to check, at build
+        parts = value["domains"]
+        if not isinstance(parts, list) or not parts:
+            raise CaseError(f"{key}.domains must be a list of domains, each a table of one kind "
+                            f"such as {{ box = {{ lo = [0, 0, 0], hi = [1, 1, 1] }} }}, "
+                            f"got {parts!r}")
+        return {"domains": [_part(f"{key}.domains[{i}]", part) for i, part in enumerate(parts)]}
+
+    return check
+
+
+def _part(key: str, value: Any) -> dict[str, Any]:
+    """One domain of a combination: a table of exactly one kind."""
+    if not isinstance(value, dict) or len(value) != 1 or next(iter(value)) not in DOMAIN_KINDS:
+        raise CaseError(f"{key} must be a table of one domain kind ({', '.join(DOMAIN_KINDS)}), "
+                        f"got {value!r}")
+    (kind, fields), = value.items()
+    return {kind: _domain(kind)(f"{key}.{kind}", fields)}
+
+
+def _net_only(key: str, value: Any) -> Any:
+    raise CaseError(f"{key} belongs in [net]: every body is cut from the one net, turned once, "
+                    f"so that the bodies interlock")
+
+
+# Every key a case file may hold: section -> key -> check.
+SCHEMA: dict[str, dict[str, Callable[[str, Any], Any]]] = {
+    "net": {"lattice": _string, "structure": _string, "spacing": _positive,
+            "orient": _table({"z": _numbers(3), "x": _numbers(3)}, required=("z",)),
+            "rotation": _matrix},
+    "domain": {kind: _domain(kind) for kind in DOMAIN_KINDS},
+    "material": {"density": _positive},
+    "particles": {"mass": _mass_rule, "h": _positive, "h_factor": _positive, "origin": _numbers(3),
+                  "periodic": _boolean, "max_particles": _integer},
+    "output": {"path": _string, "format": _string, "force": _boolean},
+}
+_REQUIRED = {"net": (), "domain": (), "material": ("density",)}
+
+
 _SHAPES = dict(SCHEMA["domain"])
 #: The keys of one body: a shape (or the shape its walls surround) and its material.
 BODY: dict[str, Callable[[str, Any], Any]] = {
@@ -150,6 +258,7 @@ BODY: dict[str, Callable[[str, Any], Any]] = {
     "open_sides": _strings, "n_layers": _integer, "thickness": _positive, "normals": _boolean,
     "density": _positive, "mass": _string, "h": _positive, "h_factor": _positive,
     "velocity": _numbers(3), "internal_energy": _number,
+    "orient": _net_only, "rotation": _net_only,
     "hydrostatic": _table({"c0": _positive, "surface": _number, "g": _positive,
                            "gamma": _positive}, required=("c0", "surface")),
 }
@@ -162,25 +271,44 @@ class Case:
 
     path: Path
     values: dict[str, dict[str, Any]] = field(repr=False)
+    # Domains built once (a mesh is read, a combination's volume found, at load).
+    _built: dict[str, object] = field(default_factory=dict, init=False, repr=False,
+                                      compare=False)
 
     def get(self, section: str, key: str, default: Any = None) -> Any:
         return self.values.get(section, {}).get(key, default)
 
     def net(self) -> Atoms:
-        """Build the net the case names."""
+        """Build the net the case names, turned as ``[net] orient`` or ``rotation`` say."""
         from .nets import net, read_net
 
         structure = self.get("net", "structure")
         if structure is not None:
             try:
-                return net(read_net(self.path.parent / structure),
-                           spacing=self.get("net", "spacing"))
+                atoms = net(read_net(self.path.parent / structure),
+                            spacing=self.get("net", "spacing"))
             except InputError as exc:
                 raise CaseError(f"{str(self.path)!r}: [net] structure: {exc}") from None
+        else:
+            try:
+                atoms = net(self.get("net", "lattice", "fcc"), spacing=self.get("net", "spacing"))
+            except InputError as exc:
+                raise CaseError(f"{str(self.path)!r}: [net] lattice: {exc}") from None
+        return self._turned(atoms)
+
+    def _turned(self, atoms: Atoms) -> Atoms:
+        from .orient import orient
+
+        direction, rotation = self.get("net", "orient"), self.get("net", "rotation")
         try:
-            return net(self.get("net", "lattice", "fcc"), spacing=self.get("net", "spacing"))
+            if direction is not None:
+                return orient(atoms, z=direction["z"], x=direction.get("x"))
+            if rotation is not None:
+                return orient(atoms, rotation=rotation)
         except InputError as exc:
-            raise CaseError(f"{str(self.path)!r}: [net] lattice: {exc}") from None
+            key = "orient" if direction is not None else "rotation"
+            raise CaseError(f"{str(self.path)!r}: [net] {key}: {exc}") from None
+        return atoms
 
     def domain(self):
         """Build the domain the case names."""
@@ -188,10 +316,30 @@ class Case:
 
     def _shape(self, where: str, table: dict[str, Any]):
         (kind, value), = ((k, v) for k, v in table.items() if k in _SHAPES)
+        key = f"{where} {kind}"
+        if key not in self._built:
+            self._built[key] = self._build(key, kind, value)
+        return self._built[key]
+
+    def _build(self, key: str, kind: str, value: Any) -> object:
+        """The domain of one checked table: the spec machinery's, errors named by ``key``."""
+        from .domains import csg
+
+        parts: list[object] = []
+        if kind in _COMBINATIONS:  # each part named by its own key; built first
+            parts = [self._build(f"{key}.domains[{i}].{k}", k, v)
+                     for i, part in enumerate(value["domains"]) for k, v in part.items()]
         try:
-            return from_flat(kind, value)
+            if kind in _COMBINATIONS:
+                return getattr(csg, kind)(*parts)
+            if isinstance(value, list):
+                return from_flat(kind, value)
+            spec = {"kind": kind, **value}
+            if kind == "mesh":  # relative to the case file, like every path in it
+                spec["path"] = str(self.path.parent / value["path"])
+            return from_spec(spec)
         except InputError as exc:
-            raise CaseError(f"{str(self.path)!r}: {where} {kind}: {exc}") from None
+            raise CaseError(f"{str(self.path)!r}: {key}: {exc}") from None
 
     @property
     def bodies(self) -> dict[str, dict[str, Any]]:
@@ -302,7 +450,10 @@ def load_case(path: str | Path) -> Case:
         bad = sorted(set(table) - set(keys))
         if bad:
             raise CaseError(f"{str(path)!r}: unknown keys in [{section}]: {bad}; known: {sorted(keys)}")
-        values[section] = {k: keys[k](f"[{section}] {k}", v) for k, v in table.items()}
+        try:
+            values[section] = {k: keys[k](f"[{section}] {k}", v) for k, v in table.items()}
+        except CaseError as exc:
+            raise CaseError(f"{str(path)!r}: {exc}") from None
     for section, required in _REQUIRED.items():
         if section not in values:
             raise CaseError(f"{str(path)!r}: missing section [{section}]")
@@ -316,12 +467,21 @@ def load_case(path: str | Path) -> Case:
         raise CaseError(f"{str(path)!r}: missing key [net] spacing")
     if len(values["domain"]) != 1:
         raise CaseError(
-            f"{str(path)!r}: [domain] needs exactly one of box, sphere, cylinder, "
+            f"{str(path)!r}: [domain] needs exactly one of {', '.join(DOMAIN_KINDS)}, "
             f"got {sorted(values['domain']) or 'none'}"
         )
+    _check_orientation(path, net)
     case = Case(path=path, values=values)
     case.domain()  # a bad shape is named by its [domain] key now, not at fill time
+    if "orient" in net or "rotation" in net:
+        case.net()  # so is a bad orientation
     return case
+
+
+def _check_orientation(path: Path, net: dict[str, Any]) -> None:
+    if "orient" in net and "rotation" in net:
+        raise CaseError(f"{str(path)!r}: [net] takes orient (directions) or rotation (a matrix), "
+                        "not both")
 
 
 def _load_bodies(path: Path, raw: dict[str, Any]) -> Case:
@@ -336,7 +496,10 @@ def _load_bodies(path: Path, raw: dict[str, Any]) -> Case:
     values: dict[str, Any] = {}
     for section in ("net", "particles", "output"):
         if section in raw:
-            values[section] = _table(SCHEMA[section])(f"[{section}]", raw[section])
+            try:
+                values[section] = _table(SCHEMA[section])(f"[{section}]", raw[section])
+            except CaseError as exc:
+                raise CaseError(f"{where!r}: {exc}") from None
     if "net" not in values:
         raise CaseError(f"{where!r}: missing section [net]")
     checked = {}
@@ -349,7 +512,8 @@ def _load_bodies(path: Path, raw: dict[str, Any]) -> Case:
         shapes = [k for k in body if k in _SHAPES] + (["walls"] if "walls" in body else [])
         if len(shapes) != 1 or ("walls" in body and len(body["walls"]) != 1):
             raise CaseError(f"{where!r}: {key} needs exactly one of box, sphere, cylinder, "
-                            f"walls (one shape), got {shapes or 'none'}")
+                            f"walls (one domain), or a mesh, union, intersection or difference; "
+                            f"got {shapes or 'none'}")
         wall_only = [k for k in _WALL_ONLY if k in body and "walls" not in body]
         if wall_only:
             raise CaseError(f"{where!r}: {key} {wall_only} go with walls only")
@@ -357,8 +521,11 @@ def _load_bodies(path: Path, raw: dict[str, Any]) -> Case:
     values["bodies"] = checked
     if "structure" not in values["net"] and "spacing" not in values["net"]:
         raise CaseError(f"{where!r}: missing key [net] spacing")
+    _check_orientation(path, values["net"])
     case = Case(path=path, values=values)
     for name, table in checked.items():
         case._body_domain(name, table)  # bad shapes are named now, not at fill time
+    if "orient" in values["net"] or "rotation" in values["net"]:
+        case.net()  # so is a bad orientation
     return case
 

@@ -68,11 +68,14 @@ def _net_from_args(args: argparse.Namespace) -> Atoms:
 
 def _oriented(atoms: Atoms, args: argparse.Namespace) -> Atoms:
     direction = getattr(args, "orient", None)
+    across = getattr(args, "orient_x", None)
     if direction is None:
+        if across is not None:
+            raise UsageError("--orient-x goes with --orient (the direction turned to z)")
         return atoms
     from ..orient import orient
 
-    return orient(atoms, z=tuple(direction))
+    return orient(atoms, z=tuple(direction), x=None if across is None else tuple(across))
 
 
 def _plain(value: Any) -> Any:
@@ -182,7 +185,7 @@ def _domain_from_args(args: argparse.Namespace):
 
 
 _CASE_EXCLUSIVE = ("lattice", "structure", "spacing", "box", "sphere", "cylinder", "mesh", "orient",
-                   "density",
+                   "orient_x", "density",
                    "mass", "h", "h_factor", "origin", "max_particles")
 
 

@@ -136,11 +136,13 @@ def build_parser() -> argparse.ArgumentParser:
     fill_cmd = commands.add_parser(
         "fill",
         help="fill a domain with SPH particles",
-        description="Fill a box, sphere or cylinder with the particles of a net and "
-        "print the summary; with -o, write the set (atomically).",
+        description="Fill a box, sphere, cylinder or mesh with the particles of a net and\n"
+        "print the summary; with -o, write the set (atomically). Unions, intersections\n"
+        "and differences of domains are written in a case file (--case).",
         epilog="examples:\n  ase-sph fill --lattice fcc --spacing 0.001 "
         "--box 0 0 0 0.02 0.01 0.01 --density 7850 -o block.extxyz\n"
-        "  ase-sph fill --case case.toml",
+        "  ase-sph fill --mesh part.stl --unit-scale 0.001 --spacing 0.0005 --density 2700\n"
+        "  ase-sph fill --case examples/plate.toml   (a CSG domain on a turned net)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     cmd.add_net_arguments(fill_cmd, spacing_default=None)
@@ -161,6 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
     fill_cmd.add_argument("--orient", type=int, nargs=3, metavar=("U", "V", "W"),
                           help="turn the net so that its [UVW] direction is along z "
                                "(1 1 1: fcc's close-packed planes normal to z)")
+    fill_cmd.add_argument("--orient-x", type=int, nargs=3, metavar=("U", "V", "W"),
+                          help="with --orient, the direction perpendicular to it turned to x "
+                               "(default: the shortest lattice vector perpendicular)")
     fill_cmd.add_argument("--density", type=float,
                           help="material density, mass / length^3 (e.g. 7850 kg/m^3)")
     fill_cmd.add_argument("--mass", choices=("consistent", "nominal"), default=None,
@@ -193,12 +198,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     case_cmd = commands.add_parser(
         "case",
-        help="make a whole case (fluid, walls, bodies) from a TOML file",
-        description="Make every body a TOML case file describes ([bodies.fluid], "
-        "[bodies.wall], ...) on one lattice, print the summary and, with -o or the "
-        "file's [output], write the set (atomically).",
+        help="make a case (one domain, or fluid, walls, bodies) from a TOML file",
+        description="Make the set a TOML case file describes: one [domain] (a box, sphere,\n"
+        "cylinder, mesh, or a union, intersection or difference of them), or every body\n"
+        "of [bodies.fluid], [bodies.wall], ... on one lattice; print the summary and,\n"
+        "with -o or the file's [output], write the set (atomically).",
         epilog="examples:\n  ase-sph case examples/dambreak.toml -o dambreak.lmp --drop normal pressure\n"
-        "  ase-sph case examples/pipe.toml -o pipe.vtu",
+        "  ase-sph case examples/pipe.toml -o pipe.vtu\n"
+        "  ase-sph case examples/plate.toml   (a CSG domain on a turned net)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     case_cmd.add_argument("file", help="a TOML case file")
