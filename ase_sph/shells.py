@@ -98,7 +98,7 @@ class ShellTable:
             If the basis particles have different environments; use
             :attr:`counts` (one row per environment) or :attr:`mean_count_at`.
         """
-        self._require_uniform("count_at")
+        self._require_uniform("count of neighbours per shell")
         return self.counts[0]
 
     @property
@@ -115,10 +115,11 @@ class ShellTable:
     def _require_uniform(self, what: str) -> None:
         if not self.uniform:
             raise ShellError(
-                f"{what} is ambiguous: the net's particles have "
+                f"this net has no single {what}: its particles sit in "
                 f"{len(self.environments)} different environments "
-                f"(sites {list(map(list, self.environments))}); read .counts, "
-                "one row per environment, or .mean_count_at"
+                f"(basis sites {', '.join(map(str, map(list, self.environments)))}), "
+                "each with its own neighbour counts; ask for the counts of one "
+                "environment, or for their average over all particles"
             )
 
     def count_within_radius(
@@ -155,7 +156,7 @@ class ShellTable:
                 "build the table with a larger r_max"
             )
         if environment is None:
-            self._require_uniform("count_within_radius")
+            self._require_uniform("count of neighbours within a radius")
             environment = 0
         if not 0 <= environment < len(self.environments):
             raise ShellError(

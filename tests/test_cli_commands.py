@@ -90,3 +90,58 @@ def test_non_periodic_structure_file(capsys, tmp_path):
     ase.io.write(path, ase.Atoms("H2", positions=[[0, 0, 0], [0, 0, 0.74]]))
     code, _, err = run(capsys, "shells", "--structure", str(path))
     assert code == 2 and "periodic in all three directions" in err
+
+
+def _perovskite(path):
+    """SrTiO3: three kinds of site (Sr, Ti, the three O), each with its own shells."""
+    from ase.spacegroup import crystal
+
+    atoms = crystal(["Sr", "Ti", "O"], [(0, 0, 0), (0.5, 0.5, 0.5), (0.5, 0.5, 0)],
+                    spacegroup=221, cellpar=[3.9, 3.9, 3.9, 90, 90, 90])
+    ase.io.write(path, atoms)
+    return ase.io.read(path)
+
+
+def test_support_on_a_net_whose_sites_differ_counts_per_site(capsys, tmp_path):
+    from brute import brute_force_shells
+
+    atoms = _perovskite(tmp_path / "srtio3.cif")
+    code, out, err = run(capsys, "shells", "--structure", str(tmp_path / "srtio3.cif"),
+                         "--support", "3.9")
+    assert code == 0 and err == ""
+    # Human wording, no Python attribute names.
+    assert ".counts" not in out and "mean_count_at" not in out
+    lines = [line.strip() for line in out.splitlines() if line.strip().startswith("around site")]
+    assert len(lines) == 3
+    # Each site's counts, inclusive and strict, by brute force.
+    shells = brute_force_shells(atoms, 3.9 * 1.001)
+    expected = [(sum(c for d, c in site if d <= 3.9 * (1 + 1e-9)),
+                 sum(c for d, c in site if d < 3.9 * (1 - 1e-9))) for site in shells]
+    assert expected[0][0] != expected[0][1]  # a shell at 3.9: the two counts differ
+    for line in lines:
+        sites = [int(s) for s in line.split(":")[0].replace("around sites", "")
+                 .replace("around site", "").split(",")]
+        for site in sites:
+            inclusive, strict = expected[site]
+            assert line.endswith(f"{inclusive} neighbours inclusive, {strict} strictly inside")
+    code, out, _ = run(capsys, "shells", "--structure", str(tmp_path / "srtio3.cif"),
+                       "--support", "3.9", "--json")
+    support = json.loads(out)["support"]
+    assert support["inclusive"] is None and support["strict"] is None
+    assert [e["sites"] for e in support["environments"]] == [[0], [1], [2, 3, 4]]
+    for row in support["environments"]:
+        assert {expected[site] for site in row["sites"]} == {(row["inclusive"], row["strict"])}
+
+
+def test_a_question_with_no_single_answer_is_worded_for_people(tmp_path):
+    from ase_sph.errors import ShellError
+    from ase_sph.shells import neighbour_shells
+
+    table = neighbour_shells(_perovskite(tmp_path / "srtio3.cif"), n_shells=3)
+    for ask in (lambda: table.count_at, lambda: table.count_within_radius(3.0)):
+        with pytest.raises(ShellError) as info:
+            ask()
+        message = str(info.value)
+        assert "3 different environments" in message and "basis sites [0], [1], [2, 3, 4]" in message
+        assert not any(word in message for word in (".counts", ".mean_count_at", "count_at",
+                                                    "count_within_radius", "_"))

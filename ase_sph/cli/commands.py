@@ -96,27 +96,40 @@ def _print_json(payload: Any) -> None:
 def run_shells(args: argparse.Namespace) -> int:
     atoms = _net_from_args(args)
     table = neighbour_shells(atoms, r_max=args.r_max, n_shells=args.n_shells)
-    support = None
+    support: dict[str, Any] | None = None
+    environments: list[dict[str, Any]] = []
     if args.support is not None:
         radius = validate_positive("--support", args.support)
         # The printed table may stop short of the support; count on one that reaches it.
         reach = table if radius <= table.r_max else neighbour_shells(atoms, r_max=radius)
-        support = {
-            "radius": radius,
-            "inclusive": reach.count_within_radius(radius, inclusive=True),
-            "strict": reach.count_within_radius(radius, inclusive=False),
-        }
+        # One count per environment: a net whose sites differ has no single count.
+        environments = [
+            {"sites": list(sites), "inclusive": reach.count_within_radius(radius, environment=g),
+             "strict": reach.count_within_radius(radius, inclusive=False, environment=g)}
+            for g, sites in enumerate(reach.environments)]
+        if reach.uniform:
+            support = {"radius": radius, "inclusive": environments[0]["inclusive"],
+                       "strict": environments[0]["strict"]}
+        else:
+            support = {"radius": radius, "inclusive": None, "strict": None,
+                       "environments": environments}
     if args.json:
         _print_json({"shells": table.as_dict(), "support": support})
         return 0
     print(f"neighbour shells of the {table.lattice} net, nearest-neighbour distance "
           f"{table.nn_distance:.6g}")
     print(table.to_markdown() if args.markdown else table.to_text())
-    if support is not None:
+    if support is not None and len(environments) == 1:
         print(
             f"within {args.support:g}: {support['inclusive']} neighbours inclusive, "
             f"{support['strict']} strictly inside"
         )
+    elif support is not None:
+        print(f"within {args.support:g}: the net's basis sites have different neighbours")
+        for row in environments:
+            sites = ", ".join(map(str, row["sites"]))
+            print(f"  around site{'s' if len(row['sites']) > 1 else ''} {sites}: "
+                  f"{row['inclusive']} neighbours inclusive, {row['strict']} strictly inside")
     return 0
 
 
