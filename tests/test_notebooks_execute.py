@@ -1,17 +1,20 @@
 """Every notebook runs top to bottom at small sizes, and is committed without bulky outputs."""
 
+import os
+import shutil
 from pathlib import Path
 
 import pytest
 from conftest import optional
 
-NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
+ROOT = Path(__file__).parent.parent
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 
 
-def test_the_four_notebooks_are_there():
+def test_the_notebooks_are_there():
     assert [p.stem for p in NOTEBOOKS] == [
         "01_nets_and_shells", "02_fill_and_mass_consistency", "03_kernels_and_h", "04_export",
-        "05_dam_break",
+        "05_dam_break", "06_mesh_part",
     ]
 
 
@@ -32,6 +35,12 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("ASE_SPH_NOTEBOOK_SMALL", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.setenv("TMPDIR", str(tmp_path))
+    # The kernel imports this checkout's ase_sph, whatever the environment has installed.
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(
+        [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]))
+    # The notebooks read their data as "data/..." beside them; they run in tmp_path.
+    if (ROOT / "notebooks" / "data").is_dir():
+        shutil.copytree(ROOT / "notebooks" / "data", tmp_path / "data")
     notebook = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(notebook, timeout=300, kernel_name="python3",
                                      resources={"metadata": {"path": str(tmp_path)}})
