@@ -17,6 +17,7 @@ from .protocol import (
 )
 from .csg import CSGOperators, Difference, Intersection, Union, difference, intersection, union
 from .mesh import Mesh
+from .planar import Disc, Polygon, Rectangle
 from .shapes import Box, Cylinder, Sphere, _vector
 from .spec import DOMAIN_KINDS, describe, from_flat, from_spec
 
@@ -29,10 +30,13 @@ __all__ = [
     "DOMAIN_KINDS",
     "DescribedDomain",
     "Difference",
+    "Disc",
     "DistanceDomain",
     "Domain",
     "Intersection",
     "Mesh",
+    "Polygon",
+    "Rectangle",
     "RowDomain",
     "Sphere",
     "Union",

@@ -21,6 +21,12 @@ the overlap is integrated by randomised quasi-Monte Carlo (scrambled Sobol
 points, 16 replicates of 4096 in the box where the parts overlap), and
 :attr:`volume_rel_error` gives the relative standard error, with the parts'
 own errors added.
+
+Two-dimensional domains (``dim = 2``, regions of the plane z = 0) combine
+the same way with each other, never with three-dimensional ones: a
+combination's ``dim`` is its parts', its ``volume`` an area, and boxes,
+overlaps and the quasi-Monte Carlo estimate work over the first ``dim``
+axes (x and y; the Sobol points are drawn in the plane z = 0).
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import DomainError
-from .protocol import DescribedDomain, DistanceDomain, RowDomain, validate_domain
+from .protocol import DescribedDomain, DistanceDomain, RowDomain, domain_dim, validate_domain
 
 __all__ = [
     "CSGOperators",
@@ -124,10 +130,17 @@ def _bounds(domain: object) -> tuple[FloatArray, FloatArray]:
     return np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
 
 
-def _box_overlap(boxes: Sequence[tuple[FloatArray, FloatArray]]) -> tuple[FloatArray, FloatArray] | None:
+def _box_overlap(boxes: Sequence[tuple[FloatArray, FloatArray]],
+                 dim: int = 3) -> tuple[FloatArray, FloatArray] | None:
+    """The common box of ``boxes``, or None where it has no extent along one of the first ``dim`` axes."""
     lo = np.max([b[0] for b in boxes], axis=0)
     hi = np.min([b[1] for b in boxes], axis=0)
-    return (lo, hi) if (hi > lo).all() else None
+    return (lo, hi) if (hi[:dim] > lo[:dim]).all() else None
+
+
+def _measure(lo: FloatArray, hi: FloatArray, dim: int) -> float:
+    """Volume (dim 3) or area (dim 2, the x-y extent) of the box [lo, hi]."""
+    return float(np.prod(hi[:dim] - lo[:dim]))
 
 
 def _exact_box(domain: object) -> tuple[FloatArray, FloatArray] | None:
@@ -140,18 +153,25 @@ def _exact_box(domain: object) -> tuple[FloatArray, FloatArray] | None:
 
 
 def _is_convex(domain: object) -> bool:
+    from .planar import Disc, Polygon, Rectangle
     from .shapes import Box, Cylinder, Sphere
 
-    if isinstance(domain, (Box, Sphere, Cylinder)):
+    if isinstance(domain, (Box, Sphere, Cylinder, Rectangle, Disc)):
         return True
+    if isinstance(domain, Polygon):
+        return domain.is_convex
     return isinstance(domain, Intersection) and all(_is_convex(p) for p in domain.parts)
 
 
 def _hull_points(domain: object) -> FloatArray:
-    """Points whose convex hull holds the domain: a mesh's vertices, else its bounds' corners."""
+    """Points whose convex hull holds the domain: a mesh's vertices, a polygon's
+    (with z = 0), else its bounds' corners."""
     vertices = getattr(domain, "vertices", None)
     if isinstance(vertices, np.ndarray) and vertices.ndim == 2 and vertices.shape[1] == 3:
         return vertices
+    if (isinstance(vertices, np.ndarray) and vertices.ndim == 2 and vertices.shape[1] == 2
+            and domain_dim(domain) == 2):
+        return np.column_stack([vertices, np.zeros(len(vertices))])
     lo, hi = _bounds(domain)
     return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
                      for z in (lo[2], hi[2])])
@@ -167,28 +187,35 @@ def _rel_error(domain: object) -> float:
 
 
 def _qmc(indicator: Callable[[FloatArray], FloatArray], lo: FloatArray, hi: FloatArray,
-         seed: int) -> tuple[float, float]:
-    """Integral of ``indicator`` over the box [lo, hi] and its standard error."""
+         seed: int, dim: int = 3) -> tuple[float, float]:
+    """Integral of ``indicator`` over the box [lo, hi] and its standard error.
+
+    For ``dim = 2`` the integral is over the x-y rectangle of the box, with
+    points in its plane ``z = lo[2]``: an area.
+    """
     from scipy.stats import qmc
 
-    box = float(np.prod(hi - lo))
+    box = _measure(lo, hi, dim)
     estimates = np.empty(QMC_REPLICATES)
     for k in range(QMC_REPLICATES):
-        sampler = qmc.Sobol(d=3, scramble=True, seed=seed + k)
-        points = lo + sampler.random(QMC_POINTS) * (hi - lo)
+        sampler = qmc.Sobol(d=dim, scramble=True, seed=seed + k)
+        points = np.empty((QMC_POINTS, 3))
+        points[:, dim:] = lo[dim:]
+        points[:, :dim] = lo[:dim] + sampler.random(QMC_POINTS) * (hi[:dim] - lo[:dim])
         estimates[k] = box * float(np.mean(indicator(points)))
     return float(estimates.mean()), float(estimates.std(ddof=1) / math.sqrt(QMC_REPLICATES))
 
 
 def _pair_intersection(a: object, b: object) -> float | None:
-    """Exact volume of a ∩ b where it follows from the parts, else None."""
-    overlap = _box_overlap([_bounds(a), _bounds(b)])
+    """Exact volume (area for dim 2) of a ∩ b where it follows from the parts, else None."""
+    dim = domain_dim(a)
+    overlap = _box_overlap([_bounds(a), _bounds(b)], dim)
     if overlap is None:
         return 0.0
     box_a, box_b = _exact_box(a), _exact_box(b)
     if box_a is not None and box_b is not None:
-        both = _box_overlap([box_a, box_b])
-        return 0.0 if both is None else float(np.prod(both[1] - both[0]))
+        both = _box_overlap([box_a, box_b], dim)
+        return 0.0 if both is None else _measure(both[0], both[1], dim)
     if _inside(b, a):
         return float(getattr(b, "volume"))
     if _inside(a, b):
@@ -240,6 +267,10 @@ def _check_parts(kind: str, parts: tuple[object, ...], least: int) -> tuple[obje
             validate_domain(part)
         except DomainError as exc:
             raise DomainError(f"{kind} part {k} ({type(part).__name__}): {exc}") from None
+    dims = [domain_dim(p) for p in parts]
+    if len(set(dims)) > 1:
+        listed = ", ".join(f"part {k} {p!r} has dim {d}" for k, (p, d) in enumerate(zip(parts, dims)))
+        raise DomainError(f"a {kind} cannot mix two- and three-dimensional domains: {listed}")
     return parts
 
 
@@ -249,7 +280,11 @@ class _Combination(CSGOperators):
     parts: tuple[object, ...]
     kind = ""
     symbol = ""
-    dim = 3
+
+    @property
+    def dim(self) -> int:
+        """Space dimensions of the parts (all the same): 3, or 2 for regions of the plane z = 0."""
+        return domain_dim(self.parts[0])
 
     def __getattr__(self, name: str) -> Any:
         # Capabilities are offered only when every part has them, so that
@@ -265,7 +300,8 @@ class _Combination(CSGOperators):
 
     @property
     def volume(self) -> float:
-        """Volume (length unit cubed): exact where it follows, else estimated; see volume_rel_error."""
+        """Volume (length unit cubed; an area for dim 2): exact where it follows, else
+        estimated; see volume_rel_error."""
         return self._volume_and_error[0]
 
     @property
@@ -346,12 +382,12 @@ class Union(_Combination):
             return total, self._parts_error()
         boxes = [_exact_box(p) for p in self.parts]
         if all(b is not None for b in boxes):
-            return _union_of_boxes(boxes), 0.0  # type: ignore[arg-type]
+            return _union_of_boxes(boxes, self.dim), 0.0  # type: ignore[arg-type]
         if len(self.parts) == 2 and exact[0] is not None:
             return total - exact[0], self._parts_error()
         # Integrate the excess cover (count - 1 where several parts hold x)
         # over the box that holds every pairwise overlap.
-        overlaps = [_box_overlap([_bounds(self.parts[i]), _bounds(self.parts[j])])
+        overlaps = [_box_overlap([_bounds(self.parts[i]), _bounds(self.parts[j])], self.dim)
                     for i, j in pairs]
         found = [o for o in overlaps if o is not None]
         lo = np.min([o[0] for o in found], axis=0)
@@ -361,18 +397,18 @@ class Union(_Combination):
             count = sum(_member(p, points).astype(np.int64) for p in self.parts)
             return np.maximum(count - 1, 0).astype(float)
 
-        overlap, error = _qmc(excess, lo, hi, seed=1)
+        overlap, error = _qmc(excess, lo, hi, seed=1, dim=self.dim)
         return total - overlap, math.hypot(error, self._parts_error())
 
 
-def _union_of_boxes(boxes: Sequence[tuple[FloatArray, FloatArray]]) -> float:
-    """Exact volume of a union of boxes by inclusion and exclusion."""
+def _union_of_boxes(boxes: Sequence[tuple[FloatArray, FloatArray]], dim: int = 3) -> float:
+    """Exact volume (area for dim 2) of a union of boxes by inclusion and exclusion."""
     volume = 0.0
     for size in range(1, len(boxes) + 1):
         for chosen in itertools.combinations(boxes, size):
-            overlap = _box_overlap(list(chosen))
+            overlap = _box_overlap(list(chosen), dim)
             if overlap is not None:
-                volume += (-1) ** (size + 1) * float(np.prod(overlap[1] - overlap[0]))
+                volume += (-1) ** (size + 1) * _measure(overlap[0], overlap[1], dim)
     return volume
 
 
@@ -396,12 +432,12 @@ class Intersection(_Combination):
         for part in parts:
             flat.extend(part.parts if isinstance(part, Intersection) else (part,))
         object.__setattr__(self, "parts", _check_parts("intersection", tuple(flat), 2))
-        if _box_overlap([_bounds(p) for p in self.parts]) is None:
+        if _box_overlap([_bounds(p) for p in self.parts], self.dim) is None:
             raise DomainError(f"the intersection {self!r} is empty: the domains' bounds do not overlap")
 
     @property
     def bounds(self) -> tuple[FloatArray, FloatArray]:
-        overlap = _box_overlap([_bounds(p) for p in self.parts])
+        overlap = _box_overlap([_bounds(p) for p in self.parts], self.dim)
         assert overlap is not None  # checked on construction
         return overlap
 
@@ -425,7 +461,7 @@ class Intersection(_Combination):
         boxes = [_exact_box(p) for p in self.parts]
         if all(b is not None for b in boxes):
             lo, hi = self.bounds
-            return float(np.prod(hi - lo)), 0.0
+            return _measure(lo, hi, self.dim), 0.0
         # One part inside all the others: its volume.
         for k, part in enumerate(self.parts):
             if all(_inside(part, other) for j, other in enumerate(self.parts) if j != k):
@@ -435,7 +471,7 @@ class Intersection(_Combination):
             if exact is not None:
                 return exact, self._parts_error()
         lo, hi = self.bounds
-        return _qmc(lambda p: self.contains(p).astype(float), lo, hi, seed=2)
+        return _qmc(lambda p: self.contains(p).astype(float), lo, hi, seed=2, dim=self.dim)
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -504,7 +540,8 @@ class Difference(_Combination):
         if all(r is not None for r in removed) and all(p == 0.0 for p in pairwise):
             return volume - sum(removed), self._parts_error()  # type: ignore[arg-type]
         lo, hi = _bounds(base)
-        estimate, error = _qmc(lambda p: self.contains(p).astype(float), lo, hi, seed=3)
+        estimate, error = _qmc(lambda p: self.contains(p).astype(float), lo, hi, seed=3,
+                               dim=self.dim)
         return estimate, math.hypot(error, self._parts_error())
 
 

@@ -47,6 +47,30 @@ def _cylinder(spec: Mapping[str, Any]) -> Cylinder:
     )
 
 
+def _rectangle(spec: Mapping[str, Any]) -> object:
+    from .planar import Rectangle
+
+    return Rectangle(_numbers("rectangle", "lo", spec.get("lo"), 2),
+                     _numbers("rectangle", "hi", spec.get("hi"), 2))
+
+
+def _disc(spec: Mapping[str, Any]) -> object:
+    from .planar import Disc
+
+    return Disc(_numbers("disc", "center", spec.get("center"), 2),
+                float(_numbers("disc", "radius", spec.get("radius"), None)[0]))
+
+
+def _polygon(spec: Mapping[str, Any]) -> object:
+    from .planar import Polygon
+
+    vertices = spec.get("vertices")
+    if not isinstance(vertices, (list, tuple)):
+        raise DomainError(f"polygon vertices must be a list of [x, y] pairs, got {vertices!r:.80}")
+    return Polygon(np.array([_numbers("polygon", f"vertex {k}", v, 2)
+                             for k, v in enumerate(vertices)]).reshape(-1, 2))
+
+
 def _mesh(spec: Mapping[str, Any]) -> object:
     from .mesh import Mesh
 
@@ -83,7 +107,12 @@ DOMAIN_KINDS: dict[str, tuple[Callable[[Mapping[str, Any]], object], tuple[tuple
     "box": (_box, (("lo", 3), ("hi", 3))),
     "sphere": (_sphere, (("center", 3), ("radius", 1))),
     "cylinder": (_cylinder, (("center", 3), ("axis", 3), ("radius", 1), ("length", 1))),
-    # No flat form: a mesh is a file, a combination a list of specs.
+    # Two-dimensional regions of the plane z = 0.
+    "rectangle": (_rectangle, (("lo", 2), ("hi", 2))),
+    "disc": (_disc, (("center", 2), ("radius", 1))),
+    # No flat form: a mesh is a file, a combination a list of specs, a
+    # polygon a list of vertices of any length.
+    "polygon": (_polygon, ()),
     "mesh": (_mesh, ()),
     "union": (_combination("union"), ()),
     "intersection": (_combination("intersection"), ()),
@@ -109,7 +138,7 @@ def from_flat(kind: str, values: Sequence[float]) -> object:
     """Build a domain from the flat list of numbers the CLI and case files take.
 
     ``box``: x0 y0 z0 x1 y1 z1; ``sphere``: cx cy cz r; ``cylinder``:
-    cx cy cz ax ay az r l.
+    cx cy cz ax ay az r l; ``rectangle``: x0 y0 x1 y1; ``disc``: cx cy r.
     """
     if kind not in DOMAIN_KINDS:
         raise DomainError(f"unknown domain kind {kind!r}; known: {', '.join(DOMAIN_KINDS)}")
