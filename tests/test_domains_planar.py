@@ -867,18 +867,6 @@ def test_planar_names_are_exported():
 
 # --- fills -----------------------------------------------------------------------------
 
-# The row fill of a 2D domain walks rows along the net's third vector
-# (0, 0, spacing) and keeps candidates by the signed distance, which for a
-# planar domain is that of the projection onto z = 0: the candidates one and
-# two spacings off the plane pass, and the fill stops with "intervals()
-# misses points". The fill machinery (placement._inside, _RowPath._tested)
-# must also require |z| <= eps for a two-dimensional domain.
-ROW_FILL_2D = pytest.mark.xfail(
-    strict=True, raises=DomainError,
-    reason="placement keeps row candidates by signed_distance alone, which ignores z for a "
-           "2D domain: candidates off the plane pass (fill machinery, not this module)")
-
-
 def _hexagonal_points(origin, h0, lo, hi):
     """Every point origin + i a1 + j a2 of the hexagonal lattice (primitive vectors
     a1 = (h0, 0), a2 = (h0/2, sqrt(3) h0/2)) in the rectangle [lo, hi], and (i, j)."""
@@ -970,7 +958,6 @@ def _brute_fill_check(domain, inside_by_hand, distance_by_hand, h0):
                                   _lattice_keys(expected, origin, h0))
 
 
-@ROW_FILL_2D
 def test_disc_fill_equals_brute_force():
     center, radius, h0 = np.array([0.03, -0.02]), 0.47, 0.05
     _brute_fill_check(Disc(center, radius),
@@ -978,7 +965,6 @@ def test_disc_fill_equals_brute_force():
                       lambda xy: np.hypot(*(xy - center).T) - radius, h0)
 
 
-@ROW_FILL_2D
 @pytest.mark.parametrize("vertices", [L_SHAPE, _star(5, 1.0, 0.4, (0.25, -0.5)), COMB],
                          ids=["l-shape", "star", "comb"])
 def test_polygon_fill_equals_brute_force(vertices):
@@ -989,7 +975,6 @@ def test_polygon_fill_equals_brute_force(vertices):
                       0.05)
 
 
-@ROW_FILL_2D
 def test_planar_csg_fill_equals_brute_force():
     rect, hole = Rectangle([0.0, 0.0], [1.0, 1.0]), Disc([0.5, 0.5], 0.3)
     _brute_fill_check(

@@ -959,6 +959,11 @@ def _checked_distance(domain: object, points: np.ndarray) -> np.ndarray:
         )
     if np.isnan(distance).any():
         raise DomainError(f"{name}.signed_distance() returned NaN")
+    if getattr(domain, "dim", 3) == 2:
+        # A plane's distance is measured in the plane: a point off it is
+        # outside by its height, whatever its projection says.
+        plane = float(np.asarray(getattr(domain, "bounds")[0], dtype=np.float64)[2])
+        distance = np.maximum(distance, np.abs(points[:, 2] - plane))
     return distance
 
 
