@@ -101,7 +101,7 @@ if TYPE_CHECKING:
         open_store,
         write_h5part,
     )
-    from .orient import (
+    from .orientation import (
         PeriodicBox,
         orient,
         orientation_matrix,
@@ -296,10 +296,10 @@ _EXPORTS = {
     "difference": "domains",
     "intersection": "domains",
     "union": "domains",
-    "PeriodicBox": "orient",
-    "orient": "orient",
-    "orientation_matrix": "orient",
-    "periodic_box": "orient",
+    "PeriodicBox": "orientation",
+    "orient": "orientation",
+    "orientation_matrix": "orientation",
+    "periodic_box": "orientation",
     "count": "generate.chunks",
     "iter_chunks": "generate.chunks",
     "StoredSet": "store",

@@ -297,7 +297,7 @@ class Case:
         return self._turned(atoms)
 
     def _turned(self, atoms: Atoms) -> Atoms:
-        from .orient import orient
+        from .orientation import orient
 
         direction, rotation = self.get("net", "orient"), self.get("net", "rotation")
         try:

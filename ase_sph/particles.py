@@ -72,6 +72,7 @@ class Summary:
     net_note: str = ""
     neighbour_note: str = ""
     bodies: tuple[tuple[str, int, int, str, float], ...] = ()
+    dim: int = 3
 
     def as_dict(self) -> dict:
         """Return the summary as plain Python types."""
@@ -92,13 +93,15 @@ class Summary:
         if self.net_note:
             lines.append(f"                     {self.net_note}")
         lines += [
-            f"domain               {self.domain}, volume {num(self.domain_volume)}",
+            f"domain               {self.domain}, "
+            f"{'area' if self.dim == 2 else 'volume'} {num(self.domain_volume)}",
             f"density              {num(self.density)}",
             f"nominal mass         {num(self.nominal_mass)}  (rho * V_p)",
             f"consistent mass      {num(self.consistent_mass)}  (rho * V / n)",
             f"relative difference  {num(self.relative_mass_difference, '.3e')}  "
             "(consistent / nominal - 1)",
-            f"mass used            {self.mass_rule}, total {self.total_mass:.6g}",
+            f"mass used            {self.mass_rule}, total {self.total_mass:.6g}"
+            + ("  (two-dimensional: masses per unit thickness)" if self.dim == 2 else ""),
             f"smoothing length h   {h}",
         ]
         if self.support_radius is not None:
@@ -412,6 +415,7 @@ class ParticleSet:
             net_note="" if net_value is None else net_value.note,
             neighbour_note=note,
             bodies=self._body_counts(),
+            dim=self.dim,
         )
 
     def body_table(self) -> list[dict[str, Any]]:

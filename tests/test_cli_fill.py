@@ -104,7 +104,7 @@ def test_an_ase_format_that_drops_columns_is_refused(capsys, tmp_path, suffix, f
 
 
 @pytest.mark.parametrize("argv, fragment", [
-    (["fill", "--spacing", "0.001", "--density", "1"], "one of the arguments --box --sphere --cylinder --mesh is required"),
+    (["fill", "--spacing", "0.001", "--density", "1"], "one of the arguments --box --sphere --cylinder --rectangle --disc --mesh is required"),
     (["fill", *BOX, "--density", "1"], "--spacing is required"),
     (["fill", "--spacing", "0.001", *BOX], "--density"),
     (["fill", "--spacing", "0.001", *BOX, "--density", "-5"], "density must be a positive"),

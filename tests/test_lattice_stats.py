@@ -246,7 +246,7 @@ def test_sites_a_rounding_error_off_a_cell_face(seed):
     # by hypothesis: 24 of 200 such rotations once broke the lattice keys).
     from scipy.spatial.transform import Rotation
 
-    from ase_sph.orient import orient
+    from ase_sph.orientation import orient
 
     atoms = orient(ase_sph.net("fcc", spacing=88.76385180072107),
                    rotation=Rotation.random(random_state=seed).as_matrix())

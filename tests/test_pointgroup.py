@@ -502,7 +502,7 @@ def test_cli_bad_input_is_one_line_and_exit_2(capsys, tmp_path, argv, fragment):
 def test_fcc_oriented_111_in_a_cylinder_along_z_keeps_minus_3m():
     """fcc turned so that [111] is along z, in a cylinder along z: -3m (12), counted by hand."""
     from ase_sph import Cylinder
-    from ase_sph.orient import orient
+    from ase_sph.orientation import orient
 
     turned = orient(net("fcc", spacing=1.0), z=(1, 1, 1))
     ps = fill(Cylinder([0, 0, 0], [0, 0, 1], 3.0, 4.0), turned, density=1.0)

@@ -280,3 +280,124 @@ def test_swift_header_says_two_dimensions(tmp_path):
     ase_sph.write(target, ps, format="swift-ic")
     with h5py.File(target, "r") as handle:
         assert handle["Header"].attrs["Dimension"].tolist() == [2]
+
+
+# --- periodic planes, walls, the command line --------------------------------------------
+
+SQRT3 = math.sqrt(3.0)
+
+
+def _periodic_plane():
+    rectangle = ase_sph.Rectangle([0.0, 0.0], [8 * H0, 5 * SQRT3 * H0])
+    return fill(rectangle, net("hexagonal", spacing=H0), density=RHO, periodic=True)
+
+
+def test_a_periodic_plane_gives_every_particle_the_infinite_count():
+    ps = _periodic_plane()
+    assert len(ps) == 2 * 8 * 5  # two sites per h0 x sqrt(3) h0 cell
+    assert ps.pbc == (True, True, False)
+    infinite = ase_sph.neighbour_shells(net("hexagonal", spacing=H0), r_max=2 * H0)
+    for method in ("lattice", "tree"):
+        counts = ase_sph.neighbour_counts(ps, method=method)
+        assert set(counts.tolist()) == {int(infinite.count_within[-1])}
+    # Every particle sees the same periodic neighbourhood: one density.
+    rho = ase_sph.summation_density(ps)
+    assert np.ptp(rho) <= 1e-12 * rho.max()
+
+
+def test_a_periodic_plane_round_trips_with_its_pbc(tmp_path):
+    ps = _periodic_plane()
+    ase_sph.write(tmp_path / "plane.extxyz", ps)
+    assert 'pbc="T T F"' in (tmp_path / "plane.extxyz").read_text().splitlines()[1]
+    back = ase_sph.read(tmp_path / "plane.extxyz")
+    assert back.pbc == (True, True, False) and back.dim == 2
+    assert ps.to_atoms().pbc.tolist() == [True, True, False]
+
+
+def test_lammps_sums_a_periodic_plane_the_same(tmp_path):
+    optional("lammps")
+    from ase_sph.io.lammps import run_lammps
+
+    ps = _periodic_plane()
+    ase_sph.write(tmp_path / "plane.lmp", ps)
+    result = run_lammps(tmp_path / "plane.lmp")
+    ours = ase_sph.summation_density(ps, kernel="lammps_quadric")
+    np.testing.assert_allclose(result.rho, ours, rtol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["hexagonal", "square"])
+def test_walls_of_a_planar_tank_complete_every_neighbourhood(name):
+    atoms = net(name, spacing=H0)
+    tank = ase_sph.Rectangle([0.0, 0.0], [0.04, 0.04])
+    fluid = fill(tank, atoms, density=RHO)
+    wall = ase_sph.walls(tank, atoms, density=RHO, open_sides=("+y",))
+    assert wall.dim == 2 and np.all(wall.positions[:, 2] == 0.0)
+    case = ase_sph.bodies(fluid=fluid, wall=wall)
+    counts = ase_sph.neighbour_counts(case)
+    support = 2 * float(fluid.h[0])
+    infinite = ase_sph.neighbour_shells(atoms, r_max=support)
+    below_top = case.positions[:, 1] < fluid.positions[:, 1].max() - support - H0
+    held = (case.columns["type"] == 0) & below_top
+    assert held.sum() > 50
+    assert set(counts[held].tolist()) == {int(infinite.count_within[-1])}
+    with pytest.raises(InputError, match="not sides of Rectangle"):
+        ase_sph.walls(tank, atoms, density=RHO, open_sides=("+z",))
+
+
+def test_walls_of_a_disc_share_the_annulus_exactly():
+    radius = 5e-3
+    wall = ase_sph.walls(ase_sph.Disc([0.0, 0.0], radius), net("hexagonal", spacing=H0),
+                         density=RHO, mass="consistent", n_layers=2)
+    body = wall.provenance.single
+    outer = math.sqrt(body.domain_volume / math.pi + radius**2)
+    assert outer > radius
+    assert wall.total_mass == pytest.approx(RHO * math.pi * (outer**2 - radius**2), rel=1e-12)
+    assert np.linalg.norm(wall.positions[:, :2], axis=1).min() > radius
+
+
+def test_command_line_fills_a_rectangle_and_refuses_a_box(tmp_path, capsys):
+    from ase_sph.cli import main
+
+    target = tmp_path / "plane.extxyz"
+    code = main(["fill", "--lattice", "hexagonal", "--spacing", "0.001", "--rectangle", "0", "0",
+                 "0.008", "0.006928203230275509", "--density", "1000", "-o", str(target)])
+    out = capsys.readouterr().out
+    assert code == 0 and "area" in out and "per unit thickness" in out
+    assert len(ase_sph.read(target)) == 2 * 8 * 4
+    code = main(["fill", "--lattice", "hexagonal", "--spacing", "0.001", "--box", "0", "0", "0",
+                 "0.01", "0.01", "0.01", "--density", "1000"])
+    err = capsys.readouterr().err
+    assert code == 2 and "cannot fill the 3-dimensional domain" in err and err.count("\n") == 1
+
+
+def test_case_file_with_a_planar_difference(tmp_path):
+    case = tmp_path / "plate.toml"
+    case.write_text(
+        '[net]\nlattice = "hexagonal"\nspacing = 0.001\n'
+        "[domain]\ndifference = { domains = [ { rectangle = [0, 0, 0.04, 0.02] }, "
+        "{ disc = { center = [0.02, 0.01], radius = 0.005 } } ] }\n"
+        "[material]\ndensity = 1000\n"
+    )
+    from ase_sph.case import load_case
+
+    ps = load_case(case).fill()
+    area = 0.04 * 0.02 - math.pi * 0.005**2
+    assert ps.dim == 2 and ps.provenance.single.domain_volume == pytest.approx(area, rel=1e-12)
+    assert ps.total_mass == pytest.approx(RHO * area, rel=1e-12)
+    # No particle in the hole, by a formula of our own.
+    assert (np.linalg.norm(ps.positions[:, :2] - [0.02, 0.01], axis=1) >= 0.005 - 1e-9).all()
+
+
+def test_orientation_of_a_plane_stays_in_the_plane():
+    hexagonal = net("hexagonal", spacing=H0)
+    with pytest.raises(InputError, match="stays in its plane"):
+        ase_sph.orient(hexagonal, z=(1, 1, 1))
+    quarter = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    turned = ase_sph.orient(hexagonal, rotation=quarter)  # rows of the net along y
+    assert turned.pbc.tolist() == [True, True, False]
+    np.testing.assert_array_equal(ase_sph.neighbour_shells(turned, n_shells=4).counts,
+                                  ase_sph.neighbour_shells(hexagonal, n_shells=4).counts)
+    ps = fill(UserDisc((0.0, 0.0), 8.3 * H0), turned, density=RHO)
+    assert len(ps) == len(primitive_points("hexagonal", 8.3 * H0, H0))
+    with pytest.raises(InputError, match="three-dimensional nets"):
+        ase_sph.periodic_box(hexagonal, lo=[0, 0, 0], size=[0.01, 0.01, 0.01])

@@ -73,7 +73,7 @@ def _oriented(atoms: Atoms, args: argparse.Namespace) -> Atoms:
         if across is not None:
             raise UsageError("--orient-x goes with --orient (the direction turned to z)")
         return atoms
-    from ..orient import orient
+    from ..orientation import orient
 
     return orient(atoms, z=tuple(direction), x=None if across is None else tuple(across))
 
@@ -183,8 +183,13 @@ def _run_point_group(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The shapes the command line takes as flat lists of numbers (see domains.from_flat).
+FLAT_SHAPES = ("box", "sphere", "cylinder", "rectangle", "disc")
+_SHAPE_FLAGS = " ".join(f"--{kind}" for kind in FLAT_SHAPES) + " --mesh"
+
+
 def _domain_from_args(args: argparse.Namespace):
-    for kind in ("box", "sphere", "cylinder"):
+    for kind in FLAT_SHAPES:
         values = getattr(args, kind)
         if values is not None:
             return from_flat(kind, values)
@@ -193,11 +198,10 @@ def _domain_from_args(args: argparse.Namespace):
 
         return Mesh.from_file(args.mesh, unit_scale=validate_positive("--unit-scale",
                                                                       args.unit_scale))
-    raise UsageError("one of the arguments --box --sphere --cylinder --mesh is required "
-                     "(or --case)")
+    raise UsageError(f"one of the arguments {_SHAPE_FLAGS} is required (or --case)")
 
 
-_CASE_EXCLUSIVE = ("lattice", "structure", "spacing", "box", "sphere", "cylinder", "mesh", "orient",
+_CASE_EXCLUSIVE = ("lattice", "structure", "spacing", *FLAT_SHAPES, "mesh", "orient",
                    "orient_x", "density",
                    "mass", "h", "h_factor", "origin", "max_particles")
 
@@ -214,9 +218,8 @@ def _fill_from_args(args: argparse.Namespace) -> tuple[Case | None, str | None, 
         fmt = args.format or case.get("output", "format")
         force = args.force or case.get("output", "force", False)
         return case, output, fmt, force
-    if args.box is None and args.sphere is None and args.cylinder is None and args.mesh is None:
-        raise UsageError("one of the arguments --box --sphere --cylinder --mesh is required "
-                         "(or --case)")
+    if all(getattr(args, kind) is None for kind in FLAT_SHAPES) and args.mesh is None:
+        raise UsageError(f"one of the arguments {_SHAPE_FLAGS} is required (or --case)")
     if args.density is None:
         raise UsageError("the following arguments are required: --density (or --case)")
     return None, args.output, args.format, args.force

@@ -142,7 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="examples:\n  ase-sph fill --lattice fcc --spacing 0.001 "
         "--box 0 0 0 0.02 0.01 0.01 --density 7850 -o block.extxyz\n"
         "  ase-sph fill --mesh part.stl --unit-scale 0.001 --spacing 0.0005 --density 2700\n"
-        "  ase-sph fill --case examples/plate.toml   (a CSG domain on a turned net)",
+        "  ase-sph fill --case examples/plate.toml   (a CSG domain on a turned net)\n"
+        "  ase-sph fill --lattice hexagonal --spacing 0.001 --rectangle 0 0 0.04 0.02 "
+        "--density 1000   (2D: masses per unit thickness)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     cmd.add_net_arguments(fill_cmd, spacing_default=None)
@@ -156,6 +158,10 @@ def build_parser() -> argparse.ArgumentParser:
     shape.add_argument("--cylinder", type=float, nargs=8,
                        metavar=("CX", "CY", "CZ", "AX", "AY", "AZ", "R", "L"),
                        help="cylinder of mid-axis point C, axis A, radius R, length L")
+    shape.add_argument("--rectangle", type=float, nargs=4, metavar=("X0", "Y0", "X1", "Y1"),
+                       help="rectangle of the plane z = 0, for a 2D net (hexagonal, square)")
+    shape.add_argument("--disc", type=float, nargs=3, metavar=("CX", "CY", "R"),
+                       help="disc of the plane z = 0, for a 2D net (hexagonal, square)")
     shape.add_argument("--mesh", metavar="FILE",
                        help="a closed triangle mesh (STL, OBJ, PLY); needs the mesh extra")
     fill_cmd.add_argument("--unit-scale", type=float, default=1.0, metavar="S",

@@ -19,7 +19,8 @@ from typing import Any, Callable
 import numpy as np
 from ase import Atoms
 
-from ..domains import AxisBoxDomain, Box, Cylinder, DistanceDomain, Sphere, validate_domain
+from ..domains import AxisBoxDomain, Box, Cylinder, Disc, DistanceDomain, Rectangle, Sphere
+from ..domains import validate_domain
 from ..domains.shapes import _vector
 from ..errors import DomainError, EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
@@ -28,6 +29,7 @@ from ..nets import as_atoms
 from ..particles import ParticleSet, uniform
 from ..provenance import Body, Net, Provenance
 from ..shells import DEFAULT_TOL
+from .chunks import check_same_dim
 from .fill import DEFAULT_MAX_PARTICLES, default_h_factor
 from .placement import check_count, default_origin, lattice_points
 
@@ -65,7 +67,11 @@ class WallRegion:
     hi: np.ndarray
     exact_volume: float | None
     eps: float
-    dim = 3
+
+    @property
+    def dim(self) -> int:
+        """The fluid domain's dimension: a plane's walls lie in its plane."""
+        return int(getattr(self.inner, "dim", 3))
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -75,17 +81,22 @@ class WallRegion:
     def volume(self) -> float:
         # validate_domain needs a positive number; the bounding box bounds it.
         return self.exact_volume if self.exact_volume is not None else float(
-            np.prod(self.hi - self.lo))
+            np.prod((self.hi - self.lo)[: self.dim]))
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         points = np.asarray(points, dtype=np.float64)
         beyond_fluid = np.asarray(self.inner.signed_distance(points)) > self.eps
-        return beyond_fluid & (np.asarray(self.outer_distance(points)) <= self.eps)
+        inside = beyond_fluid & (np.asarray(self.outer_distance(points)) <= self.eps)
+        if self.dim == 2:
+            # A plane's distances are measured in the plane: keep to the plane.
+            inside &= np.abs(points[:, 2] - self.lo[2]) <= self.eps
+        return inside
 
 
 def _open_sides(domain: object, open_sides: object) -> tuple[str, ...]:
     sides = (open_sides,) if isinstance(open_sides, str) else tuple(open_sides)  # type: ignore[arg-type]
-    known = (_BOX_SIDES if isinstance(domain, AxisBoxDomain)
+    box_sides = _BOX_SIDES[:4] if getattr(domain, "dim", 3) == 2 else _BOX_SIDES
+    known = (box_sides if isinstance(domain, AxisBoxDomain)
              else _CYLINDER_SIDES if isinstance(domain, Cylinder) else ())
     bad = [side for side in sides if side not in known]
     if bad:
@@ -100,6 +111,11 @@ def _outer(domain: object, thickness: float, sides: tuple[str, ...]):
         lo, hi = (np.asarray(v, dtype=np.float64) for v in domain.axis_box())
         grow_lo = np.array([0.0 if f"-{a}" in sides else thickness for a in "xyz"])
         grow_hi = np.array([0.0 if f"+{a}" in sides else thickness for a in "xyz"])
+        if getattr(domain, "dim", 3) == 2:
+            rectangle = Rectangle((lo - grow_lo)[:2], (hi + grow_hi)[:2])
+            lo_r, hi_r = rectangle.bounds
+            return (rectangle.signed_distance, lo_r, hi_r,
+                    rectangle.volume - float(np.prod((hi - lo)[:2])))
         box = Box(lo - grow_lo, hi + grow_hi)
         return box.signed_distance, box.lo, box.hi, box.volume - float(np.prod(hi - lo))
     if isinstance(domain, Cylinder):
@@ -118,9 +134,12 @@ def _outer(domain: object, thickness: float, sides: tuple[str, ...]):
         return np.asarray(domain.signed_distance(points)) - thickness
 
     exact = None
+    grow = np.array([thickness, thickness, thickness if getattr(domain, "dim", 3) == 3 else 0.0])
     if isinstance(domain, Sphere):
         exact = 4.0 / 3.0 * math.pi * ((domain.radius + thickness) ** 3 - domain.radius**3)
-    return offset, lo - thickness, hi + thickness, exact
+    elif isinstance(domain, Disc):
+        exact = math.pi * ((domain.radius + thickness) ** 2 - domain.radius**2)
+    return offset, lo - grow, hi + grow, exact
 
 
 def _normals(domain: Any, points: np.ndarray, step: float) -> np.ndarray:
@@ -227,6 +246,7 @@ def walls(
     atoms = as_atoms(net)
     net_value = Net.from_atoms(atoms)
     validate_domain(domain)
+    check_same_dim(domain, net_value)
     density = validate_positive("density", density)
     spacing = net_value.spacing
     h_value = (validate_positive("h", h) if h is not None else

@@ -150,6 +150,11 @@ def orient(net: Atoms, *, z: object = None, x: object = None,
         if x is not None:
             raise InputError("x goes with z; a rotation matrix already fixes x")
         matrix = _rotation(rotation)
+    if not atoms.pbc[2] and not np.allclose(matrix[2], [0.0, 0.0, 1.0], rtol=0, atol=1e-12):
+        raise InputError(
+            "a two-dimensional net stays in its plane: orient it with a rotation about z "
+            f"(rotation= a matrix whose last row is (0, 0, 1)), got {np.round(matrix, 6).tolist()}"
+        )
     turned = atoms.copy()
     turned.set_cell(np.asarray(atoms.cell[:], dtype=np.float64) @ matrix.T, scale_atoms=False)
     turned.positions = np.asarray(atoms.positions, dtype=np.float64) @ matrix.T
@@ -277,6 +282,9 @@ def periodic_box(net: Atoms, *, lo: object = (0.0, 0.0, 0.0), size: object,
         For a bad ``lo``, ``size`` or ``max_cells``.
     """
     atoms = as_atoms(net)
+    if not atoms.pbc[2]:
+        raise InputError("periodic_box fits three-dimensional nets; for a two-dimensional net "
+                         "take a Rectangle of whole cells (periodic=True checks it)")
     reach = validate_positive_int("max_cells", max_cells)
     cell = np.asarray(atoms.cell[:], dtype=np.float64)
     corner = _point("lo", lo)
