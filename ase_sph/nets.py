@@ -459,20 +459,37 @@ def read_net(path: str | os.PathLike) -> Atoms:
 def net_name(atoms: Atoms) -> str:
     """Return the registry name of a named net, or ``'custom'``.
 
-    The label that a builder leaves in ``atoms.info`` counts only while the
-    geometry still fits it (nearest-neighbour distance and volume per
-    particle of that net at that spacing): a rotated or repeated fcc net is
-    still ``'fcc'``, a perturbed or rescaled one is ``'custom'``.
+    The name is the geometry's, not a label's: the label that a builder
+    leaves in ``atoms.info`` is tried first and counts only while the
+    geometry fits it (spacing, volume per particle and every site's
+    neighbour distances); otherwise a one-species cell is compared with
+    each named net at its own nearest-neighbour distance. So ASE's own
+    ``bulk("Cu", "fcc", cubic=True)`` is ``'fcc'`` (and gets fcc's h = h0),
+    a rotated or repeated fcc net is still ``'fcc'``, an hcp cell labelled
+    fcc is ``'hcp'``, and a perturbed cell or a two-species one (rock salt:
+    its points form a cubic net, its species do not) is ``'custom'``.
     """
     name = atoms.info.get(NET_KEY)
     spacing = atoms.info.get(SPACING_KEY)
-    if not isinstance(name, str) or name not in _NETS or not isinstance(spacing, float):
+    if isinstance(name, str) and name in _NETS and isinstance(spacing, float):
+        if _fits(atoms, name, spacing):
+            return name
+    if len(set(np.asarray(atoms.numbers).tolist())) != 1:
         return "custom"
+    own = nearest_neighbour_distance(atoms)
+    for candidate, spec in _NETS.items():
+        if spec.dim == net_dim(atoms) and _fits(atoms, candidate, own):
+            return candidate
+    return "custom"
+
+
+def _fits(atoms: Atoms, name: str, spacing: float) -> bool:
+    """Whether ``atoms`` is the named net at ``spacing``, up to rotation and repetition."""
     reference = _NETS[name].build(spacing)
     fits = math.isclose(
         nearest_neighbour_distance(atoms), spacing, rel_tol=1e-9
     ) and math.isclose(volume_per_particle(atoms), volume_per_particle(reference), rel_tol=1e-9)
-    return name if fits and _same_environments(atoms, reference, spacing) else "custom"
+    return fits and _same_environments(atoms, reference, spacing)
 
 
 # Far enough to tell the named nets apart (fcc and hcp first differ at

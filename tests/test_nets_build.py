@@ -65,18 +65,24 @@ def test_aliases_build_the_same_net():
 
 
 @pytest.mark.parametrize(
-    "atoms, expected",
+    "atoms, expected, name",
     [
-        (bulk("Si", "diamond", a=5.43), 5.43 * math.sqrt(3) / 4),
-        (bulk("NaCl", "rocksalt", a=4.0), 2.0),
-        (bulk("Cu", "fcc", a=3.6), 3.6 / math.sqrt(2)),
-        (bulk("Cu", "fcc", a=3.6, cubic=True).repeat((2, 1, 3)), 3.6 / math.sqrt(2)),
+        (bulk("Si", "diamond", a=5.43), 5.43 * math.sqrt(3) / 4, "custom"),
+        # Its points form a cubic net, its two species do not.
+        (bulk("NaCl", "rocksalt", a=4.0), 2.0, "custom"),
+        (bulk("Cu", "fcc", a=3.6), 3.6 / math.sqrt(2), "fcc"),
+        (bulk("Cu", "fcc", a=3.6, cubic=True).repeat((2, 1, 3)), 3.6 / math.sqrt(2), "fcc"),
+        (bulk("Fe", "bcc", a=2.87, cubic=True), 2.87 * math.sqrt(3) / 2, "bcc"),
+        (bulk("Po", "sc", a=3.3), 3.3, "cubic"),
+        # Mg: c/a = 1.623, not the ideal sqrt(8/3) of the hcp net.
+        (bulk("Mg", "hcp", a=3.21, c=5.21), math.sqrt(3.21**2 / 3 + 5.21**2 / 4), "custom"),
     ],
 )
-def test_user_atoms_are_nets(atoms, expected):
+def test_user_atoms_are_nets(atoms, expected, name):
     assert nearest_neighbour_distance(atoms) == pytest.approx(expected, rel=1e-12)
     assert volume_per_particle(atoms) == pytest.approx(atoms.get_volume() / len(atoms))
-    assert net_name(atoms) == "custom"
+    # Named by the geometry: ASE's own fcc cell is fcc, and gets fcc's h = h0.
+    assert net_name(atoms) == name
 
 
 def test_unknown_name_lists_the_known_names():

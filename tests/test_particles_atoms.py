@@ -84,8 +84,8 @@ def test_adapter_periodic_atoms_take_the_cell_volume():
     v_p = 3.6**3 / 4
     assert ps.nominal_mass == pytest.approx(8960.0 * v_p)
     assert ps.consistent_mass == pytest.approx(ps.nominal_mass)
-    assert ps.periodic and ps.lattice == "custom"
-    assert ps.h[0] == pytest.approx(1.2 * 3.6 / math.sqrt(2))
+    assert ps.periodic and ps.lattice == "fcc"  # named by its geometry
+    assert ps.h[0] == pytest.approx(3.6 / 2**0.5)  # fcc's h = h0, as net("fcc") gets
     assert ps.summary().net_neighbours_inclusive == neighbours_within(atoms, 2 * ps.h[0])
 
 

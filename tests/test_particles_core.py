@@ -167,9 +167,12 @@ def test_hcp_cell_labelled_fcc_is_not_reported_as_fcc():
     hcp = net("hcp", spacing=1.0)
     # The same spacing and volume per particle as fcc: the old two-scalar test passed.
     hcp.info["ase_sph_net"] = "fcc"
-    assert net_name(hcp) == "custom"
+    assert net_name(hcp) == "hcp"  # the geometry names it, not the label
     ps = fill(Box([0, 0, 0], [5, 5, 5]), hcp, density=1.0)
-    assert ps.lattice == "custom"
+    assert ps.lattice == "hcp"
+    perturbed = hcp.copy()
+    perturbed.positions[1] += [0.01, 0.0, 0.0]
+    assert net_name(perturbed) == "custom"
     # Rotated and repeated nets keep their names.
     rotated = net("fcc", spacing=1.0)
     rotated.rotate(17, "x", rotate_cell=True)
