@@ -198,6 +198,15 @@ def hexagonal_net(*, h0: float) -> Atoms:
     ------
     InputError
         If ``h0`` is not a positive finite number.
+
+    Examples
+    --------
+    >>> import ase_sph
+    >>> plane = hexagonal_net(h0=1.0)
+    >>> plane.pbc.tolist()
+    [True, True, False]
+    >>> ase_sph.neighbour_shells(plane, n_shells=4).counts[0].tolist()
+    [6, 6, 6, 12]
     """
     h0 = validate_positive("h0", h0)
     with _quiet_overflow():
@@ -340,6 +349,18 @@ def net(name: str | Atoms, *, spacing: float | None = None) -> Atoms:
         is not positive and finite.
     NetError
         If a structure is not a valid periodic net.
+
+    Examples
+    --------
+    >>> import ase_sph
+    >>> fcc = ase_sph.net("fcc", spacing=1e-3)      # the conventional cube, h0 = 1 mm
+    >>> len(fcc), fcc.pbc.tolist()
+    (4, [True, True, True])
+    >>> round(ase_sph.nets.volume_per_particle(fcc) / 1e-9, 6)   # h0^3 / sqrt(2), in mm^3
+    0.707107
+    >>> from ase.build import bulk
+    >>> ase_sph.nets.net_name(ase_sph.net(bulk("Cu", "fcc", a=3.6), spacing=1e-3))
+    'fcc'
     """
     if isinstance(name, Atoms):
         return _sized_structure(name, spacing)

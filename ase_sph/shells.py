@@ -311,6 +311,18 @@ def neighbour_shells(
         If ``r_max``, ``n_shells`` or ``tol`` is out of range.
     NetError
         If ``net`` is not a valid periodic net.
+
+    Examples
+    --------
+    The cubic net at 3c: 30 particles at that distance, 122 within it (the
+    reference text's table says 98).
+
+    >>> import ase_sph
+    >>> table = neighbour_shells(ase_sph.net("cubic", spacing=1.0), r_max=3.0)
+    >>> table.counts[0].tolist()
+    [6, 12, 8, 6, 24, 24, 12, 30]
+    >>> int(table.count_within[-1])
+    122
     """
     validate_net(net)
     tol = validate_positive("tol", tol)

@@ -195,6 +195,15 @@ def symmetry(net: Atoms, *, symprec: float = 1e-5) -> SymmetryReport:
         If ``net`` is not a valid periodic net.
     SymmetryError
         If spglib fails; the message carries spglib's.
+
+    Examples
+    --------
+    >>> import ase_sph
+    >>> symmetry(ase_sph.net("hcp", spacing=1e-3)).international
+    'P6_3/mmc'
+    >>> report = symmetry(ase_sph.net("hexagonal", spacing=1e-3))
+    >>> report.group, report.number, report.international
+    ('layer', 80, 'p6/mmm')
     """
     validate_net(net)
     symprec = validate_positive("symprec", symprec)

@@ -180,6 +180,23 @@ def fill(
         If the count exceeds ``max_particles`` or the machine's memory.
     NetError
         If ``net`` is not a valid periodic net.
+
+    Examples
+    --------
+    A 1 cm cube of water on the cubic net of 1 mm: 1000 particles holding
+    exactly rho V.
+
+    >>> from ase_sph import Box, Disc, fill, net
+    >>> ps = fill(Box([0, 0, 0], [0.01, 0.01, 0.01]), net("cubic", spacing=1e-3),
+    ...           density=1000.0)
+    >>> len(ps), round(ps.total_mass, 12), float(ps.h[0])
+    (1000, 0.001, 0.0015)
+
+    In the plane, masses are per unit thickness (kg/m here):
+
+    >>> disc = fill(Disc([0, 0], 0.01), net("hexagonal", spacing=1e-3), density=1000.0)
+    >>> disc.dim, round(disc.total_mass / (1000.0 * 3.141592653589793e-4), 12)
+    (2, 1.0)
     """
     atoms = as_atoms(net)
     net_value = Net.from_atoms(atoms)
