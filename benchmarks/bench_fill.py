@@ -1,9 +1,19 @@
 """Fill and neighbour-count timings, with ratios against same-run baselines.
 
-Run: python benchmarks/bench_fill.py [--scale 1.0]
+Run: python benchmarks/bench_fill.py [--scale 1.0] [--repeat 3] [--no-mesh]
+
+Fills: an axis-aligned Box of about 1e7 fcc particles, a Sphere and a
+tilted Cylinder of about 5e6, and a Mesh (trimesh's icosphere,
+subdivisions 4: 5120 faces) of about 1e7, each with its peak traced memory
+(tracemalloc) and the memory of its output (``BYTES_PER_PARTICLE`` a
+particle: positions, cell_index, site).
 
 Baselines measured in the same run:
 - the numpy floor: allocating and writing an (n, 3) float64 array;
+- the floor of every column a fill writes: (n, 3) float64 positions,
+  (n, 3) int32 cell_index and (n,) int8 site;
+- ``trimesh.Trimesh.contains`` on the mesh fill's own points (on at most
+  1e6 of them, scaled to n);
 - ``ase.Atoms.repeat`` of the fcc cell for the same box;
 - ``scipy.spatial.cKDTree(...).query_ball_point(..., return_length=True,
   workers=-1)`` for the neighbour counts.
@@ -21,7 +31,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ase_sph import net
-from ase_sph.domains import Box, Sphere
+from ase_sph.domains import Box, Cylinder, Mesh, Sphere
+from ase_sph.generate.placement import BYTES_PER_PARTICLE
 from ase_sph.neighbours import neighbour_counts
 from ase_sph import fill
 
@@ -49,9 +60,88 @@ def report(label, seconds, peak, n, baseline=None, baseline_label=""):
     print(line)
 
 
+def interleaved(functions, repeat):
+    """Best wall time of each function, run in turns (so that a busy machine slows all alike)."""
+    best = [math.inf] * len(functions)
+    for _ in range(repeat):
+        for k, function in enumerate(functions):
+            start = time.perf_counter()
+            result = function()
+            best[k] = min(best[k], time.perf_counter() - start)
+            del result
+    return best
+
+
+def peak_of(function):
+    """Peak traced memory of one run, and its result."""
+    tracemalloc.start()
+    result = function()
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return peak, result
+
+
+def floor_functions(n):
+    """The numpy floor, and the floor of every column a fill writes, for n particles."""
+    return (lambda: np.full((n, 3), 0.5),
+            lambda: (np.full((n, 3), 0.5), np.full((n, 3), 1, np.int32), np.full(n, 1, np.int8)))
+
+
+def floors(n, repeat):
+    """Same-run floors for n particles: positions alone, and every column a fill writes."""
+    t_floor, t_all = interleaved(floor_functions(n), repeat)
+    report("numpy floor: np.full((n, 3))", t_floor, 0, n)
+    report("floor of every column (37 B a particle)", t_all, 0, n, t_floor, "floor")
+    return t_floor
+
+
+def shape_fill(label, domain, atoms, repeat, **kwargs):
+    """A fill's time and peak memory against its floors, all timed in turns; its particles."""
+    def make():
+        return fill(domain, atoms, density=7850.0, **kwargs)
+
+    peak, ps = peak_of(make)
+    n = len(ps)
+    t_fill, t_floor, t_all = interleaved((make, *floor_functions(n)), repeat)
+    print(f"{label}: {n} particles, output {n * BYTES_PER_PARTICLE / 2**20:.1f} MiB")
+    report("numpy floor: np.full((n, 3))", t_floor, 0, n)
+    report("floor of every column (37 B a particle)", t_all, 0, n, t_floor, "floor")
+    report(f"ase_sph.fill({label})", t_fill, peak, n, t_floor, "floor")
+    print(f"{'':44s} peak / output: {peak / (n * BYTES_PER_PARTICLE):.2f}")
+    return t_fill, ps
+
+
+def mesh_fill(args):
+    """The Mesh fill (trimesh's icosphere) against the floor and trimesh.contains."""
+    try:
+        import trimesh
+    except ImportError:
+        print("mesh: trimesh not installed, skipped")
+        return
+    sphere = trimesh.creation.icosphere(subdivisions=4)
+    mesh = Mesh(sphere.vertices, sphere.faces)
+    mesh._grid  # built once, on first use: not part of the fill's time
+    v_p = mesh.volume / (1e7 * args.scale)
+    atoms = net("fcc", spacing=(v_p * math.sqrt(2.0)) ** (1.0 / 3.0))
+    seconds, ps = shape_fill(f"Mesh, {len(mesh.faces)} faces", mesh, atoms, args.repeat,
+                             max_particles=10**9)
+    points = np.asarray(ps.positions)
+    n = len(points)
+    count = min(n, 10**6)
+    pick = np.random.default_rng(0).choice(n, size=count, replace=False)
+    start = time.perf_counter()
+    sphere.contains(points[pick])
+    scaled = (time.perf_counter() - start) * n / count
+    report(f"trimesh.contains ({count} points, scaled)", scaled, 0, n, seconds, "fill(Mesh)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scale", type=float, default=1.0, help="multiply every particle count")
+    parser.add_argument("--repeat", type=int, default=3, help="best of this many runs")
+    parser.add_argument("--no-mesh", action="store_true", help="skip the mesh fill")
+    parser.add_argument("--fills-only", action="store_true",
+                        help="skip Atoms.repeat and the neighbour counts")
     args = parser.parse_args()
 
     h0 = 1.0
@@ -61,27 +151,27 @@ def main() -> None:
     # Box of about 1e7 fcc particles (4 per cubic cell).
     cells = round((1e7 * args.scale / 4) ** (1 / 3))
     box = Box([0, 0, 0], [cells * a] * 3)
-    t_fill, m_fill, ps = measure("fill box", lambda: fill(box, atoms, density=7850.0))
+    t_fill, ps = shape_fill("Box", box, atoms, args.repeat)
     n = len(ps)
     del ps
-    t_floor, m_floor, _ = measure("numpy floor", lambda: np.full((n, 3), 0.5))
-    t_repeat, m_repeat, _ = measure("ase repeat", lambda: atoms.repeat((cells,) * 3), repeat=1)
     print(f"box: {n} fcc particles ({cells}^3 cells)")
-    report("numpy floor: np.full((n, 3))", t_floor, m_floor, n)
-    report("ase.Atoms.repeat", t_repeat, m_repeat, n, t_floor, "floor")
-    report("ase_sph.fill(Box)", t_fill, m_fill, n, t_floor, "floor")
-    print(f"{'':44s} fill is {t_repeat / t_fill:.1f}x faster than Atoms.repeat")
+    if not args.fills_only:
+        t_floor = interleaved(floor_functions(n)[:1], args.repeat)[0]
+        t_repeat, m_repeat, _ = measure("ase repeat", lambda: atoms.repeat((cells,) * 3),
+                                        repeat=1)
+        report("ase.Atoms.repeat", t_repeat, m_repeat, n, t_floor, "floor")
+        print(f"{'':44s} fill is {t_repeat / t_fill:.1f}x faster than Atoms.repeat")
 
-    # Sphere of about 5e6 particles.
+    # Sphere and a tilted Cylinder of about 5e6 particles.
     radius = (5e6 * args.scale * atoms.get_volume() / 4 * 3 / (4 * math.pi)) ** (1 / 3)
-    sphere = Sphere([0, 0, 0], radius)
-    t_sphere, m_sphere, ps = measure("fill sphere", lambda: fill(sphere, atoms, density=7850.0))
-    n_sphere = len(ps)
-    del ps
-    t_floor_s, m_floor_s, _ = measure("numpy floor", lambda: np.full((n_sphere, 3), 0.5))
-    print(f"sphere: {n_sphere} fcc particles, radius {radius:.1f} h0")
-    report("numpy floor: np.full((n, 3))", t_floor_s, m_floor_s, n_sphere)
-    report("ase_sph.fill(Sphere)", t_sphere, m_sphere, n_sphere, t_floor_s, "floor")
+    shape_fill("Sphere", Sphere([0, 0, 0], radius), atoms, args.repeat)
+    c_radius = (5e6 * args.scale * atoms.get_volume() / 4 / (4 * math.pi)) ** (1 / 3)
+    shape_fill("Cylinder", Cylinder([0, 0, 0], [1, 2, 2], c_radius, 4 * c_radius), atoms,
+               args.repeat)
+    if not args.no_mesh:
+        mesh_fill(args)
+    if args.fills_only:
+        return
 
     # Neighbour counts for about 1e6 particles, radius 2h = 2 h0.
     cells = round((1e6 * args.scale / 4) ** (1 / 3))

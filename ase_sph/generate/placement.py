@@ -13,7 +13,10 @@ does not depend on where the domain sits.
 
 Memory: the count is bounded from the lattice rows before the positions are
 allocated, and candidates are made in chunks of about 2**18 points, so a
-fill takes memory in proportion to the particles it makes. No Python loop
+fill takes memory in proportion to the particles it makes. A Box, Sphere or
+Cylinder filled row by row is counted exactly first (the rule on a few
+candidates at each end of every row), then allocated once and written in
+place, row after row, with no candidate arrays at all. No Python loop
 runs over particles: loops run over the basis, over chunks of rows, or over
 slabs of candidates.
 """
@@ -529,7 +532,8 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
             first = np.ceil(np.clip(t_lo, lo_t, hi_t)).astype(np.int64) - _SLACK
             last = np.floor(np.clip(t_hi, lo_t, hi_t)).astype(np.int64) + _SLACK
         edge_end = np.ones(row.size, dtype=bool)
-        if row.size > 1:
+        if row.size > 1 and not bool((row[1:] > row[:-1]).all()):
+            # Some row has several stretches (or they come unsorted): merge them.
             row, first, last, edge_start = _merge_row_intervals(row, first, last,
                                                                 stop[2] - start[2])
             edge_end = np.concatenate((row[1:] != row[:-1], [True])) | (
@@ -596,8 +600,70 @@ def _missed_points(domain) -> DomainError:
 
 
 # Candidates tested at each end of a long row to find where it enters and
-# leaves a convex shipped shape; the rest of the row is then inside.
-_WINDOW = 2 * _SLACK + 4
+# leaves a convex shipped shape; the rest of the row is then inside. The
+# slack's candidates, the chord's first, and one whole step inside it: a row
+# the window does not settle (one grazing the boundary) is tested whole.
+_WINDOW = _SLACK + 2
+
+# Points the row writer makes at once: its temporaries stay in the cache.
+_WRITE_POINTS = 1 << 14
+
+
+def _write_runs(cell: np.ndarray, bases: np.ndarray, keys: np.ndarray, first: np.ndarray,
+                counts: np.ndarray, out: LatticePoints, task: str = "filling") -> None:
+    """Row r's points ``n2 = first[r] .. first[r] + counts[r] - 1``, rows in order, into ``out``.
+
+    Bit for bit :func:`_row_points_at`: each coordinate is
+    ``bases[r, k] + float(n2) * cell[2, k]``, the product read from a table
+    of the n2 the rows span. The points are written in order, a few
+    thousand at a time straight into ``out`` (which must hold exactly
+    ``counts.sum()``), so that the output is touched once, front to back,
+    and the temporaries stay in the cache.
+    """
+    live = np.flatnonzero(counts > 0)
+    if live.size == 0:
+        return
+    counts, first = counts[live], first[live]
+    low = int(first.min())
+    steps = np.arange(low, int((first + counts).max()), dtype=np.int64)
+    table = steps.astype(np.float64)[:, None] * cell[2]
+    bases = bases[live]
+    row_keys = np.zeros((live.size, 3), dtype=np.int32)
+    row_keys[:, :2] = keys[live, :2]
+    sites = keys[live, 2].astype(np.int8)
+    ends = np.cumsum(counts)
+    # Point i of the whole fill, in row r, is n2 = i + shift[r].
+    shift = first - (ends - counts)
+    total = int(ends[-1])
+
+    def write(row: int, last_row: int) -> int:
+        """Rows row .. last_row - 1; the points written up to their end."""
+        end = 0
+        while row < last_row:
+            begin = int(ends[row] - counts[row])
+            stop = int(np.searchsorted(ends, begin + _WRITE_POINTS, "right"))
+            stop = min(last_row, max(row + 1, stop))
+            end = int(ends[stop - 1])
+            per_row = counts[row:stop]
+            n2 = np.repeat(shift[row:stop], per_row)
+            n2 += np.arange(begin, end, dtype=np.int64)
+            positions = out.positions[begin:end]
+            cell_index = out.cell_index[begin:end]
+            cell_index[:] = np.repeat(row_keys[row:stop], per_row, axis=0)
+            cell_index[:, 2] = n2
+            n2 -= low
+            np.take(table, n2, axis=0, out=positions, mode="clip")
+            positions += np.repeat(bases[row:stop], per_row, axis=0)
+            out.site[begin:end] = np.repeat(sites[row:stop], per_row)
+            row = stop
+        return end
+
+    # Parts of whole rows, about equal in points: progress is told part by part.
+    parts = 16 if total >= _WRITE_POINTS * 64 else 1
+    cuts = np.searchsorted(ends, np.arange(1, parts) * (total // parts), "left") + 1
+    cuts = np.unique(np.concatenate(([0], np.minimum(cuts, live.size), [live.size])))
+    for row, last_row in zip(cuts[:-1].tolist(), cuts[1:].tolist()):
+        report(task, write(row, last_row), total)
 
 
 @dataclass(frozen=True, eq=False)
@@ -665,6 +731,24 @@ class _RowPath:
         out.site[:] = np.repeat(row_keys[:, 2], per_row)
         return out
 
+    # --- the fast way: count exactly, then write the runs ----------------
+
+    def runs(self) -> "_RowRanges | None":
+        """The kept run of every stretch, where each keeps one (a shipped convex shape).
+
+        None for other domains: their rows are tested candidate by candidate
+        as they are made (:meth:`pieces`), which costs no more than counting.
+        """
+        if not _is_exact_convex(self.domain):
+            return None
+        ranges = self.inside_ranges()
+        return ranges if bool(ranges.single.all()) else None
+
+    def write_runs(self, ranges: "_RowRanges", out: LatticePoints) -> None:
+        """The points of :meth:`pieces`, in its order, written into ``out`` (exactly sized)."""
+        _write_runs(self.cell, self.rows.bases, self.rows.keys, ranges.first_in, ranges.kept,
+                    out)
+
     # --- exact counts and ranges without making the points --------------
 
     def segment_counts(self) -> np.ndarray:
@@ -710,32 +794,47 @@ class _RowPath:
         return _RowRanges(first_in, last_in, count, single)
 
     def _tested(self, rows: _Rows, which: np.ndarray, steps: np.ndarray):
-        """The fill's rule at steps (r, w) of rows ``which``: (kept, signed distance)."""
-        w = steps.shape[1]
-        columns = _row_points_at(self.cell, rows.bases[which], steps.reshape(-1),
-                                 np.full(which.size, w, dtype=np.int64))
-        distance = _checked_distance(self.domain, columns.T)
-        kept = self._cut(columns, distance <= self.eps)
-        return (kept.reshape(-1, w), (distance <= self.eps).reshape(-1, w),
-                distance.reshape(-1, w))
+        """The fill's rule at steps (w, r) of rows ``which``: (kept, inside, signed distance).
+
+        Each (w, r) array, so that a window's column is one contiguous
+        vector; the points are those of :func:`_row_points_at`, bit for bit.
+        """
+        points = np.empty((*steps.shape, 3))
+        fsteps = steps.astype(np.float64)
+        bases = rows.bases[which]
+        for k in range(3):
+            np.multiply(fsteps, self.cell[2, k], out=points[:, :, k])
+            points[:, :, k] += bases[:, k]
+        flat = points.reshape(-1, 3)
+        distance = _checked_distance(self.domain, flat)
+        inside = distance <= self.eps
+        kept = self._cut(flat.T, inside)
+        return kept.reshape(steps.shape), inside.reshape(steps.shape), distance.reshape(steps.shape)
 
     def _windows(self, rows: _Rows, which: np.ndarray):
-        """Ends of long rows from ``_WINDOW`` candidates each; ``done`` where that settles it."""
-        offsets = np.arange(_WINDOW, dtype=np.int64)
-        low = rows.first[which][:, None] + offsets
-        high = (rows.first[which] + rows.lengths[which] - _WINDOW)[:, None] + offsets
-        kept_lo, inside_lo, d_lo = self._tested(rows, which, low)
-        kept_hi, inside_hi, d_hi = self._tested(rows, which, high)
-        if (inside_lo[:, 0] & rows.edge_start[which]).any() or (
-                inside_hi[:, -1] & rows.edge_end[which]).any():
+        """Ends of long rows from ``_WINDOW`` candidates each; ``done`` where that settles it.
+
+        Row j of each window is the j-th candidate from that end of the row:
+        a settled end is not kept, then kept, then kept by more than the
+        rounding of the signed distance (so the rest of the row is inside).
+        """
+        w = _WINDOW
+        first = rows.first[which]
+        last = first + rows.lengths[which] - 1
+        offsets = np.arange(w, dtype=np.int64)[:, None]
+        kept, inside, distance = self._tested(rows, which,
+                                              np.concatenate((first + offsets, last - offsets)))
+        if (inside[0] & rows.edge_start[which]).any() or (inside[w] & rows.edge_end[which]).any():
             raise _missed_points(self.domain)
         safe = self.eps - self.margin
-        done = (
-            (kept_lo[:, 1:] >= kept_lo[:, :-1]).all(axis=1) & kept_lo[:, -1] & (d_lo[:, -1] < safe)
-            & (kept_hi[:, 1:] <= kept_hi[:, :-1]).all(axis=1) & kept_hi[:, 0] & (d_hi[:, 0] < safe)
-        )
-        lo_in = low[:, 0] + np.argmax(kept_lo, axis=1)
-        hi_in = high[:, -1] - np.argmax(kept_hi[:, ::-1], axis=1)
+        done = kept[w - 1] & kept[2 * w - 1] & (distance[w - 1] < safe) & (
+            distance[2 * w - 1] < safe)
+        for j in range(w - 1):
+            done &= kept[j + 1] >= kept[j]
+            done &= kept[w + j + 1] >= kept[w + j]
+        # Monotone windows: the first kept candidate follows the ones not kept.
+        lo_in = first + w - np.count_nonzero(kept[:w], axis=0)
+        hi_in = last - w + np.count_nonzero(kept[w:], axis=0)
         return done, lo_in, hi_in
 
     def _full(self, rows: _Rows, which: np.ndarray, first_in, last_in, count, single) -> None:
@@ -1013,6 +1112,17 @@ def _collect(path: Path, bound: Callable[[float], None] | None) -> LatticePoints
     candidates), the arrays are allocated once and the parts written in;
     the slack is given back in place, not by a copy that doubles the peak.
     """
+    if isinstance(path, _RowPath):
+        ranges = path.runs()
+        if ranges is not None:
+            # Counted exactly first, then allocated once and written in place.
+            total = int(ranges.kept.sum())
+            if bound is not None:
+                bound(total)
+            out = LatticePoints(np.empty((total, 3)), np.empty((total, 3), np.int32),
+                                np.empty(total, np.int8))
+            path.write_runs(ranges, out)
+            return out
     upper = path.upper
     if upper is None:
         parts, found = [], 0

@@ -1,0 +1,222 @@
+"""The fast row fill of Sphere and Cylinder: counted exactly first, then written in place.
+
+Checked against two independent references:
+
+- brute force: every lattice point of a generous integer range, kept where
+  the domain's signed distance is within the boundary rule (``tol * spacing``);
+- the candidate-by-candidate row path (``_RowPath.pieces``, what chunked
+  fills walk), bit for bit and in order.
+
+The cases put lattice points exactly on the surface and rows that touch it
+in one point (tangent rows), on nets turned by ``ase_sph.orient`` and by
+arbitrary rotations, at generic origins.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import ase_sph
+from ase_sph import Cylinder, Sphere, fill, orient
+from ase_sph.generate import placement
+from ase_sph.generate.chunks import count, iter_chunks, plan_fill
+from ase_sph.generate.placement import LatticePoints, basis_fractions, collect
+from ase_sph.shells import DEFAULT_TOL
+
+
+def _turned(name: str, angle: float, axis) -> object:
+    atoms = ase_sph.net(name, spacing=1.0).copy()
+    atoms.rotate(angle, axis, rotate_cell=True)
+    return atoms
+
+
+NETS = {
+    "fcc": lambda: ase_sph.net("fcc", spacing=1.0),
+    "cubic": lambda: ase_sph.net("cubic", spacing=1.0),
+    "hcp": lambda: ase_sph.net("hcp", spacing=1.0),
+    "fcc-111": lambda: orient(ase_sph.net("fcc", spacing=1.0), z=(1, 1, 1)),
+    "bcc-110": lambda: orient(ase_sph.net("bcc", spacing=1.0), z=(1, 1, 0)),
+    "fcc-turned": lambda: _turned("fcc", 23.0, (1, 2, 3)),
+    "hcp-turned": lambda: _turned("hcp", 71.0, (-2, 1, 0.5)),
+}
+ORIGINS = {"default": None, "generic": [0.0123, -0.0456, 0.0789], "far": [40.31, -17.9, 8.05]}
+
+
+def _domains(origin):
+    """Shapes about the origin's neighbourhood (the lattice follows the origin)."""
+    c = np.zeros(3) if origin is None else np.asarray(origin)
+    return {
+        "sphere": Sphere(c + [0.03, -0.02, 0.05], 4.3),
+        "sphere-small": Sphere(c + [0.4, 0.1, -0.3], 1.2),
+        "cylinder-z": Cylinder(c + [0.0, 0.1, 0.0], [0, 0, 1], 2.6, 7.0),
+        "cylinder-x": Cylinder(c + [0.2, 0.0, 0.1], [1, 0, 0], 3.1, 5.0),
+        "cylinder-tilted": Cylinder(c + [0.3, 0.1, -0.2], [1, 2, 2], 2.2, 6.0),
+    }
+
+
+def brute_force(domain, atoms, origin, tol=DEFAULT_TOL):
+    """Keys (n0, n1, n2, site) and positions of every lattice point the rule keeps."""
+    cell = np.asarray(atoms.cell[:], dtype=np.float64)
+    fractions = basis_fractions(atoms)
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in domain.bounds)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])])
+    f = np.linalg.solve(cell.T, (corners - origin).T).T
+    ranges = [np.arange(math.floor(f[:, k].min()) - 3, math.ceil(f[:, k].max()) + 4)
+              for k in range(3)]
+    n = np.stack(np.meshgrid(*ranges, indexing="ij"), axis=-1).reshape(-1, 3)
+    keys, points = [], []
+    for b, fb in enumerate(fractions):
+        p = origin + (n + fb) @ cell
+        keep = domain.signed_distance(p) <= tol * 1.0
+        keys.append(np.column_stack([n[keep], np.full(keep.sum(), b)]))
+        points.append(p[keep])
+    return np.concatenate(keys), np.concatenate(points)
+
+
+def _keys(ps) -> np.ndarray:
+    return np.column_stack([np.asarray(ps.columns["cell_index"], dtype=np.int64),
+                            np.asarray(ps.columns["site"], dtype=np.int64)])
+
+
+def _assert_matches_brute_force(ps, domain, atoms, origin):
+    keys, points = brute_force(domain, atoms, origin)
+    ours = _keys(ps)
+    assert len(ours) == len(keys)
+    order_ours, order_brute = np.lexsort(ours.T[::-1]), np.lexsort(keys.T[::-1])
+    assert np.array_equal(ours[order_ours], keys[order_brute])
+    scale = 1.0 + float(np.abs(points).max())
+    assert np.allclose(np.asarray(ps.positions)[order_ours], points[order_brute],
+                       rtol=0, atol=1e-12 * scale)
+
+
+def _slow_path(plan) -> LatticePoints:
+    """The row path candidate by candidate: what chunks are made from."""
+    return LatticePoints.join(list(plan.path.pieces()))
+
+
+def _assert_same_bits(ps, points: LatticePoints):
+    assert np.asarray(ps.positions).tobytes() == points.positions.tobytes()
+    assert np.asarray(ps.columns["cell_index"]).tobytes() == points.cell_index.tobytes()
+    assert np.asarray(ps.columns["site"]).tobytes() == points.site.tobytes()
+
+
+@pytest.mark.parametrize("origin", list(ORIGINS))
+@pytest.mark.parametrize("net_name", list(NETS))
+@pytest.mark.parametrize("domain_name", list(_domains(None)))
+def test_fast_fill_is_brute_force_and_the_row_path(domain_name, net_name, origin):
+    atoms = NETS[net_name]()
+    domain = _domains(ORIGINS[origin])[domain_name]
+    plan = plan_fill(domain, atoms, origin=ORIGINS[origin])
+    assert isinstance(plan.path, placement._RowPath)
+    assert plan.path.runs() is not None  # the fast path is taken
+    ps = fill(domain, atoms, density=1.0, origin=ORIGINS[origin])
+    _assert_same_bits(ps, _slow_path(plan))
+    _assert_matches_brute_force(ps, domain, atoms, plan.setup.origin)
+    assert count(domain, atoms, origin=ORIGINS[origin]) == len(ps)
+
+
+def _boundary_cases():
+    """Spheres and cylinders through lattice points, with rows tangent to them."""
+    sc = ase_sph.net("cubic", spacing=1.0)
+    fcc = ase_sph.net("fcc", spacing=1.0)
+    a = float(fcc.cell.lengths()[0])
+    return {
+        # Radius 3: rows (3, 0, z) and (0, 3, z) touch the sphere at one lattice point.
+        "sc-sphere-tangent-rows": (Sphere([0, 0, 0], 3.0), sc, [0.0, 0.0, 0.0]),
+        # Radius sqrt(5): many lattice points on the surface, tangent rows (2, 1, z).
+        "sc-sphere-sqrt5": (Sphere([0, 0, 0], math.sqrt(5.0)), sc, [0.0, 0.0, 0.0]),
+        # An fcc shell radius: every point of the shell on the surface.
+        "fcc-sphere-shell": (Sphere([0, 0, 0], 2.0), fcc, [0.0, 0.0, 0.0]),
+        "fcc-sphere-shell-far": (Sphere([12 * a, -7 * a, 3 * a], 2.0), fcc,
+                                 [12 * a, -7 * a, 3 * a]),
+        # Cylinder along the rows: whole rows on the curved surface, ends on lattice planes.
+        "sc-cylinder-z-on-rows": (Cylinder([0, 0, 0], [0, 0, 1], math.sqrt(8.0), 6.0), sc,
+                                  [0.0, 0.0, 0.0]),
+        # Cylinder across the rows: rows (x, 2, z) tangent to the curved surface.
+        "sc-cylinder-x-tangent": (Cylinder([0, 0, 0], [1, 0, 0], 2.0, 4.0), sc,
+                                  [0.0, 0.0, 0.0]),
+        # Ends through lattice planes of a turned net.
+        # Ends on (111) lattice planes of a turned net (two layers either side).
+        "fcc-111-cylinder": (Cylinder([0, 0, 0], [0, 0, 1], 2.5, 4 * math.sqrt(2.0 / 3.0)),
+                             orient(fcc, z=(1, 1, 1)), [0.0, 0.0, 0.0]),
+    }
+
+
+@pytest.mark.parametrize("case", list(_boundary_cases()))
+def test_points_on_the_surface_and_tangent_rows(case):
+    domain, atoms, origin = _boundary_cases()[case]
+    plan = plan_fill(domain, atoms, origin=origin)
+    assert plan.path.runs() is not None
+    ps = fill(domain, atoms, density=1.0, origin=origin)
+    _assert_same_bits(ps, _slow_path(plan))
+    _assert_matches_brute_force(ps, domain, atoms, np.asarray(origin, dtype=float))
+    # The surface points are there: the closed domain keeps them.
+    distance = domain.signed_distance(np.asarray(ps.positions))
+    assert (np.abs(distance) < 1e-9).sum() > 0
+
+
+def test_tangent_row_keeps_its_single_point():
+    sc = ase_sph.net("cubic", spacing=1.0)
+    ps = fill(Sphere([0, 0, 0], 3.0), sc, density=1.0, origin=[0, 0, 0])
+    keys = _keys(ps)
+    on_row = keys[(keys[:, 0] == 3) & (keys[:, 1] == 0)]
+    assert on_row[:, 2].tolist() == [0]
+
+
+@pytest.mark.parametrize("size", [1, 997, 10**6])
+def test_chunks_agree_with_the_fast_fill(size):
+    atoms = NETS["fcc-turned"]()
+    domain = Cylinder([0.3, 0.1, -0.2], [1, 2, 2], 3.2, 8.0)
+    ps = fill(domain, atoms, density=1.0)
+    chunks = list(iter_chunks(domain, atoms, chunk_particles=size))
+    joined = LatticePoints(*(np.concatenate([getattr(c, name) for c in chunks])
+                             for name in ("positions", "cell_index", "site")))
+    _assert_same_bits(ps, joined)
+    plan = plan_fill(domain, atoms)
+    for k in {0, plan.n_chunks(size) // 2, plan.n_chunks(size) - 1}:
+        chunk = plan.chunk(k, size)
+        assert np.asarray(ps.positions)[chunk.start:chunk.stop].tobytes() == \
+            chunk.positions.tobytes()
+
+
+def test_membership_order_keys_follow_the_fast_fill():
+    atoms = NETS["hcp-turned"]()
+    domain = Sphere([0.1, 0.2, 0.3], 5.0)
+    ps = fill(domain, atoms, density=1.0)
+    membership = plan_fill(domain, atoms).membership()
+    held, keys = membership.held_keys(np.asarray(ps.columns["cell_index"]),
+                                      np.asarray(ps.columns["site"]))
+    assert held and keys is not None and bool((np.diff(keys) > 0).all())
+
+
+def test_limit_is_checked_on_the_exact_count_before_allocating():
+    atoms = ase_sph.net("fcc", spacing=1.0)
+    domain = Sphere([0, 0, 0], 6.0)
+    n = count(domain, atoms)
+    plan = plan_fill(domain, atoms)
+    assert len(collect(plan.path, max_particles=n).site) == n
+    with pytest.raises(ase_sph.MemoryLimitError, match=f"{n} particles"):
+        collect(plan.path, max_particles=n - 1)
+
+
+def test_writer_handles_empty_and_single_point_rows():
+    atoms = ase_sph.net("cubic", spacing=1.0)
+    # A sphere smaller than a cell around one lattice point: one particle.
+    ps = fill(Sphere([0, 0, 0], 0.3), atoms, density=1.0, origin=[0, 0, 0])
+    assert len(ps) == 1 and np.asarray(ps.positions).tolist() == [[0.0, 0.0, 0.0]]
+
+
+def test_rows_the_windows_do_not_settle_are_tested_whole(monkeypatch):
+    # With no safe margin at all the windows settle nothing: every row is tested whole.
+    atoms = NETS["fcc-turned"]()
+    domain = Sphere([0.03, -0.02, 0.05], 4.3)
+    ps = fill(domain, atoms, density=1.0)
+    monkeypatch.setattr(placement, "_rounding_margin", lambda *args: 1e300)
+    again = fill(domain, atoms, density=1.0)
+    _assert_same_bits(again, LatticePoints(np.asarray(ps.positions),
+                                           np.asarray(ps.columns["cell_index"]),
+                                           np.asarray(ps.columns["site"])))
