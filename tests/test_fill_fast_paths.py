@@ -220,3 +220,18 @@ def test_rows_the_windows_do_not_settle_are_tested_whole(monkeypatch):
     _assert_same_bits(again, LatticePoints(np.asarray(ps.positions),
                                            np.asarray(ps.columns["cell_index"]),
                                            np.asarray(ps.columns["site"])))
+
+
+@pytest.mark.parametrize("net_name", ["fcc-turned", "hcp", "bcc-110"])
+@pytest.mark.parametrize("domain_name", list(_domains(None)))
+def test_window_ranges_equal_every_candidate_tested(domain_name, net_name):
+    """The ends found from two candidates each are those of the rule on the whole row."""
+    atoms = NETS[net_name]()
+    path = plan_fill(_domains(None)[domain_name], atoms).path
+    ranges = path.inside_ranges()
+    k = path.rows.lengths.size
+    full = placement._RowRanges(np.ones(k, np.int64), np.zeros(k, np.int64),
+                                np.zeros(k, np.int64), np.ones(k, bool))
+    path._full(path.rows, np.arange(k), *full)
+    for ours, theirs in zip(ranges, full):
+        assert np.array_equal(ours, theirs)

@@ -812,29 +812,39 @@ class _RowPath:
         return kept.reshape(steps.shape), inside.reshape(steps.shape), distance.reshape(steps.shape)
 
     def _windows(self, rows: _Rows, which: np.ndarray):
-        """Ends of long rows from ``_WINDOW`` candidates each; ``done`` where that settles it.
+        """Ends of long rows from a few candidates each; ``done`` where that settles it.
 
-        Row j of each window is the j-th candidate from that end of the row:
-        a settled end is not kept, then kept, then kept by more than the
-        rounding of the signed distance (so the rest of the row is inside).
+        Row j of each window is the j-th tested candidate from that end of
+        the row: a settled end is not kept, then kept, then kept by more
+        than the rounding of the signed distance (so the rest of the row is
+        inside). Without a cut, only the last slack candidate and the
+        chord's first are tested: the kept set of a convex shape is one run,
+        so a candidate beyond one that is not kept, on the side away from
+        one kept with margin, is not kept either (the signed distance of a
+        convex shape is convex along the row).
         """
-        w = _WINDOW
+        offsets = (_SLACK - 1, _SLACK) if self.cut_hi is None else tuple(range(_WINDOW))
+        w = len(offsets)
         first = rows.first[which]
         last = first + rows.lengths[which] - 1
-        offsets = np.arange(w, dtype=np.int64)[:, None]
+        step = np.asarray(offsets, dtype=np.int64)[:, None]
         kept, inside, distance = self._tested(rows, which,
-                                              np.concatenate((first + offsets, last - offsets)))
-        if (inside[0] & rows.edge_start[which]).any() or (inside[w] & rows.edge_end[which]).any():
+                                              np.concatenate((first + step, last - step)))
+        if offsets[0] == 0 and ((inside[0] & rows.edge_start[which]).any()
+                                or (inside[w] & rows.edge_end[which]).any()):
             raise _missed_points(self.domain)
         safe = self.eps - self.margin
         done = kept[w - 1] & kept[2 * w - 1] & (distance[w - 1] < safe) & (
             distance[2 * w - 1] < safe)
+        if offsets[0] > 0:
+            # The candidates further out are left untested: the outermost tested is not kept.
+            done &= ~kept[0] & ~kept[w]
         for j in range(w - 1):
             done &= kept[j + 1] >= kept[j]
             done &= kept[w + j + 1] >= kept[w + j]
         # Monotone windows: the first kept candidate follows the ones not kept.
-        lo_in = first + w - np.count_nonzero(kept[:w], axis=0)
-        hi_in = last - w + np.count_nonzero(kept[w:], axis=0)
+        lo_in = first + offsets[0] + w - np.count_nonzero(kept[:w], axis=0)
+        hi_in = last - offsets[0] - w + np.count_nonzero(kept[w:], axis=0)
         return done, lo_in, hi_in
 
     def _full(self, rows: _Rows, which: np.ndarray, first_in, last_in, count, single) -> None:
