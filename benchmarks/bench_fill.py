@@ -3,8 +3,9 @@
 Run: python benchmarks/bench_fill.py [--scale 1.0] [--repeat 3] [--no-mesh]
 
 Fills: an axis-aligned Box of about 1e7 fcc particles, a Sphere and a
-tilted Cylinder of about 5e6, and a Mesh (trimesh's icosphere,
-subdivisions 4: 5120 faces) of about 1e7, each with its peak traced memory
+tilted Cylinder of about 5e6, a Mesh (trimesh's icosphere, subdivisions 4:
+5120 faces) of about 1e7, and a Rectangle and a Disc of about 1e6 on the
+two-dimensional hexagonal net, each with its peak traced memory
 (tracemalloc) and the memory of its output (``BYTES_PER_PARTICLE`` a
 particle: positions, cell_index, site).
 
@@ -135,6 +136,17 @@ def mesh_fill(args):
     report(f"trimesh.contains ({count} points, scaled)", scaled, 0, n, seconds, "fill(Mesh)")
 
 
+def plane_fills(args):
+    """Two-dimensional fills of about 1e6 hexagonal particles: a Rectangle and a Disc."""
+    from ase_sph.domains import Disc, Rectangle
+
+    hexagonal = net("hexagonal", spacing=1.0)
+    area = 1e6 * args.scale * math.sqrt(3.0) / 2.0
+    side = math.sqrt(area)
+    shape_fill("Rectangle (2D)", Rectangle([0, 0], [side, side]), hexagonal, args.repeat)
+    shape_fill("Disc (2D)", Disc([0, 0], math.sqrt(area / math.pi)), hexagonal, args.repeat)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scale", type=float, default=1.0, help="multiply every particle count")
@@ -170,6 +182,7 @@ def main() -> None:
                args.repeat)
     if not args.no_mesh:
         mesh_fill(args)
+    plane_fills(args)
     if args.fills_only:
         return
 

@@ -1103,7 +1103,9 @@ def make_path(net: Atoms, domain: object, origin: np.ndarray, lo: np.ndarray, hi
         box_lo, box_hi = (np.asarray(v, dtype=np.float64) for v in domain.axis_box())
         return _AlignedPath.make(*_aligned_axes(cell, fractions, origin, box_lo, box_hi, eps,
                                                 cut_hi))
-    if isinstance(domain, RowDomain):
+    # Rows run along the cell's third vector: a plane's rows would hold one
+    # point each, so a plane is filtered slab by slab instead.
+    if isinstance(domain, RowDomain) and net.pbc[2]:
         return _RowPath.make(cell, fractions, origin, domain, lo, hi, eps, cut_hi)
     return _FilteredPath.make(cell, fractions, origin, domain, lo, hi, eps, cut_hi)
 
