@@ -402,7 +402,8 @@ def _run_child_until_ready(case: str, directory: Path, ready: Path) -> subproces
                                                                     os.environ.get("PYTHONPATH")]))}
     child = subprocess.Popen([sys.executable, "-c", _CHILD, case, str(directory), str(ready)],
                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 10
+    # Importing ase_sph takes seconds on a loaded machine: wait long, fail only if stuck.
+    deadline = time.monotonic() + 60
     while not ready.exists():
         if child.poll() is not None or time.monotonic() > deadline:
             child.kill()
@@ -427,7 +428,7 @@ def test_a_terminating_signal_leaves_no_temporary(tmp_path, case, signum):
     child = _run_child_until_ready(case, directory, tmp_path / "ready")
     child.send_signal(signum)
     try:
-        out, err = child.communicate(timeout=10)
+        out, err = child.communicate(timeout=60)
     except subprocess.TimeoutExpired:
         child.kill()
         child.communicate()
