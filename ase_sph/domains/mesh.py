@@ -26,7 +26,10 @@ table look-up:
    its hits (a ray through an edge or vertex, a grazing ray), that lies in
    the plane of a face, or that passes near a hole that is not flat is
    sampled every half step instead, its stretches' ends placed by
-   bisection.
+   bisection. For a watertight mesh, the hits' stretches of the other rows,
+   shrunk by more than the hits' error, are *cores*
+   (:meth:`Mesh.intervals_and_cores`): every point of them is inside, so
+   that a fill tests only the candidates near the ends of each stretch.
 
 A mesh with holes is capped for the rays, the grid and the distances: each
 boundary loop is closed by a fan of triangles around its centroid. The
@@ -715,22 +718,55 @@ class Mesh(CSGOperators):
         direction = np.asarray(direction, dtype=np.float64).reshape(-1)
         if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
             raise DomainError(f"direction must be a non-zero 3-vector, got {direction!r}")
-        pad = float(pad)
+        return self._intervals(origins, direction, float(pad))[0]
+
+    @property
+    def exact_intervals(self) -> bool:
+        """Whether :meth:`intervals_and_cores` gives cores: for a watertight mesh.
+
+        Between two hits of a row whose hits agree with their segments'
+        midpoints, a watertight mesh's row is inside; a mesh with holes is
+        cut at caps the winding number's surface only approaches.
+        """
+        return self.watertight
+
+    def intervals_and_cores(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
+        """:meth:`intervals` and the *cores*: stretches whose every point is inside.
+
+        A core is a stretch between two ray hits of a row that is not
+        doubtful (see the module's description), shrunk at each end by more
+        than the hits' error; empty unless :attr:`exact_intervals`. Returns
+        two (row, t_lo, t_hi) triples.
+        """
+        origins = _points(origins)
+        direction = np.asarray(direction, dtype=np.float64).reshape(-1)
+        if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
+            raise DomainError(f"direction must be a non-zero 3-vector, got {direction!r}")
+        return self._intervals(origins, direction, float(pad), cores=self.exact_intervals)
+
+    def _intervals(self, origins: FloatArray, direction: FloatArray, pad: float,
+                   cores: bool = False):
+        """The merged stretches grown by ``pad``, and the cores when asked (else empty)."""
+        own = self._row_intervals(origins, direction, cores=cores)
+        core = own[3:] if cores else (np.empty(0, np.int64), np.empty(0), np.empty(0))
         if pad <= 0.0:
-            return merge_intervals(*self._row_intervals(origins, direction))
+            return merge_intervals(*own[:3]), core
         e1, e2 = _frame(direction)
         # The offset rows only widen the row's own stretches: their hits suffice.
-        parts = [self._row_intervals(origins, direction)]
-        parts += [self._row_intervals(origins + shift, direction, sample=False)
+        parts = [own[:3]]
+        parts += [self._row_intervals(origins + shift, direction, sample=False)[:3]
                   for shift in (pad * e1, -pad * e1, pad * e2, -pad * e2)]
         row, t_lo, t_hi = (np.concatenate([p[k] for p in parts]) for k in range(3))
         stretch = pad / float(np.linalg.norm(direction))
-        return merge_intervals(row, t_lo - stretch, t_hi + stretch)
+        return merge_intervals(row, t_lo - stretch, t_hi + stretch), core
 
-    def _row_intervals(self, origins: FloatArray, direction: FloatArray, sample: bool = True):
+    def _row_intervals(self, origins: FloatArray, direction: FloatArray, sample: bool = True,
+                       cores: bool = False):
         """Unmerged inside stretches, from the rays' hits or, for doubtful rows, samples.
 
         With ``sample=False`` doubtful rows keep their hits' segments too.
+        With ``cores`` (a watertight mesh) also the cores: the hits' stretches
+        of rows that are not doubtful, shrunk by the hits' error.
         """
         lo, hi = self.bounds
         margin = 1e-6 * float(np.max(hi - lo)) + 1e-300
@@ -738,7 +774,7 @@ class Mesh(CSGOperators):
         rows = np.flatnonzero(t_lo < t_hi)
         if rows.size == 0:
             empty = np.empty(0)
-            return np.empty(0, np.int64), empty, empty
+            return (np.empty(0, np.int64), empty, empty) * (2 if cores else 1)
         chord_lo, chord_hi = t_lo[rows], t_hi[rows]
         bases = origins[rows]
         start = bases + chord_lo[:, None] * direction
@@ -760,10 +796,11 @@ class Mesh(CSGOperators):
         parity = (paired - first[seg_ray]) % 2 == 0
         doubtful = np.zeros(rows.size, dtype=bool)
         doubtful[seg_ray[inside != parity]] = True
-        doubtful |= counts % 2 == 1
-        doubtful |= self._near_holes(bases, unit)
-        doubtful |= self._in_face_planes(bases, unit)
-        if not sample:
+        if sample:
+            doubtful |= counts % 2 == 1
+            doubtful |= self._near_holes(bases, unit)
+            doubtful |= self._in_face_planes(bases, unit)
+        else:
             doubtful[:] = False
         run_first, run_last = _run_bounds(seg_ray, inside & ~doubtful[seg_ray])
         run_ray = seg_ray[run_first]
@@ -784,13 +821,21 @@ class Mesh(CSGOperators):
             t_end[fix] = self._bisect(bases[run_ray[fix]], direction, mid[run_last[fix]],
                                       outer[fix])
         parts = [(rows[run_ray], t_start, t_end)]
+        core: tuple = ()
+        if cores and sample:
+            # The hits lie on their triangles' planes to double rounding; the
+            # triangle Embree (float32) names may be a neighbour near an edge.
+            scale = float(np.max(hi - lo)) + float(np.abs(np.concatenate([lo, hi])).max())
+            shrink = 1e-5 * scale / length
+            sure = t_end - t_start > 2.0 * shrink
+            core = (rows[run_ray][sure], t_start[sure] + shrink, t_end[sure] - shrink)
         suspect = np.flatnonzero(doubtful)
         if suspect.size:
             row, a, b = self._sampled_rows(bases[suspect], direction, chord_lo[suspect],
                                            chord_hi[suspect], mid[doubtful[seg_ray]],
                                            np.searchsorted(suspect, seg_ray[doubtful[seg_ray]]))
             parts.append((rows[suspect][row], a, b))
-        return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
+        return tuple(np.concatenate([p[k] for p in parts]) for k in range(3)) + core
 
     @cached_property
     def _planes(self) -> tuple[FloatArray, FloatArray]:

@@ -16,7 +16,10 @@ allocated, and candidates are made in chunks of about 2**18 points, so a
 fill takes memory in proportion to the particles it makes. A Box, Sphere or
 Cylinder filled row by row is counted exactly first (the rule on a few
 candidates at each end of every row), then allocated once and written in
-place, row after row, with no candidate arrays at all. No Python loop
+place, row after row, with no candidate arrays at all. A watertight Mesh
+is counted the same way: the cores it names with its intervals (stretches
+between ray hits, surely inside) are kept whole, the candidates outside
+them tested. No Python loop
 runs over particles: loops run over the basis, over chunks of rows, or over
 slabs of candidates.
 """
@@ -26,7 +29,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, replace
-from typing import Callable, Iterable, Iterator, NamedTuple, Union
+from typing import Any, Callable, Iterable, Iterator, NamedTuple, Protocol, Union, runtime_checkable
 
 import numpy as np
 from ase import Atoms
@@ -241,8 +244,27 @@ def _describe(value: np.ndarray) -> str:
 
 def _checked_intervals(domain: RowDomain, bases: np.ndarray, direction: np.ndarray,
                        pad: float):
+    return _checked_triple(domain, bases, domain.intervals(bases, direction, pad))
+
+
+@runtime_checkable
+class _CoredRowDomain(Protocol):
+    """A row domain that also names stretches of rows whose every point is inside."""
+
+    @property
+    def exact_intervals(self) -> bool: ...
+
+    def intervals_and_cores(self, origins: np.ndarray, direction: np.ndarray,
+                            pad: float = 0.0) -> tuple: ...
+
+
+def _has_cores(domain: object) -> bool:
+    """The domain gives cores (stretches surely inside) with its intervals."""
+    return isinstance(domain, _CoredRowDomain) and bool(domain.exact_intervals)
+
+
+def _checked_triple(domain: object, bases: np.ndarray, result: Any):
     name = type(domain).__name__
-    result = domain.intervals(bases, direction, pad)
     try:
         row, t_lo, t_hi = (np.asarray(part) for part in result)
     except (TypeError, ValueError):
@@ -521,6 +543,8 @@ class _Rows(NamedTuple):
     lengths: np.ndarray  # (k,) int64
     edge_start: np.ndarray  # (k,) bool: the first candidate must be outside
     edge_end: np.ndarray  # (k,) bool: the last candidate must be outside
+    core_first: np.ndarray  # (k,) int64 first n2 surely inside (none: 1)
+    core_last: np.ndarray  # (k,) int64 last n2 surely inside (none: 0)
 
     def part(self, selection) -> "_Rows":
         return _Rows(*(a[selection] for a in self))
@@ -531,11 +555,17 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
     n0_all = np.arange(start[0], stop[0] + 1)
     n1 = np.arange(start[1], stop[1] + 1)
     per_chunk = max(1, _SLAB_POINTS // max(1, n1.size * len(fractions)))
+    cored = _has_cores(domain)
     parts = []
     for first_n0 in range(0, n0_all.size, per_chunk):
         bases, keys = _row_bases(cell, fractions, origin, n0_all[first_n0 : first_n0 + per_chunk], n1)
         # Twice the boundary rule's reach: a row grazing the boundary is kept.
-        row, t_lo, t_hi = _checked_intervals(domain, bases, cell[2], 2.0 * eps)
+        if cored:
+            result, cores = domain.intervals_and_cores(bases, cell[2], 2.0 * eps)
+            row, t_lo, t_hi = _checked_triple(domain, bases, result)
+            core_row, core_lo, core_hi = _checked_triple(domain, bases, cores)
+        else:
+            row, t_lo, t_hi = _checked_intervals(domain, bases, cell[2], 2.0 * eps)
         lo_t, hi_t = start[2] - _SLACK, stop[2] + _SLACK
         with np.errstate(invalid="ignore"):
             first = np.ceil(np.clip(t_lo, lo_t, hi_t)).astype(np.int64) - _SLACK
@@ -550,10 +580,46 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
         else:
             edge_start = np.ones(row.size, dtype=bool)
         lengths = np.maximum(last - first + 1, 0)
+        core_first = np.ones(row.size, dtype=np.int64)
+        core_last = np.zeros(row.size, dtype=np.int64)
+        if cored and core_row.size and row.size:
+            _place_cores(row, first, last, core_row, core_lo, core_hi, lo_t, hi_t,
+                         core_first, core_last)
         keep = np.flatnonzero(lengths)
         parts.append(_Rows(bases[row[keep]], keys[row[keep]], first[keep], lengths[keep],
-                           edge_start[keep], edge_end[keep]))
-    return _Rows(*(np.concatenate([p[k] for p in parts]) for k in range(6)))
+                           edge_start[keep], edge_end[keep], core_first[keep], core_last[keep]))
+    return _Rows(*(np.concatenate([p[k] for p in parts]) for k in range(8)))
+
+
+def _place_cores(row, first, last, core_row, core_lo, core_hi, lo_t, hi_t, core_first,
+                 core_last) -> None:
+    """Give each stretch (sorted by row, first) the longest core inside it, as n2.
+
+    A core's n2 range is the steps within its t range (the domain has
+    shrunk it by more than its rounding); it leaves the stretch's first and last candidate to the test (the check
+    that the intervals miss nothing). Cores no stretch holds are dropped.
+    """
+    with np.errstate(invalid="ignore"):
+        c_first = np.ceil(np.clip(core_lo, lo_t, hi_t)).astype(np.int64)
+        c_last = np.floor(np.clip(core_hi, lo_t, hi_t)).astype(np.int64)
+    width = int(hi_t - lo_t) + 4 * _SLACK + 8
+    base = int(lo_t) - 2 * _SLACK - 2
+    key = row * width + (first - base)
+    # The stretch that holds the core's middle (the core may reach beyond it).
+    middle = (c_first + c_last) // 2
+    j = np.searchsorted(key, core_row * width + (middle - base), "right") - 1
+    valid = j >= 0
+    j = np.maximum(j, 0)
+    valid &= row[j] == core_row
+    c_first = np.maximum(c_first, first[j] + 1)
+    c_last = np.minimum(c_last, last[j] - 1)
+    valid &= c_last >= c_first
+    j, c_first, c_last = j[valid], c_first[valid], c_last[valid]
+    # The longest core of each stretch: sorted by length, the last one per stretch.
+    order = np.lexsort((c_last - c_first, j))
+    j, c_first, c_last = j[order], c_first[order], c_last[order]
+    final = np.concatenate((j[1:] != j[:-1], [True])) if j.size else np.zeros(0, bool)
+    core_first[j[final]], core_last[j[final]] = c_first[final], c_last[final]
 
 
 def _row_groups(lengths: np.ndarray, points: int = _SLAB_POINTS):
@@ -742,21 +808,88 @@ class _RowPath:
 
     # --- the fast way: count exactly, then write the runs ----------------
 
-    def runs(self) -> "_RowRanges | None":
-        """The kept run of every stretch, where each keeps one (a shipped convex shape).
+    def runs(self) -> "_KeptRuns | None":
+        """The kept runs of the fill, counted exactly before any point is made.
 
-        None for other domains: their rows are tested candidate by candidate
-        as they are made (:meth:`pieces`), which costs no more than counting.
+        A shipped convex shape keeps one run a stretch. A domain with cores
+        (a watertight Mesh) keeps its cores whole and has the candidates
+        outside them tested. None for other domains: their rows are tested
+        candidate by candidate as they are made (:meth:`pieces`), which
+        costs no more than counting.
         """
         if not _is_exact_convex(self.domain):
+            if self.cut_hi is None and bool((self.rows.core_last >= self.rows.core_first).any()):
+                return self._cored_runs()
             return None
         ranges = self.inside_ranges()
-        return ranges if bool(ranges.single.all()) else None
+        if not bool(ranges.single.all()):
+            return None
+        return _KeptRuns(np.arange(ranges.kept.size), ranges.first_in, ranges.kept)
 
-    def write_runs(self, ranges: "_RowRanges", out: LatticePoints) -> None:
+    def write_runs(self, ranges: "_KeptRuns", out: LatticePoints) -> None:
         """The points of :meth:`pieces`, in its order, written into ``out`` (exactly sized)."""
-        _write_runs(self.cell, self.rows.bases, self.rows.keys, ranges.first_in, ranges.kept,
-                    out)
+        rows = self.rows
+        _write_runs(self.cell, rows.bases[ranges.owner], rows.keys[ranges.owner], ranges.first,
+                    ranges.kept, out)
+
+    def _cored_runs(self) -> "_KeptRuns":
+        """The kept runs of a domain with cores: every candidate outside the cores tested.
+
+        A stretch's candidates before its core and after it (all of them
+        where it has none) get the fill's rule; the core's are inside. Kept
+        candidates and cores next to each other join into runs.
+        """
+        rows = self.rows
+        has = rows.core_last >= rows.core_first
+        last = rows.first + rows.lengths - 1
+        head_len = np.where(has, rows.core_first - rows.first, rows.lengths)
+        tail_len = np.where(has, last - rows.core_last, 0)
+        tested = head_len + tail_len
+        parts = []
+        for group in _row_groups(tested, 4 * _SLAB_POINTS):
+            parts.append(self._cored_group(np.arange(group.start, group.stop), has[group],
+                                           head_len[group], tail_len[group]))
+        if not parts:
+            empty = np.empty(0, dtype=np.int64)
+            return _KeptRuns(empty, empty, empty)
+        return _KeptRuns(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
+
+    def _cored_group(self, which: np.ndarray, has: np.ndarray, head_len: np.ndarray,
+                     tail_len: np.ndarray) -> "_KeptRuns":
+        rows = self.rows
+        # Segments head_0, tail_0, head_1, ...: the tested candidates in the fill's order.
+        seg_owner = np.repeat(which, 2)
+        seg_first = np.column_stack([rows.first[which], rows.core_last[which] + 1]).reshape(-1)
+        seg_len = np.column_stack([head_len, tail_len]).reshape(-1)
+        total = int(seg_len.sum())
+        steps = np.arange(total, dtype=np.int64) + np.repeat(
+            seg_first - (np.cumsum(seg_len) - seg_len), seg_len)
+        columns = _row_points_at(self.cell, rows.bases[seg_owner], steps, seg_len)
+        inside, mask = self._mask(columns)
+        # The stretch's first and last candidate are tested (a core leaves them out).
+        seg_start = np.cumsum(seg_len) - seg_len
+        first_at = seg_start[0::2]
+        last_at = np.where(has, seg_start[1::2] + tail_len, seg_start[0::2] + head_len) - 1
+        if (inside[first_at] & rows.edge_start[which]).any() or (
+                inside[last_at] & rows.edge_end[which]).any():
+            raise _missed_points(self.domain)
+        owner = np.repeat(seg_owner, seg_len)
+        kept = np.flatnonzero(mask)
+        core = which[has]
+        # Elements in order: kept candidates (one point each) and cores.
+        e_owner = np.concatenate([owner[kept], core])
+        e_first = np.concatenate([steps[kept], rows.core_first[core]])
+        e_len = np.concatenate([np.ones(kept.size, np.int64),
+                                rows.core_last[core] - rows.core_first[core] + 1])
+        order = np.lexsort((e_first, e_owner))
+        e_owner, e_first, e_len = e_owner[order], e_first[order], e_len[order]
+        joined = np.zeros(e_owner.size, dtype=bool)
+        joined[1:] = (e_owner[1:] == e_owner[:-1]) & (e_first[1:] == e_first[:-1] + e_len[:-1])
+        begin = np.flatnonzero(~joined)
+        if begin.size == 0:
+            empty = np.empty(0, dtype=np.int64)
+            return _KeptRuns(empty, empty, empty)
+        return _KeptRuns(e_owner[begin], e_first[begin], np.add.reduceat(e_len, begin))
 
     # --- exact counts and ranges without making the points --------------
 
@@ -893,6 +1026,14 @@ class _RowPath:
         index = (keys[:, 0] - self.start[0], keys[:, 1] - self.start[1], keys[:, 2])
         first[index], last[index] = ranges.first_in, ranges.last_in
         return RowMembership(self.start[:2].copy(), first, last)
+
+
+class _KeptRuns(NamedTuple):
+    """The kept points of a row fill as runs of n2, in the fill's order."""
+
+    owner: np.ndarray  # (r,) int64 stretch of each run
+    first: np.ndarray  # (r,) int64 first n2
+    kept: np.ndarray  # (r,) int64 points
 
 
 class _RowRanges(NamedTuple):

@@ -1,0 +1,240 @@
+"""The fast row fill of a watertight Mesh: cores kept whole, only the row ends tested.
+
+A watertight mesh names, with its rows' intervals, *cores*: stretches between
+two ray hits of a row that is not doubtful, shrunk by more than the hits'
+error, whose every point is inside. The fill tests only the candidates
+outside the cores (a few at each end of each stretch, and the whole of rows
+without a core) and writes the rest in place. Checked against two references:
+
+- the candidate-by-candidate row path (``_RowPath.pieces``, what chunked
+  fills walk): the same points, bit for bit and in order;
+- brute force: every lattice point of a generous integer range, kept where
+  the mesh's signed distance is within the boundary rule.
+
+Meshes: an icosphere, a cube (rows along its edges and in its faces' planes),
+a torus (several stretches a row), the angle block file, and meshes with holes
+(an icosphere with holes, the teapot), which take the old path; on nets
+aligned and turned, at several origins.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import optional
+
+trimesh = optional("trimesh")
+optional("igl")
+
+import ase_sph  # noqa: E402
+from ase_sph.domains import Mesh  # noqa: E402
+from ase_sph.generate import placement  # noqa: E402
+from ase_sph.generate.chunks import count, plan_fill  # noqa: E402
+from ase_sph.generate.placement import LatticePoints, basis_fractions  # noqa: E402
+from ase_sph.shells import DEFAULT_TOL  # noqa: E402
+
+DATA = Path(__file__).parent / "data"
+
+
+def _holes(faces, count):
+    """Indices of ``count`` faces no two of which share a vertex."""
+    used, chosen = set(), []
+    for k, face in enumerate(faces):
+        if not used & set(face.tolist()):
+            chosen.append(k)
+            used |= set(face.tolist())
+        if len(chosen) == count:
+            break
+    return np.array(chosen)
+
+
+def _meshes():
+    sphere = trimesh.creation.icosphere(subdivisions=3)
+    v, f = np.asarray(sphere.vertices) + [0.03, -0.02, 0.05], np.asarray(sphere.faces)
+    keep = np.ones(len(f), dtype=bool)
+    keep[_holes(f, 12)] = False
+    box = trimesh.creation.box(extents=(2.0, 2.0, 2.0))
+    torus = trimesh.creation.torus(major_radius=1.0, minor_radius=0.35)
+    # Its axis near x: rows along z cross the tube twice.
+    torus.apply_transform(trimesh.transformations.rotation_matrix(1.4, [0.1, 1.0, 0.2]))
+    return {
+        "icosphere": lambda: Mesh(v, f),
+        "cube": lambda: Mesh(box.vertices, box.faces),
+        "torus": lambda: Mesh(torus.vertices, torus.faces),
+        "angle-block": lambda: Mesh.from_file(DATA / "angle_block.STL", unit_scale=0.05),
+        "icosphere-holes": lambda: Mesh(v, f[keep]),
+        "teapot": lambda: Mesh.from_file(DATA / "teapot.stl", unit_scale=0.02),
+    }
+
+
+MESHES = _meshes()
+
+
+def _turned(name: str, spacing: float, angle: float, axis) -> object:
+    atoms = ase_sph.net(name, spacing=spacing).copy()
+    atoms.rotate(angle, axis, rotate_cell=True)
+    return atoms
+
+
+def _net(name: str, mesh: Mesh) -> object:
+    spacing = float(np.max(mesh.bounds[1] - mesh.bounds[0])) / 14.0
+    if name == "fcc-turned":
+        return _turned("fcc", spacing, 23.0, (1, 2, 3))
+    if name == "hcp-turned":
+        return _turned("hcp", spacing, 71.0, (-2, 1, 0.5))
+    return ase_sph.net(name, spacing=spacing)
+
+
+NETS = ["fcc", "cubic", "fcc-turned", "hcp-turned"]
+
+
+def _origin(name: str, mesh: Mesh):
+    """None (the default), a generic point near the mesh, or one many cells away."""
+    if name == "default":
+        return None
+    lo, hi = mesh.bounds
+    size = float(np.max(hi - lo))
+    if name == "generic":
+        return (0.5 * (lo + hi) + np.array([0.0123, -0.0456, 0.0789]) * size).tolist()
+    return (0.5 * (lo + hi) + np.array([40.31, -17.9, 8.05]) * size).tolist()
+
+
+ORIGINS = ["default", "generic", "far"]
+
+
+def brute_force(mesh, atoms, origin, tol=DEFAULT_TOL):
+    """Keys (n0, n1, n2, site) of every lattice point the rule keeps."""
+    cell = np.asarray(atoms.cell[:], dtype=np.float64)
+    spacing = float(atoms.info.get("spacing", np.linalg.norm(cell, axis=1).min()))
+    fractions = basis_fractions(atoms)
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in mesh.bounds)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])])
+    f = np.linalg.solve(cell.T, (corners - origin).T).T
+    ranges = [np.arange(math.floor(f[:, k].min()) - 3, math.ceil(f[:, k].max()) + 4)
+              for k in range(3)]
+    n = np.stack(np.meshgrid(*ranges, indexing="ij"), axis=-1).reshape(-1, 3)
+    keys = []
+    for b, fb in enumerate(fractions):
+        p = origin + (n + fb) @ cell
+        keep = mesh.signed_distance(p) <= tol * spacing
+        keys.append(np.column_stack([n[keep], np.full(keep.sum(), b)]))
+    return np.concatenate(keys)
+
+
+def _keys(ps) -> np.ndarray:
+    return np.column_stack([np.asarray(ps.columns["cell_index"], dtype=np.int64),
+                            np.asarray(ps.columns["site"], dtype=np.int64)])
+
+
+def _sorted(keys: np.ndarray) -> np.ndarray:
+    return keys[np.lexsort(keys.T[::-1])]
+
+
+def _assert_same_bits(ps, points: LatticePoints):
+    assert len(ps) == len(points.site)
+    assert np.asarray(ps.positions).tobytes() == points.positions.tobytes()
+    assert np.asarray(ps.columns["cell_index"]).tobytes() == points.cell_index.tobytes()
+    assert np.asarray(ps.columns["site"]).tobytes() == points.site.tobytes()
+
+
+@pytest.fixture(scope="module")
+def meshes():
+    return {name: make() for name, make in MESHES.items()}
+
+
+@pytest.mark.parametrize("origin", ORIGINS)
+@pytest.mark.parametrize("net_name", NETS)
+@pytest.mark.parametrize("mesh_name", list(MESHES))
+def test_fast_mesh_fill_is_the_row_path_and_brute_force(meshes, mesh_name, net_name, origin):
+    mesh = meshes[mesh_name]
+    atoms = _net(net_name, mesh)
+    where = _origin(origin, mesh)
+    plan = plan_fill(mesh, atoms, origin=where)
+    path = plan.path
+    assert isinstance(path, placement._RowPath)
+    runs = path.runs()
+    if mesh.watertight:
+        # The fast path is taken, and its cores hold most of the points.
+        assert runs is not None
+        rows = path.rows
+        has = rows.core_last >= rows.core_first
+        assert (rows.core_last - rows.core_first + 1)[has].sum() > 0.3 * runs.kept.sum()
+    else:
+        assert not mesh.exact_intervals and runs is None
+    ps = ase_sph.fill(mesh, atoms, density=1.0, origin=where)
+    _assert_same_bits(ps, LatticePoints.join(list(path.pieces())))
+    assert np.array_equal(_sorted(_keys(ps)), _sorted(brute_force(mesh, atoms, plan.setup.origin)))
+    assert count(mesh, atoms, origin=where) == len(ps)
+
+
+def test_cores_are_inside_and_leave_the_row_ends_to_the_test(meshes):
+    mesh = meshes["torus"]
+    atoms = _net("fcc", mesh)
+    path = plan_fill(mesh, atoms).path
+    rows = path.rows
+    has = rows.core_last >= rows.core_first
+    assert has.any()
+    # Several stretches a row: the torus's rows through its hole.
+    assert np.unique(rows.keys, axis=0).shape[0] < rows.keys.shape[0]
+    assert (rows.core_first[has] > rows.first[has]).all()
+    assert (rows.core_last[has] < (rows.first + rows.lengths - 1)[has]).all()
+    owner = np.repeat(np.flatnonzero(has), (rows.core_last - rows.core_first + 1)[has])
+    steps = np.concatenate([np.arange(a, b + 1) for a, b in
+                            zip(rows.core_first[has], rows.core_last[has])])
+    points = rows.bases[owner] + steps[:, None] * np.asarray(atoms.cell[:])[2]
+    assert (mesh.signed_distance(points) < 0).all()
+
+
+def test_mesh_with_holes_gives_no_cores(meshes):
+    mesh = meshes["icosphere-holes"]
+    origins = np.array([[0.0, 0.0, -3.0], [0.1, 0.2, -3.0]])
+    (row, _, _), (core_row, _, _) = mesh.intervals_and_cores(origins, np.array([0, 0, 0.1]))
+    assert row.size == 2 and core_row.size == 0
+    closed = meshes["icosphere"]
+    (row, t_lo, t_hi), (core_row, c_lo, c_hi) = closed.intervals_and_cores(
+        origins, np.array([0, 0, 0.1]))
+    assert core_row.tolist() == row.tolist()
+    assert (c_lo > t_lo).all() and (c_hi < t_hi).all() and (c_hi - c_lo > 15).all()
+
+
+class _WideCores:
+    """A watertight mesh whose cores claim too much: the rows' whole chords."""
+
+    def __init__(self, mesh):
+        self.mesh = mesh
+
+    def __getattr__(self, name):
+        return getattr(self.mesh, name)
+
+    exact_intervals = True
+
+    def intervals(self, origins, direction, pad=0.0):
+        return self.mesh.intervals(origins, direction, pad)
+
+    def signed_distance(self, points):
+        return self.mesh.signed_distance(points)
+
+    def contains(self, points):
+        return self.mesh.contains(points)
+
+    def intervals_and_cores(self, origins, direction, pad=0.0):
+        result, (row, lo, hi) = self.mesh.intervals_and_cores(origins, direction, pad)
+        return result, (row, lo - 3.0, hi + 3.0)
+
+
+def test_the_comparison_sees_wrong_cores(meshes):
+    """Cores that reach outside the mesh change the fill: the references catch it."""
+    mesh = meshes["icosphere"]
+    atoms = _net("fcc", mesh)
+    wide = _WideCores(mesh)
+    origin = np.asarray(plan_fill(mesh, atoms).setup.origin)
+    path = placement.make_path(atoms, wide, origin, *mesh.bounds, eps=DEFAULT_TOL)
+    wrong = path.runs()
+    assert wrong is not None
+    right = plan_fill(mesh, atoms).path.runs()
+    assert int(wrong.kept.sum()) > int(right.kept.sum())
