@@ -73,3 +73,41 @@ class UserBall:
     def contains(self, points):
         return ((np.asarray(points) - self.c) ** 2).sum(axis=1) <= self.r**2
 
+
+
+def separated_faces(faces, count):
+    """Indices of ``count`` faces no two of which share a vertex (holes to punch in a mesh)."""
+    used, chosen = set(), []
+    for k, face in enumerate(faces):
+        if not used & set(face.tolist()):
+            chosen.append(k)
+            used |= set(face.tolist())
+        if len(chosen) == count:
+            break
+    return np.array(chosen)
+
+
+def kept_lattice_points(domain, atoms: Atoms, origin, reach: float):
+    """Keys (n0, n1, n2, site) and positions of every lattice point within ``reach`` of ``domain``.
+
+    Every cell of the net placed at ``origin`` around the domain's bounds is
+    enumerated, and a point is kept when its signed distance is at most
+    ``reach`` (the fill's boundary rule, reach = tol * spacing).
+    """
+    from ase_sph.generate.placement import basis_fractions
+
+    cell = np.asarray(atoms.cell[:], dtype=np.float64)
+    origin = np.asarray(origin, dtype=np.float64)
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in domain.bounds)
+    corners = np.array(list(itertools.product(*zip(lo, hi))))
+    f = np.linalg.solve(cell.T, (corners - origin).T).T
+    ranges = [np.arange(math.floor(f[:, k].min()) - 3, math.ceil(f[:, k].max()) + 4)
+              for k in range(3)]
+    n = np.stack(np.meshgrid(*ranges, indexing="ij"), axis=-1).reshape(-1, 3)
+    keys, points = [], []
+    for b, fb in enumerate(basis_fractions(atoms)):
+        p = origin + (n + fb) @ cell
+        keep = np.asarray(domain.signed_distance(p)) <= reach
+        keys.append(np.column_stack([n[keep], np.full(keep.sum(), b)]))
+        points.append(p[keep])
+    return np.concatenate(keys), np.concatenate(points)

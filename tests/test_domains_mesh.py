@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from brute import separated_faces
 from conftest import optional
 from test_domains_contract import EITHER, MUST_CONTAIN, MUST_NOT_CONTAIN, DomainContract
 
@@ -125,18 +126,6 @@ def icosphere(center, radius, subdivisions=2):
     return np.asarray(sphere.vertices) * radius + np.asarray(center), np.asarray(sphere.faces)
 
 
-def _holes(faces, count):
-    """Indices of ``count`` faces no two of which share a vertex."""
-    used, chosen = set(), []
-    for k, face in enumerate(faces):
-        if not used & set(face.tolist()):
-            chosen.append(k)
-            used |= set(face.tolist())
-        if len(chosen) == count:
-            break
-    return np.array(chosen)
-
-
 def _reference_mesh(params):
     """Vertices and faces of the closed mesh the case stands for."""
     if params["kind"] == "file":
@@ -161,7 +150,7 @@ class TestMeshContract(DomainContract):
         v, f = icosphere(params["center"], params["radius"], params["subdivisions"])
         if params["holes"]:
             keep = np.ones(len(f), dtype=bool)
-            keep[_holes(f, params["holes"])] = False
+            keep[separated_faces(f, params["holes"])] = False
             f = f[keep]
         return Mesh(v, f)
 
@@ -170,7 +159,7 @@ class TestMeshContract(DomainContract):
         v, f = _reference_mesh(params)
         if params.get("holes"):
             keep = np.ones(len(f), dtype=bool)
-            keep[_holes(f, params["holes"])] = False
+            keep[separated_faces(f, params["holes"])] = False
             return v, f[keep]
         return v, f
 
@@ -283,7 +272,7 @@ def test_mesh_with_holes_fills_the_closed_interior():
     center, radius, spacing = np.array([0.2, 0.1, -0.3]), 1.0, 0.08
     v, f = icosphere(center, radius, 3)
     keep = np.ones(len(f), dtype=bool)
-    keep[_holes(f, 12)] = False
+    keep[separated_faces(f, 12)] = False
     closed, holed = Mesh(v, f), Mesh(v, f[keep])
     assert closed.watertight and not holed.watertight
     net = ase_sph.net("fcc", spacing=spacing)

@@ -19,11 +19,13 @@ import math
 import numpy as np
 import pytest
 
+from brute import kept_lattice_points
+
 import ase_sph
 from ase_sph import Cylinder, Sphere, fill, orient
 from ase_sph.generate import placement
 from ase_sph.generate.chunks import count, iter_chunks, plan_fill
-from ase_sph.generate.placement import LatticePoints, basis_fractions, collect
+from ase_sph.generate.placement import LatticePoints, collect
 from ase_sph.shells import DEFAULT_TOL
 
 
@@ -58,23 +60,8 @@ def _domains(origin):
 
 
 def brute_force(domain, atoms, origin, tol=DEFAULT_TOL):
-    """Keys (n0, n1, n2, site) and positions of every lattice point the rule keeps."""
-    cell = np.asarray(atoms.cell[:], dtype=np.float64)
-    fractions = basis_fractions(atoms)
-    lo, hi = (np.asarray(v, dtype=np.float64) for v in domain.bounds)
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                        for z in (lo[2], hi[2])])
-    f = np.linalg.solve(cell.T, (corners - origin).T).T
-    ranges = [np.arange(math.floor(f[:, k].min()) - 3, math.ceil(f[:, k].max()) + 4)
-              for k in range(3)]
-    n = np.stack(np.meshgrid(*ranges, indexing="ij"), axis=-1).reshape(-1, 3)
-    keys, points = [], []
-    for b, fb in enumerate(fractions):
-        p = origin + (n + fb) @ cell
-        keep = domain.signed_distance(p) <= tol * 1.0
-        keys.append(np.column_stack([n[keep], np.full(keep.sum(), b)]))
-        points.append(p[keep])
-    return np.concatenate(keys), np.concatenate(points)
+    """Keys (n0, n1, n2, site) and positions of every lattice point the rule keeps (spacing 1)."""
+    return kept_lattice_points(domain, atoms, origin, tol * 1.0)
 
 
 def _keys(ps) -> np.ndarray:

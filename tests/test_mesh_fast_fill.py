@@ -19,12 +19,12 @@ aligned and turned, at several origins.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from brute import kept_lattice_points, separated_faces
 from conftest import optional
 
 trimesh = optional("trimesh")
@@ -34,29 +34,17 @@ import ase_sph  # noqa: E402
 from ase_sph.domains import Mesh  # noqa: E402
 from ase_sph.generate import placement  # noqa: E402
 from ase_sph.generate.chunks import count, plan_fill  # noqa: E402
-from ase_sph.generate.placement import LatticePoints, basis_fractions  # noqa: E402
+from ase_sph.generate.placement import LatticePoints  # noqa: E402
 from ase_sph.shells import DEFAULT_TOL  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
-
-
-def _holes(faces, count):
-    """Indices of ``count`` faces no two of which share a vertex."""
-    used, chosen = set(), []
-    for k, face in enumerate(faces):
-        if not used & set(face.tolist()):
-            chosen.append(k)
-            used |= set(face.tolist())
-        if len(chosen) == count:
-            break
-    return np.array(chosen)
 
 
 def _meshes():
     sphere = trimesh.creation.icosphere(subdivisions=3)
     v, f = np.asarray(sphere.vertices) + [0.03, -0.02, 0.05], np.asarray(sphere.faces)
     keep = np.ones(len(f), dtype=bool)
-    keep[_holes(f, 12)] = False
+    keep[separated_faces(f, 12)] = False
     box = trimesh.creation.box(extents=(2.0, 2.0, 2.0))
     torus = trimesh.creation.torus(major_radius=1.0, minor_radius=0.35)
     # Its axis near x: rows along z cross the tube twice.
@@ -110,20 +98,7 @@ def brute_force(mesh, atoms, origin, tol=DEFAULT_TOL):
     """Keys (n0, n1, n2, site) of every lattice point the rule keeps."""
     cell = np.asarray(atoms.cell[:], dtype=np.float64)
     spacing = float(atoms.info.get("spacing", np.linalg.norm(cell, axis=1).min()))
-    fractions = basis_fractions(atoms)
-    lo, hi = (np.asarray(v, dtype=np.float64) for v in mesh.bounds)
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                        for z in (lo[2], hi[2])])
-    f = np.linalg.solve(cell.T, (corners - origin).T).T
-    ranges = [np.arange(math.floor(f[:, k].min()) - 3, math.ceil(f[:, k].max()) + 4)
-              for k in range(3)]
-    n = np.stack(np.meshgrid(*ranges, indexing="ij"), axis=-1).reshape(-1, 3)
-    keys = []
-    for b, fb in enumerate(fractions):
-        p = origin + (n + fb) @ cell
-        keep = mesh.signed_distance(p) <= tol * spacing
-        keys.append(np.column_stack([n[keep], np.full(keep.sum(), b)]))
-    return np.concatenate(keys)
+    return kept_lattice_points(mesh, atoms, origin, tol * spacing)[0]
 
 
 def _keys(ps) -> np.ndarray:
