@@ -125,6 +125,20 @@ def _one_value(array: Any) -> float | None:
     return float(array.flat[0]) if is_uniform(array) else None
 
 
+def _uniform_lattice(ps: ParticleSet, kern: Kernel, weights: Any, h: Any, periodic: bool,
+                     names: str) -> tuple[LatticeNeighbourhood | None, float, float, str]:
+    """The lattice path of a set with one weight (mass or volume) and one h.
+
+    Returns the neighbourhood (None where the lattice cannot serve), the
+    weight, h and, for None, the reason.
+    """
+    value, h_value = _one_value(weights), _one_value(h)
+    if value is None or h_value is None:
+        return None, 0.0, 0.0, f"{names} differ between particles"
+    lattice, reason = _lattice_sums_for(ps, kern.support * h_value, periodic)
+    return lattice, value, h_value, reason
+
+
 def _lattice_sums_for(ps: ParticleSet, radius: float,
                       periodic: bool) -> tuple[LatticeNeighbourhood | None, str]:
     if radius <= 0 or not np.isfinite(radius):
@@ -241,11 +255,9 @@ def summation_density(
     dim = _set_dim(ps)
     masses, h = np.asarray(ps.masses), np.asarray(ps.h)
     if method != "tree":
-        mass, h_value = _one_value(masses), _one_value(h)
-        lattice, reason = (None, "masses or h differ between particles")
-        if mass is not None and h_value is not None:
-            lattice, reason = _lattice_sums_for(ps, kern.support * h_value, periodic)
-        if lattice is not None and mass is not None and h_value is not None:
+        lattice, mass, h_value, reason = _uniform_lattice(ps, kern, masses, h, periodic,
+                                                          "masses or h")
+        if lattice is not None:
             weights = _density_weights(lattice, kern, mass, h_value, dim)
             return _density_block(lattice, ps.positions, ps.columns["cell_index"],
                                   ps.columns["site"], weights=weights,
@@ -429,11 +441,9 @@ def consistency(
     hs = np.full(n, validate_positive("h", h)) if h is not None else np.asarray(ps.h)
     volumes = np.asarray(ps.volumes)
     if method != "tree":
-        volume, one_h = _one_value(volumes), _one_value(hs)
-        lattice, reason = (None, "volumes or h differ between particles")
-        if volume is not None and one_h is not None:
-            lattice, reason = _lattice_sums_for(ps, kern.support * one_h, periodic)
-        if lattice is not None and volume is not None and one_h is not None:
+        lattice, volume, one_h, reason = _uniform_lattice(ps, kern, volumes, hs, periodic,
+                                                          "volumes or h")
+        if lattice is not None:
             sums = _moments_block(lattice, ps.positions, ps.columns["cell_index"],
                                   ps.columns["site"],
                                   weights=_moment_weights(lattice, kern, volume, one_h, dim),
