@@ -111,3 +111,22 @@ def kept_lattice_points(domain, atoms: Atoms, origin, reach: float):
         keys.append(np.column_stack([n[keep], np.full(keep.sum(), b)]))
         points.append(p[keep])
     return np.concatenate(keys), np.concatenate(points)
+
+
+def rotated_net(name: str, spacing: float = 1.0) -> Atoms:
+    """A named net turned 23 degrees about (1, 2, 3), cell and all: axis-aligned no more."""
+    import ase_sph
+
+    atoms = ase_sph.net(name, spacing=spacing).copy()
+    atoms.rotate(23.0, (1, 2, 3), rotate_cell=True)
+    return atoms
+
+
+def named_nets() -> dict:
+    """Builders of the nets the fill tests cover, spacing 1: the named nets and a turned fcc."""
+    import ase_sph
+
+    nets = {name: (lambda name=name: ase_sph.net(name, spacing=1.0))
+            for name in ("fcc", "hcp", "cubic", "bcc")}
+    nets["rotated-fcc"] = lambda: rotated_net("fcc")
+    return nets

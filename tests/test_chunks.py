@@ -13,7 +13,7 @@ import ase_sph
 from ase_sph import InputError, fill
 from ase_sph.domains import Box, Cylinder, Sphere
 from ase_sph.generate.chunks import count, iter_chunks, plan_fill
-from brute import UserBall
+from brute import UserBall, named_nets, rotated_net
 
 
 class UserRowBall(UserBall):
@@ -23,20 +23,7 @@ class UserRowBall(UserBall):
         return Sphere(self.c, self.r).intervals(origins, direction, pad)
 
 
-def _rotated(name):
-    atoms = ase_sph.net(name, spacing=1.0).copy()
-    atoms.rotate(23.0, (1, 2, 3), rotate_cell=True)
-    return atoms
-
-
-NETS = {
-    "fcc": lambda: ase_sph.net("fcc", spacing=1.0),
-    "hcp": lambda: ase_sph.net("hcp", spacing=1.0),
-    "cubic": lambda: ase_sph.net("cubic", spacing=1.0),
-    "bcc": lambda: ase_sph.net("bcc", spacing=1.0),
-    "rotated-fcc": lambda: _rotated("fcc"),
-    "diamond": lambda: bulk("Si", "diamond", a=2.3),
-}
+NETS = {**named_nets(), "diamond": lambda: bulk("Si", "diamond", a=2.3)}
 DOMAINS = {
     "box": lambda: Box([0.1, -0.3, 0.2], [5.1, 3.0, 4.3]),
     "box-far": lambda: Box([100.1, -200.3, 50.2], [104.1, -196.0, 55.3]),
@@ -183,7 +170,7 @@ NAMES = st.sampled_from(["fcc", "hcp", "cubic", "bcc", "rotated-fcc"])
 def requests(draw):
     spacing = draw(st.floats(1e-3, 1e3))
     name = draw(NAMES)
-    atoms = _rotated("fcc") if name == "rotated-fcc" else ase_sph.net(name, spacing=1.0)
+    atoms = rotated_net("fcc") if name == "rotated-fcc" else ase_sph.net(name, spacing=1.0)
     atoms.set_cell(atoms.cell[:] * spacing, scale_atoms=True)
     kind = draw(st.sampled_from(["box", "sphere", "cylinder", "user"]))
     centre = np.array(draw(st.lists(st.floats(-10, 10), min_size=3, max_size=3))) * spacing

@@ -7,6 +7,8 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
+from brute import named_nets, rotated_net
+
 import ase_sph
 from ase_sph import InputError, fill, particles_from_atoms
 from ase_sph.domains import Box, Cylinder, Sphere
@@ -14,19 +16,7 @@ from ase_sph.neighbours import lattice_for_set, neighbour_counts, neighbour_stat
 from ase_sph.sums import consistency, summation_density
 
 
-def _rotated(name, spacing=1.0):
-    atoms = ase_sph.net(name, spacing=spacing).copy()
-    atoms.rotate(23.0, (1, 2, 3), rotate_cell=True)
-    return atoms
-
-
-NETS = {
-    "fcc": lambda: ase_sph.net("fcc", spacing=1.0),
-    "hcp": lambda: ase_sph.net("hcp", spacing=1.0),
-    "cubic": lambda: ase_sph.net("cubic", spacing=1.0),
-    "bcc": lambda: ase_sph.net("bcc", spacing=1.0),
-    "rotated-fcc": lambda: _rotated("fcc"),
-}
+NETS = named_nets()
 DOMAINS = {
     "box": lambda: Box([0.1, -0.3, 0.2], [5.1, 4.0, 4.3]),
     "sphere": lambda: Sphere([0.03, -0.02, 0.05], 4.1),
@@ -196,7 +186,7 @@ def test_bad_method():
 def fills(draw):
     name = draw(st.sampled_from(["fcc", "hcp", "cubic", "bcc", "rotated-fcc"]))
     spacing = draw(st.floats(1e-3, 1e2))
-    atoms = _rotated("fcc", spacing) if name == "rotated-fcc" else ase_sph.net(name, spacing=spacing)
+    atoms = rotated_net("fcc", spacing) if name == "rotated-fcc" else ase_sph.net(name, spacing=spacing)
     kind = draw(st.sampled_from(["box", "sphere", "cylinder", "periodic"]))
     centre = np.array(draw(st.lists(st.floats(-10, 10), min_size=3, max_size=3))) * spacing
     h_factor = draw(st.sampled_from([None, 1.3, 1.7]))
