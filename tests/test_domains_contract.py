@@ -55,6 +55,50 @@ def _frame(axis):
     return e1, np.cross(e3, e1), e3
 
 
+def combined_distance(op, distances):
+    """The signed distance of a union, intersection or difference, from its parts' (min / max)."""
+    if op == "union":
+        return np.min(distances, axis=0)
+    if op == "intersection":
+        return np.max(distances, axis=0)
+    return np.max([distances[0]] + [-d for d in distances[1:]], axis=0)
+
+
+def combination_boundary(op, parts, surface, reference, size, rng):
+    """Boundary points of a combination, pushed 1e-12 of ``size`` in and out, with labels.
+
+    ``surface(part, rng)`` gives points on a part's boundary and their
+    outward normals, ``reference(part, points)`` a part's signed distance
+    (in any dimension). A part's point is on the combination's boundary when
+    the other parts lie clearly on the right side of it; edges, where parts
+    meet, stay out, and only the pushes are labelled.
+    """
+    margin = 1e-6 * size
+    keep_points, keep_normals = [], []
+    for k, part in enumerate(parts):
+        points, normals = surface(part, rng)
+        others = [reference(p, points) for j, p in enumerate(parts) if j != k]
+        if op == "union":
+            ok = np.all([o > margin for o in others], axis=0)
+        elif op == "intersection":
+            ok = np.all([o < -margin for o in others], axis=0)
+        elif k == 0:
+            ok = np.all([o > margin for o in others], axis=0)
+        else:
+            rest = [reference(p, points) for j, p in enumerate(parts) if j not in (0, k)]
+            ok = (reference(parts[0], points) < -margin) & np.all(
+                [o > margin for o in rest] or [np.ones(len(points), bool)], axis=0)
+            normals = -normals  # the difference's outward normal on a subtrahend
+        keep_points.append(points[ok])
+        keep_normals.append(normals[ok])
+    points, normals = np.vstack(keep_points), np.vstack(keep_normals)
+    push = 1e-12 * size * normals
+    assert len(points) > 10
+    labels = np.concatenate([np.full(len(points), EITHER), np.full(len(points), MUST_CONTAIN),
+                             np.full(len(points), MUST_NOT_CONTAIN)])
+    return np.vstack([points, points - push, points + push]), labels
+
+
 def _unit_vectors(rng, n):
     v = rng.normal(size=(n, 3))
     return v / np.linalg.norm(v, axis=1)[:, None]

@@ -9,7 +9,7 @@ import ase_sph
 from ase_sph.domains import (Box, CSGOperators, Cylinder, Difference, DistanceDomain, Intersection, RowDomain,
                              Sphere, Union, describe, difference, from_spec, intersection, union)
 from ase_sph.errors import DomainError
-from test_domains_contract import EITHER, MUST_CONTAIN, MUST_NOT_CONTAIN, DomainContract, UserBall
+from test_domains_contract import DomainContract, UserBall, combination_boundary, combined_distance
 
 
 # --- independent references of the parts ------------------------------------------
@@ -61,12 +61,7 @@ OPERATIONS = {"union": Union, "intersection": Intersection, "difference": Differ
 
 
 def _reference(op, parts, points):
-    d = [_part_reference(p, points) for p in parts]
-    if op == "union":
-        return np.min(d, axis=0)
-    if op == "intersection":
-        return np.max(d, axis=0)
-    return np.max([d[0]] + [-x for x in d[1:]], axis=0)
+    return combined_distance(op, [_part_reference(p, points) for p in parts])
 
 
 class CSGContract(DomainContract):
@@ -82,38 +77,11 @@ class CSGContract(DomainContract):
 
     @classmethod
     def boundary(cls, params):
-        # Surface points of each part that lie on the combination's boundary
-        # (the other parts clearly on the right side), pushed 1e-12 in and out.
-        rng = np.random.default_rng(43)
         parts = params["parts"]
         size = max(float(np.max(_build_part(p).bounds[1] - _build_part(p).bounds[0]))
                    for p in parts)
-        margin = 1e-6 * size
-        keep_points, keep_normals = [], []
-        for k, part in enumerate(parts):
-            points, normals = _surface(part, rng)
-            others = [_part_reference(p, points) for j, p in enumerate(parts) if j != k]
-            if cls.op == "union":
-                ok = np.all([o > margin for o in others], axis=0)
-            elif cls.op == "intersection":
-                ok = np.all([o < -margin for o in others], axis=0)
-            elif k == 0:
-                ok = np.all([o > margin for o in others], axis=0)
-            else:
-                rest = [_part_reference(p, points) for j, p in enumerate(parts) if j not in (0, k)]
-                ok = (_part_reference(parts[0], points) < -margin) & np.all(
-                    [o > margin for o in rest] or [np.ones(len(points), bool)], axis=0)
-                normals = -normals  # the difference's outward normal on a subtrahend
-            keep_points.append(points[ok])
-            keep_normals.append(normals[ok])
-        points, normals = np.vstack(keep_points), np.vstack(keep_normals)
-        # Edges, where parts meet, stay out: only the pushes are labelled.
-        push = 1e-12 * size * normals
-        assert len(points) > 10
-        all_points = np.vstack([points, points - push, points + push])
-        labels = np.concatenate([np.full(len(points), EITHER), np.full(len(points), MUST_CONTAIN),
-                                 np.full(len(points), MUST_NOT_CONTAIN)])
-        return all_points, labels
+        return combination_boundary(cls.op, parts, _surface, _part_reference, size,
+                                    np.random.default_rng(43))
 
     @classmethod
     def distance_cases(cls, params):

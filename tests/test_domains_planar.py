@@ -35,7 +35,8 @@ from ase_sph.domains import (
     from_spec,
 )
 from ase_sph.errors import DomainError, InputError
-from test_domains_contract import EITHER, MUST_CONTAIN, MUST_NOT_CONTAIN
+from test_domains_contract import (EITHER, MUST_CONTAIN, MUST_NOT_CONTAIN, combination_boundary,
+                                   combined_distance)
 
 SQRT3 = math.sqrt(3.0)
 
@@ -657,44 +658,14 @@ class PlanarCSGContract(PlanarDomainContract):
 
     @classmethod
     def reference_distance(cls, params, xy):
-        d = [part_reference(p, xy) for p in params["parts"]]
-        if cls.op == "union":
-            return np.min(d, axis=0)
-        if cls.op == "intersection":
-            return np.max(d, axis=0)
-        return np.max([d[0]] + [-x for x in d[1:]], axis=0)
+        return combined_distance(cls.op, [part_reference(p, xy) for p in params["parts"]])
 
     @classmethod
     def boundary(cls, params):
-        # Boundary points of each part that lie on the combination's boundary
-        # (the other parts clearly on the right side), pushed 1e-12 in and out.
-        rng = np.random.default_rng(43)
         parts = params["parts"]
         size = max(_size(build_part(p)) for p in parts)
-        margin = 1e-6 * size
-        keep_points, keep_normals = [], []
-        for k, part in enumerate(parts):
-            points, normals = part_boundary(part, rng)
-            others = [part_reference(p, points) for j, p in enumerate(parts) if j != k]
-            if cls.op == "union":
-                ok = np.all([o > margin for o in others], axis=0)
-            elif cls.op == "intersection":
-                ok = np.all([o < -margin for o in others], axis=0)
-            elif k == 0:
-                ok = np.all([o > margin for o in others], axis=0)
-            else:
-                rest = [part_reference(p, points) for j, p in enumerate(parts) if j not in (0, k)]
-                ok = (part_reference(parts[0], points) < -margin) & np.all(
-                    [o > margin for o in rest] or [np.ones(len(points), bool)], axis=0)
-                normals = -normals
-            keep_points.append(points[ok])
-            keep_normals.append(normals[ok])
-        points, normals = np.vstack(keep_points), np.vstack(keep_normals)
-        push = 1e-12 * size * normals
-        assert len(points) > 10
-        xy = np.vstack([points, points - push, points + push])
-        labels = np.concatenate([np.full(len(points), EITHER), np.full(len(points), MUST_CONTAIN),
-                                 np.full(len(points), MUST_NOT_CONTAIN)])
+        xy, labels = combination_boundary(cls.op, parts, part_boundary, part_reference, size,
+                                          np.random.default_rng(43))
         return _in_plane(xy), labels
 
     @classmethod
