@@ -175,21 +175,28 @@ _KILLED = textwrap.dedent("""
 """)
 
 
-def test_a_killed_write_leaves_no_store_open_store_accepts(tmp_path):
+def _writer_in_the_middle(tmp_path, target):
+    """A process writing a store to ``target``, once its first chunk is on disk.
+
+    Its own session, so that the cluster's worker processes die with it.
+    """
     script = tmp_path / "write.py"
     script.write_text(_KILLED)
-    target = tmp_path / "k.zarr"
-    # Its own session, so that the cluster's worker processes die with it.
     process = subprocess.Popen([sys.executable, str(script), str(target)],
                                start_new_session=True, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        if [p for p in tmp_path.glob(f".{target.name}.*.tmp") if (p / "positions" / "c").exists()]:
+            break
+        time.sleep(0.05)
+    return process
+
+
+def test_a_killed_write_leaves_no_store_open_store_accepts(tmp_path):
+    target = tmp_path / "k.zarr"
+    process = _writer_in_the_middle(tmp_path, target)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and process.poll() is None:
-            partial = [p for p in tmp_path.glob(".k.zarr.*.tmp") if (p / "positions" / "c").exists()]
-            if partial:
-                break
-            time.sleep(0.05)
         assert process.poll() is None, "the write ended before it could be killed"
         os.killpg(process.pid, signal.SIGKILL)
     finally:
@@ -203,18 +210,9 @@ def test_a_killed_write_leaves_no_store_open_store_accepts(tmp_path):
 
 
 def test_a_terminated_write_removes_its_temporary(tmp_path):
-    script = tmp_path / "write.py"
-    script.write_text(_KILLED)
     target = tmp_path / "t.zarr"
-    process = subprocess.Popen([sys.executable, str(script), str(target)],
-                               start_new_session=True, stdout=subprocess.DEVNULL,
-                               stderr=subprocess.DEVNULL)
+    process = _writer_in_the_middle(tmp_path, target)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and process.poll() is None:
-            if [p for p in tmp_path.glob(".t.zarr.*.tmp") if (p / "positions" / "c").exists()]:
-                break
-            time.sleep(0.05)
         assert process.poll() is None, "the write ended before it could be stopped"
         # SIGTERM to the writer alone: it cleans up, closes its cluster, and dies of the signal.
         process.send_signal(signal.SIGTERM)
