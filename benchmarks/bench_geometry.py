@@ -28,15 +28,7 @@ import numpy as np
 import ase_sph
 from ase_sph.domains import Box, Mesh, Sphere, difference
 from ase_sph.generate.placement import basis_fractions
-
-
-def best_time(function, repeat: int = 1):
-    best, result = math.inf, None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = function()
-        best = min(best, time.perf_counter() - start)
-    return best, result
+from timing import best_of
 
 
 def line(label: str, seconds: float, n: int, floor: float | None = None, extra: str = "") -> None:
@@ -72,28 +64,29 @@ def main() -> None:
     except ImportError:
         print("ray intersector: trimesh's numpy ray_triangle (no embreex)")
 
-    seconds, ps = best_time(lambda: ase_sph.fill(mesh, net, density=1.0,
-                                                 max_particles=10**9))
+    seconds, ps = best_of(lambda: ase_sph.fill(mesh, net, density=1.0, max_particles=10**9),
+                          repeat=1)
     n = len(ps.positions)
-    floor, _ = best_time(lambda: np.full((n, 3), 1.0), repeat=3)
+    floor, _ = best_of(lambda: np.full((n, 3), 1.0), repeat=3)
     print(f"particles: {n} (asked {args.particles:.3g})")
     line("numpy floor np.full((n, 3))", floor, n, floor)
     line("fill(Mesh)", seconds, n, floor)
-    analytic, sphere_ps = best_time(lambda: ase_sph.fill(Sphere([0, 0, 0], 1.0), net,
-                                                         density=1.0, max_particles=10**9))
+    analytic, sphere_ps = best_of(lambda: ase_sph.fill(Sphere([0, 0, 0], 1.0), net,
+                                                       density=1.0, max_particles=10**9),
+                                  repeat=1)
     line("fill(Sphere), analytic", analytic, len(sphere_ps.positions), floor)
 
     # trimesh.contains on the same lattice points (a subset, scaled).
     points = np.asarray(ps.positions)
     count = int(min(n, args.contains_points))
     pick = np.random.default_rng(0).choice(n, size=count, replace=False)
-    contains_time, theirs = best_time(lambda: sphere.contains(points[pick]))
+    contains_time, theirs = best_of(lambda: sphere.contains(points[pick]), repeat=1)
     scaled = contains_time * n / count
     line(f"trimesh.contains ({count} points, scaled to n)", scaled, n, floor,
          f"fill is {scaled / seconds:.1f}x faster")
-    ours_time, ours = best_time(lambda: mesh.contains(points[pick]))
+    ours_time, ours = best_of(lambda: mesh.contains(points[pick]), repeat=1)
     line(f"Mesh.contains ({count} points, scaled to n)", ours_time * n / count, n, floor)
-    sd_time, _ = best_time(lambda: mesh.signed_distance(points[pick]))
+    sd_time, _ = best_of(lambda: mesh.signed_distance(points[pick]), repeat=1)
     line(f"Mesh.signed_distance ({count} points, scaled)", sd_time * n / count, n, floor)
 
     # Misclassification: lattice points of the bounding box, ours against trimesh.
@@ -120,7 +113,7 @@ def main() -> None:
     n0, n1 = np.meshgrid(np.arange(-reach, reach + 1), np.arange(-reach, reach + 1), indexing="ij")
     bases = ((n0.reshape(-1, 1) * cell[0] + n1.reshape(-1, 1) * cell[1])[:, None, :]
              + (fractions @ cell)[None]).reshape(-1, 3) - reach * cell[2]
-    embree_time, _ = best_time(lambda: mesh.intervals(bases, cell[2]))
+    embree_time, _ = best_of(lambda: mesh.intervals(bases, cell[2]), repeat=1)
     line(f"Mesh.intervals, {len(bases)} rows, default intersector", embree_time, len(bases))
     numpy_mesh = Mesh(sphere.vertices, sphere.faces)
     from trimesh.ray.ray_triangle import RayMeshIntersector
@@ -128,14 +121,14 @@ def main() -> None:
     numpy_mesh.__dict__["_rays"] = RayMeshIntersector(trimesh.Trimesh(
         numpy_mesh.vertices, numpy_mesh.faces, process=False))
     numpy_mesh.__dict__["_grid"] = mesh._grid
-    numpy_time, _ = best_time(lambda: numpy_mesh.intervals(bases, cell[2]))
+    numpy_time, _ = best_of(lambda: numpy_mesh.intervals(bases, cell[2]), repeat=1)
     line(f"Mesh.intervals, {len(bases)} rows, numpy ray_triangle", numpy_time, len(bases),
          extra=f"{numpy_time / embree_time:.1f}x the default")
 
     # CSG: a sphere less a box, by rows.
     cut = difference(Sphere([0, 0, 0], 1.0), Box([0.0, -2.0, -2.0], [2.0, 2.0, 2.0]))
-    csg_time, csg_ps = best_time(lambda: ase_sph.fill(cut, net, density=1.0,
-                                                      max_particles=10**9))
+    csg_time, csg_ps = best_of(lambda: ase_sph.fill(cut, net, density=1.0, max_particles=10**9),
+                               repeat=1)
     line("fill(Sphere - Box), CSG rows", csg_time, len(csg_ps.positions))
 
 

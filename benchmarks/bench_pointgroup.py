@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import time
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -28,16 +27,7 @@ from scipy.spatial import cKDTree
 from ase_sph import fill, net
 from ase_sph import pointgroup
 from ase_sph.domains import Sphere
-
-
-def best_of(function, repeat):
-    """Best wall time of ``repeat`` runs, and the last result."""
-    best, result = math.inf, None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = function()
-        best = min(best, time.perf_counter() - start)
-    return best, result
+from timing import best_of
 
 
 def line(label, seconds, n, baseline=None, note=""):

@@ -38,6 +38,7 @@ from ase_sph.domains import Sphere
 from ase_sph.generate.chunks import plan_fill
 from ase_sph.neighbours import neighbour_counts
 from ase_sph.sums import consistency, summation_density
+from timing import best_of
 
 FCC = ase_sph.net("fcc", spacing=1.0)
 
@@ -46,16 +47,6 @@ def sphere_of(n: float) -> Sphere:
     """A sphere holding about ``n`` fcc particles of spacing 1."""
     radius = (n * FCC.get_volume() / len(FCC) / (4.0 / 3.0 * math.pi)) ** (1.0 / 3.0)
     return Sphere([0.1, 0.2, 0.3], radius)
-
-
-def best(function, repeat=3):
-    """Best wall time of ``repeat`` runs (s) and the last result."""
-    times, result = [], None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return min(times), result
 
 
 class PeakRSS:
@@ -92,23 +83,23 @@ def statistics_at_1e6():
     radius = float(ps.support_radius()[0]) + 1e-6 * ps.spacing
     print(f"\n1. statistics of {n} fcc particles in a sphere (cubic spline, 2h = 2 h0)")
     rows = []
-    t_lattice, lat = best(lambda: neighbour_counts(ps, method="lattice"))
-    t_build, tree = best(lambda: cKDTree(ps.positions), repeat=1)
-    t_query, ref = best(lambda: tree.query_ball_point(ps.positions, radius, return_length=True,
+    t_lattice, lat = best_of(lambda: neighbour_counts(ps, method="lattice"))
+    t_build, tree = best_of(lambda: cKDTree(ps.positions), repeat=1)
+    t_query, ref = best_of(lambda: tree.query_ball_point(ps.positions, radius, return_length=True,
                                                       workers=-1), repeat=1)
-    t_tree, old = best(lambda: neighbour_counts(ps, method="tree"), repeat=1)
+    t_tree, old = best_of(lambda: neighbour_counts(ps, method="tree"), repeat=1)
     assert np.array_equal(lat, np.asarray(ref) - 1) and np.array_equal(lat, old)
     rows += [("counts: lattice-aware", t_lattice),
              ("counts: cKDTree.query_ball_point (tree built)", t_query),
              ("counts: cKDTree build + query_ball_point", t_build + t_query),
              ("counts: tree path (method='tree')", t_tree)]
-    t_rho, rho = best(lambda: summation_density(ps, method="lattice"))
-    t_rho_tree, rho_tree = best(lambda: summation_density(ps, method="tree"), repeat=1)
+    t_rho, rho = best_of(lambda: summation_density(ps, method="lattice"))
+    t_rho_tree, rho_tree = best_of(lambda: summation_density(ps, method="tree"), repeat=1)
     error = float(np.abs(rho - rho_tree).max() / np.abs(rho_tree).max())
     rows += [("summation density: lattice-aware", t_rho),
              ("summation density: tree path (before)", t_rho_tree)]
-    t_con, _ = best(lambda: consistency(ps, method="lattice"), repeat=1)
-    t_con_tree, _ = best(lambda: consistency(ps, method="tree"), repeat=1)
+    t_con, _ = best_of(lambda: consistency(ps, method="lattice"), repeat=1)
+    t_con_tree, _ = best_of(lambda: consistency(ps, method="tree"), repeat=1)
     rows += [("consistency: lattice-aware", t_con), ("consistency: tree path (before)", t_con_tree)]
     for label, seconds in rows:
         print(f"  {label:<48s} {seconds:8.3f} s   {seconds / n * 1e9:8.1f} ns/particle")

@@ -11,22 +11,13 @@ Not part of the test suite.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ase_sph import Box, fill, net
 from ase_sph.sums import consistency, summation_density
-
-
-def best(function, repeat=3):
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
+from timing import best_of
 
 
 def main() -> None:
@@ -42,11 +33,11 @@ def main() -> None:
     n = len(ps)
     print(f"{n} fcc particles, support 2h = {radius:g}")
 
-    t_pairs = best(lambda: cKDTree(positions).query_pairs(radius, output_type="ndarray"))
-    t_ball = best(lambda: cKDTree(positions).query_ball_point(
+    t_pairs, _ = best_of(lambda: cKDTree(positions).query_pairs(radius, output_type="ndarray"))
+    t_ball, _ = best_of(lambda: cKDTree(positions).query_ball_point(
         positions, radius, return_length=True, workers=-1))
-    t_rho = best(lambda: summation_density(ps))
-    t_cons = best(lambda: consistency(ps), repeat=1)
+    t_rho, _ = best_of(lambda: summation_density(ps))
+    t_cons, _ = best_of(lambda: consistency(ps), repeat=1)
     rows = [
         ("cKDTree.query_pairs (baseline)", t_pairs, None),
         ("cKDTree.query_ball_point(return_length)", t_ball, t_pairs),
