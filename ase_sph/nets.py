@@ -492,24 +492,31 @@ def net_name(atoms: Atoms) -> str:
     """
     name = atoms.info.get(NET_KEY)
     spacing = atoms.info.get(SPACING_KEY)
-    if isinstance(name, str) and name in _NETS and isinstance(spacing, float):
-        if _fits(atoms, name, spacing):
-            return name
-    if len(set(np.asarray(atoms.numbers).tolist())) != 1:
+    labelled = isinstance(name, str) and name in _NETS and isinstance(spacing, float)
+    one_species = len(set(np.asarray(atoms.numbers).tolist())) == 1
+    if not (labelled or one_species):
         return "custom"
     own = nearest_neighbour_distance(atoms)
+    if labelled and _fits(atoms, own, name, spacing):
+        return name
+    if not one_species:
+        return "custom"
+    dim = net_dim(atoms)
     for candidate, spec in _NETS.items():
-        if spec.dim == net_dim(atoms) and _fits(atoms, candidate, own):
+        if spec.dim == dim and _fits(atoms, own, candidate, own):
             return candidate
     return "custom"
 
 
-def _fits(atoms: Atoms, name: str, spacing: float) -> bool:
-    """Whether ``atoms`` is the named net at ``spacing``, up to rotation and repetition."""
+def _fits(atoms: Atoms, own: float, name: str, spacing: float) -> bool:
+    """Whether ``atoms`` (nearest-neighbour distance ``own``) is the named net at ``spacing``.
+
+    Up to rotation and repetition: spacing, volume per particle and every
+    site's neighbour distances agree.
+    """
     reference = _NETS[name].build(spacing)
-    fits = math.isclose(
-        nearest_neighbour_distance(atoms), spacing, rel_tol=1e-9
-    ) and math.isclose(volume_per_particle(atoms), volume_per_particle(reference), rel_tol=1e-9)
+    fits = math.isclose(own, spacing, rel_tol=1e-9) and math.isclose(
+        volume_per_particle(atoms), volume_per_particle(reference), rel_tol=1e-9)
     return fits and _same_environments(atoms, reference, spacing)
 
 

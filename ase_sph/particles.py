@@ -599,11 +599,11 @@ _ZERO_BY_DEFAULT = ("velocity", "internal_energy", "pressure", "normal", "number
 
 def _resolve_dim(dim: object, provenance: Provenance) -> int:
     """The set's dimension: as given, else its nets', else 3; given and nets' must agree."""
-    nets = {body.net.dim for body in provenance.bodies if body.net is not None}
+    nets = provenance.net_dims
     if dim is None:
         if len(nets) > 1:
             raise InputError(f"a set's bodies have nets of different dimensions {sorted(nets)}")
-        return nets.pop() if nets else 3
+        return next(iter(nets), 3)
     if dim not in (2, 3) or isinstance(dim, bool):
         raise InputError(f"dim must be 2 or 3, got {dim!r}")
     if nets and nets != {dim}:

@@ -258,6 +258,11 @@ class Provenance:
         """The one body, or None for an empty or several-body provenance."""
         return self.bodies[0] if len(self.bodies) == 1 else None
 
+    @property
+    def net_dims(self) -> frozenset[int]:
+        """The dimensions of the bodies' nets (empty where no body records a net)."""
+        return frozenset(body.net.dim for body in self.bodies if body.net is not None)
+
     def as_dict(self) -> dict[str, Any]:
         return {"bodies": [b.as_dict() for b in self.bodies]}
 

@@ -448,8 +448,8 @@ class StoredSet:
     @property
     def dim(self) -> int:
         """Space dimensions: those of the store's nets (3 where none says)."""
-        nets = {body.net.dim for body in self.provenance.bodies if body.net is not None}
-        return nets.pop() if len(nets) == 1 else 3
+        nets = self.provenance.net_dims
+        return next(iter(nets)) if len(nets) == 1 else 3
 
     @property
     def positions(self) -> Any:

@@ -98,11 +98,6 @@ def _accumulate(chunk: _PairChunk, for_i: np.ndarray, for_j: np.ndarray | None, 
     return total
 
 
-def _set_dim(ps: object) -> int:
-    """A set's dimension (its kernels' normalisation): 3 where it does not say."""
-    return int(getattr(ps, "dim", None) or 3)
-
-
 def _resolve_periodic(ps: ParticleSet, periodic: bool | None) -> bool:
     if periodic is None:
         return ps.periodic
@@ -252,7 +247,7 @@ def summation_density(
     if _is_stored(ps):
         return _stored_density(ps, kern, periodic)
     periodic = _resolve_periodic(ps, periodic)
-    dim = _set_dim(ps)
+    dim = ps.dim
     masses, h = np.asarray(ps.masses), np.asarray(ps.h)
     if method != "tree":
         lattice, mass, h_value, reason = _uniform_lattice(ps, kern, masses, h, periodic,
@@ -279,7 +274,7 @@ def _stored_density(stored: Any, kern: Kernel, periodic: bool | None):
     if images and not stored.periodic:
         raise InputError("periodic=True needs a periodic set (one with a cell)")
     mass, h = _stored_uniform(stored, "masses"), _stored_uniform(stored, "h")
-    dim = _set_dim(stored)
+    dim = stored.dim
 
     def block(lattice: LatticeNeighbourhood, *arrays) -> np.ndarray:
         return _density_block(lattice, *arrays,
@@ -436,7 +431,7 @@ def consistency(
         )
     ps = ps_or_net
     periodic = _resolve_periodic(ps, periodic)
-    dim = _set_dim(ps)
+    dim = ps.dim
     n = len(ps)
     hs = np.full(n, validate_positive("h", h)) if h is not None else np.asarray(ps.h)
     volumes = np.asarray(ps.volumes)
@@ -487,7 +482,7 @@ def _stored_consistency(stored: Any, kern: Kernel, h: float | None,
         raise InputError("periodic=True needs a periodic set (one with a cell)")
     h_value = validate_positive("h", h) if h is not None else _stored_uniform(stored, "h")
     volume = _stored_uniform(stored, "volume")
-    dim = _set_dim(stored)
+    dim = stored.dim
 
     def block(lattice: LatticeNeighbourhood, *arrays) -> np.ndarray:
         return _moments_block(lattice, *arrays,

@@ -244,8 +244,8 @@ def _box(ps: ParticleSet, support: float) -> tuple[np.ndarray, np.ndarray, str]:
     """
     if ps.dim == 2:
         if ps.periodic:
-            lengths = _cell_lengths(ps)[:2]
-            lo = _periodic_origin(ps, _cell_lengths(ps))[:2]
+            cell_lengths = _cell_lengths(ps)
+            lengths, lo = cell_lengths[:2], _periodic_origin(ps, cell_lengths)[:2]
             boundary = "p p p"
         else:
             positions = np.asarray(ps.positions)[:, :2]
