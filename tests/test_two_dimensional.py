@@ -401,3 +401,18 @@ def test_orientation_of_a_plane_stays_in_the_plane():
     assert len(ps) == len(primitive_points("hexagonal", 8.3 * H0, H0))
     with pytest.raises(InputError, match="three-dimensional nets"):
         ase_sph.periodic_box(hexagonal, lo=[0, 0, 0], size=[0.01, 0.01, 0.01])
+
+
+def test_bad_dimensions_in_files_and_values_are_refused(tmp_path):
+    from ase_sph import FormatError
+    from ase_sph.provenance import Net
+
+    ps = _disc_set()
+    metadata = {**ps.metadata(), "sph_dim": 4}
+    with pytest.raises(FormatError, match="sph_dim must be 2 or 3, got 4"):
+        ParticleSet.from_metadata(dict(ps.columns), metadata, path="disc.extxyz")
+    with pytest.raises(NetError, match="dim must be 2 or 3, got 5"):
+        Net(name="custom", cell=np.eye(3), basis=[[0.0, 0.0, 0.0]], spacing=1.0, dim=5)
+    # A set whose bodies' nets are 2D cannot be declared 3D.
+    with pytest.raises(InputError, match="disagrees with the set's nets"):
+        ParticleSet(dict(ps.columns), provenance=ps.provenance, dim=3)
