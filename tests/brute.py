@@ -87,12 +87,11 @@ def separated_faces(faces, count):
     return np.array(chosen)
 
 
-def kept_lattice_points(domain, atoms: Atoms, origin, reach: float):
-    """Keys (n0, n1, n2, site) and positions of every lattice point within ``reach`` of ``domain``.
+def lattice_candidates(domain, atoms: Atoms, origin):
+    """Keys (n0, n1, n2, site) and positions of every lattice point around ``domain``.
 
-    Every cell of the net placed at ``origin`` around the domain's bounds is
-    enumerated, and a point is kept when its signed distance is at most
-    ``reach`` (the fill's boundary rule, reach = tol * spacing).
+    Every cell of the net placed at ``origin`` within three cells of the
+    domain's bounds is enumerated.
     """
     from ase_sph.generate.placement import basis_fractions
 
@@ -104,13 +103,22 @@ def kept_lattice_points(domain, atoms: Atoms, origin, reach: float):
     ranges = [np.arange(math.floor(f[:, k].min()) - 3, math.ceil(f[:, k].max()) + 4)
               for k in range(3)]
     n = np.stack(np.meshgrid(*ranges, indexing="ij"), axis=-1).reshape(-1, 3)
-    keys, points = [], []
-    for b, fb in enumerate(basis_fractions(atoms)):
-        p = origin + (n + fb) @ cell
-        keep = np.asarray(domain.signed_distance(p)) <= reach
-        keys.append(np.column_stack([n[keep], np.full(keep.sum(), b)]))
-        points.append(p[keep])
-    return np.concatenate(keys), np.concatenate(points)
+    fractions = basis_fractions(atoms)
+    keys = np.concatenate([np.column_stack([n, np.full(len(n), b)]) for b in range(len(fractions))])
+    points = np.concatenate([origin + (n + fb) @ cell for fb in fractions])
+    return keys, points
+
+
+def kept_lattice_points(domain, atoms: Atoms, origin, reach: float):
+    """Keys (n0, n1, n2, site) and positions of every lattice point within ``reach`` of ``domain``.
+
+    A candidate (:func:`lattice_candidates`) is kept when its signed
+    distance is at most ``reach`` (the fill's boundary rule, reach = tol *
+    spacing).
+    """
+    keys, points = lattice_candidates(domain, atoms, origin)
+    keep = np.asarray(domain.signed_distance(points)) <= reach
+    return keys[keep], points[keep]
 
 
 def rotated_net(name: str, spacing: float = 1.0) -> Atoms:

@@ -11,6 +11,8 @@ from ase_sph import net
 from ase_sph.domains import Box, Cylinder, Sphere
 from ase_sph.neighbours import neighbour_statistics
 from ase_sph import fill
+from ase_sph.generate.placement import default_origin
+from brute import lattice_candidates
 
 NAMES = st.sampled_from(["fcc", "hcp", "cubic", "bcc"])
 SPACING = st.floats(1e-4, 1e3)
@@ -106,6 +108,14 @@ def test_counts_are_invariant_under_translation(data, name, spacing, density, sh
     if explicit:
         delta = np.array(data.draw(st.lists(st.floats(-3, 3), min_size=3, max_size=3))) * spacing
         origin = domain.bounds[0] + delta
+    # A lattice point at exactly the boundary rule's reach (tol * spacing) from
+    # the boundary is decided by rounding, and rounding moves with the domain:
+    # no threshold is invariant there, so such draws (an origin offset of
+    # exactly 1e-6 spacing, say) are left out.
+    placed = default_origin(domain, atoms) if origin is None else origin
+    reach = np.asarray(domain.signed_distance(lattice_candidates(domain, atoms, placed)[1]))
+    rounding = 1e-9 * spacing + 1e-15 * float(np.abs(t).max())
+    assume(not (np.abs(reach - 1e-6 * spacing) <= rounding).any())
     a = fill(domain, atoms, density=density, origin=origin)
     b = fill(moved, atoms, density=density, origin=None if origin is None else origin + t)
     # The same lattice points, wherever the domain sits.
