@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, Mapping
 import numpy as np
 from ase import Atoms
 
+from .deferred import ColumnMap, DeferredColumn
 from .errors import ColumnError, InputError, MemoryLimitError
 from .provenance import Body, Net, Provenance, decode_json, encode_json
 from .schema import COLUMNS, REQUIRED, as_dtype, dtypes, ordered, validate_column
@@ -119,7 +120,7 @@ class Summary:
         return "\n".join(lines)
 
 
-def _columns_mapping(columns: Mapping[str, object], copy: bool, check_values: bool) -> dict:
+def _columns_mapping(columns: Mapping[str, object], copy: bool, check_values: bool) -> ColumnMap:
     missing = [name for name in REQUIRED if name not in columns and name != "volume"]
     if missing:
         raise ColumnError(f"a particle set needs the columns {list(REQUIRED)}; missing {missing}")
@@ -127,7 +128,7 @@ def _columns_mapping(columns: Mapping[str, object], copy: bool, check_values: bo
     if positions.ndim != 2 or positions.shape[1] != 3:
         raise ColumnError(f"positions must be (n, 3), got shape {positions.shape}")
     n = positions.shape[0]
-    checked = {name: validate_column(name, columns[name], n, copy=copy, check_values=check_values)
+    checked = {name: _checked_column(name, _stored(columns, name), n, copy, check_values)
                for name in columns}
     if "volume" not in checked:
         # The volume a particle stands for is m / rho unless said otherwise.
@@ -135,7 +136,25 @@ def _columns_mapping(columns: Mapping[str, object], copy: bool, check_values: bo
         volume = (uniform(masses[0] / rho[0], n) if is_uniform(masses) and is_uniform(rho)
                   and masses.strides == rho.strides == (0,) else masses / rho)
         checked["volume"] = validate_column("volume", volume, n, copy=False)
-    return {name: checked[name] for name in ordered(checked)}
+    return ColumnMap({name: checked[name] for name in ordered(checked)})
+
+
+def _stored(columns: Mapping[str, object], name: str) -> object:
+    """A column as its mapping holds it: deferred columns of a ColumnMap stay deferred."""
+    if isinstance(columns, ColumnMap) and columns.is_deferred(name):
+        return columns._columns[name]
+    return columns[name]
+
+
+def _checked_column(name: str, value: object, n: int, copy: bool, check_values: bool):
+    if isinstance(value, DeferredColumn) and not copy and not check_values:
+        # ase_sph's own deferred keys: their dtype and shape are declared.
+        spec = COLUMNS[name]
+        if value.shape != (n, *spec.shape) or value.dtype != np.dtype(spec.dtype):
+            raise ColumnError(f"column {name!r} must be {np.dtype(spec.dtype)} of shape "
+                              f"{(n, *spec.shape)}, got {value.dtype} {value.shape}")
+        return value
+    return validate_column(name, value, n, copy=copy, check_values=check_values)
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,7 +186,9 @@ class ParticleSet:
     Attributes
     ----------
     columns : mapping of str to ndarray
-        Read-only view of the read-only columns.
+        Read-only view of the read-only columns. A fill's ``cell_index`` and
+        ``site`` are made from the lattice rows it filled when first read
+        (:mod:`ase_sph.deferred`), bit for bit what an eager fill writes.
     """
 
     # array_like in, read-only ndarrays once settled.
@@ -176,6 +197,8 @@ class ParticleSet:
     provenance: Provenance = field(default_factory=Provenance)
     # None until settled: the nets' dimension (an int on every settled set).
     dim: int = None  # type: ignore[assignment]
+    # The mapping behind ``columns``, deferred columns still deferred.
+    _column_map: ColumnMap = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self._settle(copy=True, check_values=True)
@@ -185,6 +208,7 @@ class ParticleSet:
             raise ColumnError(f"columns must be a mapping of names to arrays, got "
                               f"{type(self.columns).__name__}")
         columns = _columns_mapping(self.columns, copy, check_values)
+        object.__setattr__(self, "_column_map", columns)
         object.__setattr__(self, "columns", MappingProxyType(columns))
         if self.cell is not None:
             cell = np.array(self.cell, dtype=np.float64).reshape(3, 3)
@@ -205,7 +229,7 @@ class ParticleSet:
         return (periodic, periodic, periodic and self.dim == 3)
 
     @classmethod
-    def _adopt(cls, columns: Mapping[str, np.ndarray], *, cell=None,
+    def _adopt(cls, columns: Mapping[str, Any], *, cell=None,
                provenance: Provenance | None = None, dim: int | None = None) -> "ParticleSet":
         """A set over arrays ase_sph made from checked inputs and hands over.
 
@@ -259,7 +283,8 @@ class ParticleSet:
         unknown = [name for name in names if name not in self.columns]
         if unknown:
             raise ColumnError(f"no columns {unknown}; the set has {list(self.columns)}")
-        kept = {k: v for k, v in self.columns.items() if k not in names}
+        # Deferred columns that are kept stay deferred.
+        kept = {k: _stored(self._column_map, k) for k in self.columns if k not in names}
         return ParticleSet._adopt(kept, cell=self.cell, provenance=self.provenance, dim=self.dim)
 
     @property

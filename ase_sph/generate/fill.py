@@ -17,11 +17,12 @@ from ..domains import describe, validate_domain
 from ..errors import EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
 from ..nets import CUSTOM_H_FACTOR, PLANE_PBC, as_atoms, nearest_neighbour_distance, net_spec
+from ..deferred import DeferredColumn, shared
 from ..particles import ParticleSet, uniform
 from ..provenance import Body, Net, Provenance
 from ..shells import DEFAULT_TOL
 from .chunks import check_precision, plan_from_setup, prepare, validate_tol
-from .placement import collect
+from .placement import KeyMaker, collect_positions
 
 __all__ = ["DEFAULT_MAX_PARTICLES", "fill", "particles_from_atoms"]
 
@@ -89,6 +90,27 @@ def species_column(numbers: np.ndarray, site: np.ndarray | None, n: int) -> np.n
     if (numbers == numbers[0]).all():
         return np.broadcast_to(numbers[:1], (n,))
     return numbers if site is None else numbers[site]
+
+
+def _key_columns(make_keys: KeyMaker, numbers: np.ndarray, n: int) -> dict[str, object]:
+    """``cell_index``, ``site`` and, for a net with species, ``numbers``: made on first read.
+
+    The keys follow from the rows the fill wrote (:mod:`ase_sph.deferred`);
+    a net whose sites differ in species reads ``numbers`` from ``site``.
+    """
+    keys = shared(make_keys)
+    columns: dict[str, object] = {
+        "site": DeferredColumn(np.dtype(np.int8), (n,), lambda: keys(1)),
+        "cell_index": DeferredColumn(np.dtype(np.int32), (n, 3), lambda: keys(0)),
+    }
+    species = np.asarray(numbers, dtype=np.int8)
+    if species.any() and not (species == species[0]).all():
+        columns["numbers"] = DeferredColumn(np.dtype(np.int8), (n,), lambda: species[keys(1)])
+    else:
+        numbers_column = species_column(species, None, n)
+        if numbers_column is not None:
+            columns["numbers"] = numbers_column
+    return columns
 
 
 def _required_columns(positions, mass: float, h: float, density: float, n: int) -> dict:
@@ -209,9 +231,9 @@ def fill(
     setup = prepare(domain, atoms, origin=origin, periodic=periodic, tol=tol,
                     max_particles=max_particles, net_value=net_value)
     plan = plan_from_setup(setup)
-    points = collect(plan.path, max_particles, setup.what)
+    positions, make_keys = collect_positions(plan.path, max_particles, setup.what)
     volume, lo, hi, v_p = setup.volume, setup.lo, setup.hi, net_value.volume_per_particle
-    n = points.positions.shape[0]
+    n = positions.shape[0]
     if n == 0:
         raise EmptyDomainError(
             f"{domain!r} (size {' x '.join(f'{x:.6g}' for x in hi - lo)}) holds no particle of the "
@@ -220,13 +242,9 @@ def fill(
         )
     nominal, consistent = _masses(density, volume, v_p, n)
     chosen = consistent if mass == "consistent" else nominal
-    for array in points:
-        array.flags.writeable = False
-    columns = _required_columns(points.positions, chosen, h_value, density, n)
-    columns.update(site=points.site, cell_index=points.cell_index)
-    numbers = species_column(atoms.numbers, points.site, n)
-    if numbers is not None:
-        columns["numbers"] = numbers
+    positions.flags.writeable = False
+    columns = _required_columns(positions, chosen, h_value, density, n)
+    columns.update(_key_columns(make_keys, atoms.numbers, n))
     body = Body(
         net=net_value, domain=domain, domain_spec=describe(domain), domain_text=repr(domain),
         domain_volume=volume, origin=setup.origin, density=density, mass_rule=mass,

@@ -39,7 +39,7 @@ from ..errors import DomainError, InputError, MemoryLimitError
 from ..progress import report
 
 __all__ = ["BYTES_PER_PARTICLE", "BoxMembership", "LatticePoints", "RowMembership",
-           "collect", "default_origin", "estimate_count", "lattice_points", "make_path",
+           "collect", "collect_positions", "default_origin", "estimate_count", "lattice_points", "make_path",
            "rebatch"]
 
 #: Memory a filled set takes per particle: positions, (n, 3) float64, the
@@ -371,23 +371,31 @@ class _AlignedPath:
         self._write_block(b, first, stop, out)
         return out
 
-    def _write_block(self, b: int, first: int, stop: int, out: LatticePoints) -> None:
-        """Broadcast the block's coordinates and keys straight into ``out``'s arrays."""
+    def _write_block(self, b: int, first: int, stop: int, out: LatticePoints,
+                     what: tuple[bool, bool] = (True, True)) -> None:
+        """Broadcast the block's coordinates and (or) keys straight into ``out``'s arrays.
+
+        ``what`` says which: (positions, keys).
+        """
         axes = (self.axes[b][0][first:stop], self.axes[b][1], self.axes[b][2])
         indices = (self.indices[b][0][first:stop], self.indices[b][1], self.indices[b][2])
         shape = tuple(a.size for a in axes)
-        view, keys = out.positions.reshape(*shape, 3), out.cell_index.reshape(*shape, 3)
         for k in range(3):
             expand: list[slice | None] = [None, None, None]
             expand[k] = slice(None)
-            view[..., k] = axes[k][tuple(expand)]
-            keys[..., k] = indices[k][tuple(expand)]
-        out.site[:] = b
+            if what[0]:
+                out.positions.reshape(*shape, 3)[..., k] = axes[k][tuple(expand)]
+            if what[1]:
+                out.cell_index.reshape(*shape, 3)[..., k] = indices[k][tuple(expand)]
+        if what[1]:
+            out.site[:] = b
 
-    def write_into(self, out: LatticePoints) -> int:
+    def write_into(self, out: LatticePoints, what: tuple[bool, bool] = (True, True)) -> int:
         """Every point, in the order of :meth:`pieces`, written into ``out``; the count.
 
         The in-memory fill's fast path: no temporary piece, no second copy.
+        ``what`` says which arrays of ``out`` to write: (positions, keys);
+        the others may be None.
         """
         sizes = self._plane_sizes()
         filled = 0
@@ -396,8 +404,9 @@ class _AlignedPath:
             for first in range(plane, plane + count, per_piece):
                 stop = min(first + per_piece, plane + count)
                 size = int((stop - first) * sizes[b])
-                part = LatticePoints(*(a[filled : filled + size] for a in out))
-                self._write_block(b, first, stop, part)
+                part = LatticePoints(*(None if a is None else a[filled : filled + size]
+                                       for a in out))
+                self._write_block(b, first, stop, part, what)
                 filled += size
         return filled
 
@@ -496,7 +505,9 @@ class _FilteredPath:
 def _filtered_points(cell, fractions, origin, domain, lo, hi, eps: float = 0.0,
                      bound: Callable[[float], None] | None = None) -> LatticePoints:
     """General fill: candidates block by block, kept where the domain holds them."""
-    return _collect(_FilteredPath.make(cell, fractions, origin, domain, lo, hi, eps, None), bound)
+    positions, keys = _collect(_FilteredPath.make(cell, fractions, origin, domain, lo, hi, eps,
+                                                  None), bound)
+    return LatticePoints(positions, *keys())
 
 
 # --- the row path -------------------------------------------------------------
@@ -684,61 +695,90 @@ _WINDOW = _SLACK + 2
 _WRITE_POINTS = 1 << 14
 
 
-def _write_runs(cell: np.ndarray, bases: np.ndarray, keys: np.ndarray, first: np.ndarray,
-                counts: np.ndarray, out: LatticePoints, task: str = "filling") -> None:
-    """Row r's points ``n2 = first[r] .. first[r] + counts[r] - 1``, rows in order, into ``out``.
+class _Runs(NamedTuple):
+    """Kept runs in the fill's order: row r holds ``n2 = first[r] .. first[r] + counts[r] - 1``."""
+
+    bases: np.ndarray  # (k, 3) float64 a point of each run's row
+    keys: np.ndarray  # (k, 3) int64 (n0, n1, site) of the row
+    first: np.ndarray  # (k,) int64
+    counts: np.ndarray  # (k,) int64, all > 0
+
+    @classmethod
+    def live(cls, bases, keys, first, counts) -> "_Runs":
+        live = np.flatnonzero(counts > 0)
+        return cls(bases[live], keys[live], first[live], counts[live])
+
+    @property
+    def total(self) -> int:
+        return int(self.counts.sum())
+
+    def blocks(self, points: int = _WRITE_POINTS):
+        """(row, stop, begin, end, index): blocks of whole rows of about ``points`` points.
+
+        ``index`` is the (m,) int64 offset of each point's n2 from the
+        lowest n2 of the runs, so ``n2 = index + low``.
+        """
+        if self.counts.size == 0:
+            return
+        ends = np.cumsum(self.counts)
+        starts = ends - self.counts
+        low = int(self.first.min())
+        # Point i of the whole fill, in run r, is n2 = i + shift[r] + low.
+        shift = self.first - starts - low
+        offsets = np.arange(points + int(self.counts.max()), dtype=np.int64)
+        cuts = np.searchsorted(ends, np.arange(points, int(ends[-1]), points), "left") + 1
+        cuts = np.unique(np.concatenate(([0], np.minimum(cuts, self.counts.size),
+                                         [self.counts.size])))
+        for row, stop in zip(cuts[:-1].tolist(), cuts[1:].tolist()):
+            begin, end = int(starts[row]), int(ends[stop - 1])
+            index = np.repeat(shift[row:stop] + begin, self.counts[row:stop])
+            index += offsets[: end - begin]
+            yield row, stop, begin, end, index
+
+
+def _write_positions(cell: np.ndarray, runs: _Runs, positions: np.ndarray,
+                     task: str = "filling") -> None:
+    """The runs' points, rows in order, into ``positions`` (exactly ``runs.total`` rows).
 
     Bit for bit :func:`_row_points_at`: each coordinate is
     ``bases[r, k] + float(n2) * cell[2, k]``, the product read from a table
-    of the n2 the rows span. The points are written in order, a few
-    thousand at a time straight into ``out`` (which must hold exactly
-    ``counts.sum()``), so that the output is touched once, front to back,
-    and the temporaries stay in the cache.
+    of the n2 the runs span. The points are written a few thousand at a
+    time straight into ``positions``, so that the output is touched once,
+    front to back, and the temporaries stay in the cache.
     """
-    live = np.flatnonzero(counts > 0)
-    if live.size == 0:
+    if runs.counts.size == 0:
         return
-    counts, first = counts[live], first[live]
-    low = int(first.min())
-    steps = np.arange(low, int((first + counts).max()), dtype=np.int64)
+    low = int(runs.first.min())
+    steps = np.arange(low, int((runs.first + runs.counts).max()), dtype=np.int64)
     table = steps.astype(np.float64)[:, None] * cell[2]
-    bases = bases[live]
-    row_keys = np.zeros((live.size, 3), dtype=np.int32)
-    row_keys[:, :2] = keys[live, :2]
-    sites = keys[live, 2].astype(np.int8)
-    ends = np.cumsum(counts)
-    # Point i of the whole fill, in row r, is n2 = i + shift[r].
-    shift = first - (ends - counts)
-    total = int(ends[-1])
+    total = runs.total
+    # Progress is told about 16 times.
+    every = max(1, total // 16)
+    told = 0
+    for row, stop, begin, end, index in runs.blocks():
+        out = positions[begin:end]
+        np.take(table, index, axis=0, out=out, mode="clip")
+        out += np.repeat(runs.bases[row:stop], runs.counts[row:stop], axis=0)
+        if end - told >= every or end == total:
+            report(task, end, total)
+            told = end
 
-    def write(row: int, last_row: int) -> int:
-        """Rows row .. last_row - 1; the points written up to their end."""
-        end = 0
-        while row < last_row:
-            begin = int(ends[row] - counts[row])
-            stop = int(np.searchsorted(ends, begin + _WRITE_POINTS, "right"))
-            stop = min(last_row, max(row + 1, stop))
-            end = int(ends[stop - 1])
-            per_row = counts[row:stop]
-            n2 = np.repeat(shift[row:stop], per_row)
-            n2 += np.arange(begin, end, dtype=np.int64)
-            positions = out.positions[begin:end]
-            cell_index = out.cell_index[begin:end]
-            cell_index[:] = np.repeat(row_keys[row:stop], per_row, axis=0)
-            cell_index[:, 2] = n2
-            n2 -= low
-            np.take(table, n2, axis=0, out=positions, mode="clip")
-            positions += np.repeat(bases[row:stop], per_row, axis=0)
-            out.site[begin:end] = np.repeat(sites[row:stop], per_row)
-            row = stop
-        return end
 
-    # Parts of whole rows, about equal in points: progress is told part by part.
-    parts = 16 if total >= _WRITE_POINTS * 64 else 1
-    cuts = np.searchsorted(ends, np.arange(1, parts) * (total // parts), "left") + 1
-    cuts = np.unique(np.concatenate(([0], np.minimum(cuts, live.size), [live.size])))
-    for row, last_row in zip(cuts[:-1].tolist(), cuts[1:].tolist()):
-        report(task, write(row, last_row), total)
+def _write_keys(runs: _Runs, cell_index: np.ndarray, site: np.ndarray) -> None:
+    """The runs' lattice keys, in the order of :func:`_write_positions`."""
+    if runs.counts.size == 0:
+        return
+    low = int(runs.first.min())
+    n0n1 = np.ascontiguousarray(runs.keys[:, :2], dtype=np.int32).view(np.int64).ravel()
+    sites = runs.keys[:, 2].astype(np.int8)
+    # (n0, n1) of a row of cell_index as one int64: one 8-byte copy a point, not two.
+    pairs = np.ndarray((cell_index.shape[0],), dtype=np.int64, buffer=cell_index,
+                       strides=(cell_index.strides[0],))
+    for row, stop, begin, end, index in runs.blocks():
+        per_row = runs.counts[row:stop]
+        pairs[begin:end] = np.repeat(n0n1[row:stop], per_row)
+        np.add(index, low, out=cell_index[begin:end, 2], casting="unsafe")
+        site[begin:end] = np.repeat(sites[row:stop], per_row)
 
 
 @dataclass(frozen=True, eq=False)
@@ -826,11 +866,11 @@ class _RowPath:
             return None
         return _KeptRuns(np.arange(ranges.kept.size), ranges.first_in, ranges.kept)
 
-    def write_runs(self, ranges: "_KeptRuns", out: LatticePoints) -> None:
-        """The points of :meth:`pieces`, in its order, written into ``out`` (exactly sized)."""
+    def kept_runs(self, ranges: "_KeptRuns") -> _Runs:
+        """The runs that :meth:`runs` counted, as rows of points in the order of :meth:`pieces`."""
         rows = self.rows
-        _write_runs(self.cell, rows.bases[ranges.owner], rows.keys[ranges.owner], ranges.first,
-                    ranges.kept, out)
+        return _Runs.live(rows.bases[ranges.owner], rows.keys[ranges.owner], ranges.first,
+                          ranges.kept)
 
     def _cored_runs(self) -> "_KeptRuns":
         """The kept runs of a domain with cores: every candidate outside the cores tested.
@@ -1272,24 +1312,53 @@ def rebatch(pieces: Iterable[LatticePoints], size: int) -> Iterator[LatticePoint
 _COLLECT_POINTS = 1 << 20
 
 
-def _collect(path: Path, bound: Callable[[float], None] | None) -> LatticePoints:
-    """All the points of ``path`` in one set of arrays, in the path's order.
+#: Makes a fill's lattice keys, (cell_index, site), when called.
+KeyMaker = Callable[[], tuple[np.ndarray, np.ndarray]]
+
+
+def _empty_keys(total: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.empty((total, 3), np.int32), np.empty(total, np.int8)
+
+
+def _run_keys(runs: _Runs) -> KeyMaker:
+    def make() -> tuple[np.ndarray, np.ndarray]:
+        cell_index, site = _empty_keys(runs.total)
+        _write_keys(runs, cell_index, site)
+        return cell_index, site
+
+    return make
+
+
+def _aligned_keys(path: "_AlignedPath", total: int) -> KeyMaker:
+    def make() -> tuple[np.ndarray, np.ndarray]:
+        cell_index, site = _empty_keys(total)
+        path.write_into(LatticePoints(None, cell_index, site), (False, True))  # type: ignore[arg-type]
+        return cell_index, site
+
+    return make
+
+
+def _collect(path: Path, bound: Callable[[float], None] | None) -> tuple[np.ndarray, KeyMaker]:
+    """The positions of ``path``'s points in one array, in the path's order, and their keys.
 
     Where the path bounds its count (aligned box: exactly; rows: the
-    candidates), the arrays are allocated once and the parts written in;
-    the slack is given back in place, not by a copy that doubles the peak.
+    candidates), the positions are allocated once and written in; the
+    slack is given back in place, not by a copy that doubles the peak.
+    Where the fill is written from exact rows (an aligned box, convex
+    shapes and watertight meshes by rows), the keys are made when the
+    returned function is called, from the rows; elsewhere they are made
+    with the positions and the function returns them.
     """
     if isinstance(path, _RowPath):
         ranges = path.runs()
         if ranges is not None:
             # Counted exactly first, then allocated once and written in place.
-            total = int(ranges.kept.sum())
+            runs = path.kept_runs(ranges)
             if bound is not None:
-                bound(total)
-            out = LatticePoints(np.empty((total, 3)), np.empty((total, 3), np.int32),
-                                np.empty(total, np.int8))
-            path.write_runs(ranges, out)
-            return out
+                bound(runs.total)
+            positions = np.empty((runs.total, 3))
+            _write_positions(path.cell, runs, positions)
+            return positions, _run_keys(runs)
     upper = path.upper
     if upper is None:
         parts, found = [], 0
@@ -1298,18 +1367,18 @@ def _collect(path: Path, bound: Callable[[float], None] | None) -> LatticePoints
             found += len(part.site)
             if bound is not None:
                 bound(found)
-        return LatticePoints.join(parts)
+        return _made(LatticePoints.join(parts))
     if bound is not None:
         try:
             bound(upper)
         except MemoryLimitError:
             # The candidates over-count by the slack: count exactly before refusing.
             bound(int(path.segment_counts().sum()))
-    out = LatticePoints(np.empty((upper, 3)), np.empty((upper, 3), np.int32),
-                        np.empty(upper, np.int8))
     if isinstance(path, _AlignedPath):
-        path.write_into(out)
-        return out
+        positions = np.empty((upper, 3))
+        path.write_into(LatticePoints(positions, None, None), (True, False))  # type: ignore[arg-type]
+        return positions, _aligned_keys(path, upper)
+    out = LatticePoints(np.empty((upper, 3)), *_empty_keys(upper))
     filled = 0
     for part in rebatch(path.pieces(), _COLLECT_POINTS):
         size = len(part.site)
@@ -1318,7 +1387,11 @@ def _collect(path: Path, bound: Callable[[float], None] | None) -> LatticePoints
         filled += size
     for array in out:
         array.resize((filled, *array.shape[1:]), refcheck=False)
-    return out
+    return _made(out)
+
+
+def _made(points: LatticePoints) -> tuple[np.ndarray, KeyMaker]:
+    return points.positions, lambda: (points.cell_index, points.site)
 
 
 def lattice_points(
@@ -1355,6 +1428,19 @@ def lattice_points(
 
 def collect(path: Path, max_particles: int | None = None, what: str = "this fill") -> LatticePoints:
     """All the points of ``path`` in memory, refused above ``max_particles`` before allocating."""
+    positions, keys = collect_positions(path, max_particles, what)
+    return LatticePoints(positions, *keys())
+
+
+def collect_positions(path: Path, max_particles: int | None = None,
+                      what: str = "this fill") -> tuple[np.ndarray, KeyMaker]:
+    """The positions of ``path``'s points, and a function that makes their keys.
+
+    The count is refused above ``max_particles`` before anything is
+    allocated, keys included (:data:`BYTES_PER_PARTICLE`). The keys
+    ``(cell_index, site)`` are those :func:`collect` returns, bit for bit;
+    where the path can, it makes them only when the function is called.
+    """
 
     def bound(count: float) -> None:
         if max_particles is not None:
