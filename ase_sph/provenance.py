@@ -14,6 +14,7 @@ from __future__ import annotations
 import base64
 import json
 import math
+import threading
 from dataclasses import dataclass, field, replace
 from typing import Any, Mapping
 
@@ -31,6 +32,12 @@ def _frozen(value: object, shape: tuple[int, ...] | None = None) -> np.ndarray:
         array = array.reshape(shape)
     array.flags.writeable = False
     return array
+
+
+# Net values of recently seen Atoms, by geometry and labels (oldest dropped first).
+_NET_VALUES: dict[tuple, "Net"] = {}
+_NET_VALUES_KEPT = 64
+_NET_VALUES_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,11 +87,20 @@ class Net:
         NetError
             If ``atoms`` is not a valid periodic net.
         """
-        from .nets import NOTE_KEY, nearest_neighbour_distance, net_dim, net_name
+        from .nets import NET_KEY, NOTE_KEY, SPACING_KEY, nearest_neighbour_distance, net_dim, net_name
         from .generate.placement import basis_fractions
 
+        # Naming a net compares it with every named net (a few ms): a value
+        # is kept for the geometry and labels it was made from.
+        key = (cls, np.asarray(atoms.cell[:], dtype=np.float64).tobytes(),
+               np.asarray(atoms.positions, dtype=np.float64).tobytes(),
+               np.asarray(atoms.numbers).tobytes(), np.asarray(atoms.pbc).tobytes(),
+               repr([atoms.info.get(k) for k in (NET_KEY, SPACING_KEY, NOTE_KEY)]))
+        known = _NET_VALUES.get(key)
+        if known is not None:
+            return known
         spacing = nearest_neighbour_distance(atoms)
-        return cls(
+        value = cls(
             name=net_name(atoms),
             cell=np.asarray(atoms.cell[:], dtype=np.float64),
             basis=basis_fractions(atoms),
@@ -92,6 +108,11 @@ class Net:
             dim=net_dim(atoms),
             note=str(atoms.info.get(NOTE_KEY, "")),
         )
+        with _NET_VALUES_LOCK:
+            if len(_NET_VALUES) >= _NET_VALUES_KEPT:
+                _NET_VALUES.pop(next(iter(_NET_VALUES)))
+            _NET_VALUES[key] = value
+        return value
 
     def to_atoms(self) -> Atoms:
         """The net as a periodic ``Atoms`` (labelled with its name when named)."""

@@ -6,8 +6,10 @@ Fills: an axis-aligned Box of about 1e7 fcc particles, a Sphere and a
 tilted Cylinder of about 5e6, a Mesh (trimesh's icosphere, subdivisions 4:
 5120 faces) of about 1e7, and a Rectangle and a Disc of about 1e6 on the
 two-dimensional hexagonal net, each with its peak traced memory
-(tracemalloc) and the memory of its output (``BYTES_PER_PARTICLE`` a
-particle: positions, cell_index, site).
+(tracemalloc) and the memory of all its columns (``BYTES_PER_PARTICLE`` a
+particle: positions, cell_index, site). A fill makes its lattice keys
+(cell_index, site) when they are first read: each fill is timed as it
+returns, and again with its keys read.
 
 Baselines measured in the same run:
 - the numpy floor: allocating and writing an (n, 3) float64 array;
@@ -101,14 +103,24 @@ def shape_fill(label, domain, atoms, repeat, **kwargs):
     def make():
         return fill(domain, atoms, density=7850.0, **kwargs)
 
+    def make_and_read_keys():
+        # A fill defers cell_index and site to their first read: read them.
+        ps = make()
+        ps.columns["cell_index"], ps.columns["site"]
+        return ps
+
     peak, ps = peak_of(make)
+    peak_keys, _ = peak_of(make_and_read_keys)
     n = len(ps)
-    t_fill, t_floor, t_all = interleaved((make, *floor_functions(n)), repeat)
-    print(f"{label}: {n} particles, output {n * BYTES_PER_PARTICLE / 2**20:.1f} MiB")
+    t_fill, t_keys, t_floor, t_all = interleaved((make, make_and_read_keys, *floor_functions(n)),
+                                                 repeat)
+    print(f"{label}: {n} particles, all columns {n * BYTES_PER_PARTICLE / 2**20:.1f} MiB")
     report("numpy floor: np.full((n, 3))", t_floor, 0, n)
     report("floor of every column (37 B a particle)", t_all, 0, n, t_floor, "floor")
     report(f"ase_sph.fill({label})", t_fill, peak, n, t_floor, "floor")
-    print(f"{'':44s} peak / output: {peak / (n * BYTES_PER_PARTICLE):.2f}")
+    report("  the same, then its keys read", t_keys, peak_keys, n, t_floor, "floor")
+    print(f"{'':44s} peak / all columns: {peak / (n * BYTES_PER_PARTICLE):.2f} "
+          f"(keys read: {peak_keys / (n * BYTES_PER_PARTICLE):.2f})")
     return t_fill, ps
 
 

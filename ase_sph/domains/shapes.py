@@ -40,8 +40,12 @@ def _ball_chord(q: np.ndarray, d: np.ndarray, radius: float):
     if a == 0.0:
         inside = np.einsum("ij,ij->i", q, q) <= radius**2
         return np.where(inside, -np.inf, np.inf), np.where(inside, np.inf, -np.inf)
-    b = q @ d
-    disc = b * b - a * (np.einsum("ij,ij->i", q, q) - radius**2)
+    return _chord_roots(q @ d, np.einsum("ij,ij->i", q, q), a, radius)
+
+
+def _chord_roots(b: np.ndarray, qq: np.ndarray, a: float, radius: float):
+    """Roots t of ``a t^2 + 2 b t + qq = radius^2``: the chord of a ball (a > 0)."""
+    disc = b * b - a * (qq - radius**2)
     root = np.sqrt(np.maximum(disc, 0.0))
     missed = disc < 0
     return (
@@ -289,10 +293,21 @@ class Cylinder(_Shape):
         along = offset @ self.axis
         d_along = float(direction @ self.axis)
         a_lo, a_hi = _slab(along, d_along, -0.5 * self.length - pad, 0.5 * self.length + pad)
-        # Radial part: components perpendicular to the axis.
-        q = offset - along[:, None] * self.axis
+        # Radial part: components perpendicular to the axis, one at a time
+        # (long contiguous loops rather than (n, 3) broadcasts).
         d = direction - d_along * self.axis
-        r_lo, r_hi = _ball_chord(q, d, self.radius + pad)
+        a = float(d @ d)
+        if a == 0.0:
+            q = offset - along[:, None] * self.axis
+            r_lo, r_hi = _ball_chord(q, d, self.radius + pad)
+        else:
+            qq = np.zeros(len(along))
+            b = np.zeros(len(along))
+            for k in range(3):
+                q_k = offset[:, k] - along * self.axis[k]
+                qq += q_k * q_k
+                b += q_k * d[k]
+            r_lo, r_hi = _chord_roots(b, qq, a, self.radius + pad)
         return np.maximum(a_lo, r_lo), np.minimum(a_hi, r_hi)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:

@@ -534,15 +534,28 @@ def _merge_row_intervals(row, first, last, span):
 
 
 def _row_bases(cell, fractions, origin, n0, n1):
-    """One point of every lattice row along cell[2], with its (n0, n1, site)."""
-    sites = np.arange(len(fractions))
-    bases = (
-        n0[:, None, None, None] * cell[0]
-        + n1[None, :, None, None] * cell[1]
-        + (fractions @ cell)[None, None, :, :]
-    ).reshape(-1, 3) + origin
-    keys = np.stack(np.meshgrid(n0, n1, sites, indexing="ij"), axis=-1).reshape(-1, 3)
-    return bases, keys
+    """One point of every lattice row along cell[2], rows in (n0, n1, site) order.
+
+    Each coordinate is ``((n0 c0 + n1 c1) + f_b @ cell) + origin``, computed
+    one component and one site at a time (long loops over n1).
+    """
+    sites = fractions @ cell
+    bases = np.empty((n0.size, n1.size, len(fractions), 3))
+    for k in range(3):
+        plane = n0[:, None] * cell[0, k] + n1[None, :] * cell[1, k]
+        for b in range(len(fractions)):
+            np.add(plane, sites[b, k], out=bases[:, :, b, k])
+            bases[:, :, b, k] += origin[k]
+    return bases.reshape(-1, 3)
+
+
+def _row_keys(n0, n1, n_sites: int, rows: np.ndarray) -> np.ndarray:
+    """(n0, n1, site), int64, of the rows numbered as :func:`_row_bases` numbers them."""
+    keys = np.empty((rows.size, 3), dtype=np.int64)
+    column, keys[:, 2] = np.divmod(rows, n_sites)
+    first, second = np.divmod(column, n1.size)
+    keys[:, 0], keys[:, 1] = n0[first], n1[second]
+    return keys
 
 
 class _Rows(NamedTuple):
@@ -569,7 +582,8 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
     cored = _has_cores(domain)
     parts = []
     for first_n0 in range(0, n0_all.size, per_chunk):
-        bases, keys = _row_bases(cell, fractions, origin, n0_all[first_n0 : first_n0 + per_chunk], n1)
+        n0 = n0_all[first_n0 : first_n0 + per_chunk]
+        bases = _row_bases(cell, fractions, origin, n0, n1)
         # Twice the boundary rule's reach: a row grazing the boundary is kept.
         if cored:
             result, cores = domain.intervals_and_cores(bases, cell[2], 2.0 * eps)
@@ -597,8 +611,12 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
             _place_cores(row, first, last, core_row, core_lo, core_hi, lo_t, hi_t,
                          core_first, core_last)
         keep = np.flatnonzero(lengths)
-        parts.append(_Rows(bases[row[keep]], keys[row[keep]], first[keep], lengths[keep],
-                           edge_start[keep], edge_end[keep], core_first[keep], core_last[keep]))
+        kept_rows = row[keep]
+        parts.append(_Rows(bases[kept_rows], _row_keys(n0, n1, len(fractions), kept_rows),
+                           first[keep], lengths[keep], edge_start[keep], edge_end[keep],
+                           core_first[keep], core_last[keep]))
+    if len(parts) == 1:
+        return parts[0]
     return _Rows(*(np.concatenate([p[k] for p in parts]) for k in range(8)))
 
 
@@ -692,7 +710,7 @@ def _missed_points(domain) -> DomainError:
 _WINDOW = _SLACK + 2
 
 # Points the row writer makes at once: its temporaries stay in the cache.
-_WRITE_POINTS = 1 << 14
+_WRITE_POINTS = 1 << 13
 
 
 class _Runs(NamedTuple):
@@ -702,11 +720,6 @@ class _Runs(NamedTuple):
     keys: np.ndarray  # (k, 3) int64 (n0, n1, site) of the row
     first: np.ndarray  # (k,) int64
     counts: np.ndarray  # (k,) int64, all > 0
-
-    @classmethod
-    def live(cls, bases, keys, first, counts) -> "_Runs":
-        live = np.flatnonzero(counts > 0)
-        return cls(bases[live], keys[live], first[live], counts[live])
 
     @property
     def total(self) -> int:
@@ -869,8 +882,9 @@ class _RowPath:
     def kept_runs(self, ranges: "_KeptRuns") -> _Runs:
         """The runs that :meth:`runs` counted, as rows of points in the order of :meth:`pieces`."""
         rows = self.rows
-        return _Runs.live(rows.bases[ranges.owner], rows.keys[ranges.owner], ranges.first,
-                          ranges.kept)
+        live = np.flatnonzero(ranges.kept > 0)
+        owner = ranges.owner[live]
+        return _Runs(rows.bases[owner], rows.keys[owner], ranges.first[live], ranges.kept[live])
 
     def _cored_runs(self) -> "_KeptRuns":
         """The kept runs of a domain with cores: every candidate outside the cores tested.
@@ -981,16 +995,17 @@ class _RowPath:
         Each (w, r) array, so that a window's column is one contiguous
         vector; the points are those of :func:`_row_points_at`, bit for bit.
         """
-        points = np.empty((*steps.shape, 3))
+        # Components as rows, as in _row_points_at: long contiguous loops.
+        columns = np.empty((3, *steps.shape))
         fsteps = steps.astype(np.float64)
         bases = rows.bases[which]
         for k in range(3):
-            np.multiply(fsteps, self.cell[2, k], out=points[:, :, k])
-            points[:, :, k] += bases[:, k]
-        flat = points.reshape(-1, 3)
-        distance = _checked_distance(self.domain, flat)
+            np.multiply(fsteps, self.cell[2, k], out=columns[k])
+            columns[k] += bases[:, k]
+        flat = columns.reshape(3, -1)
+        distance = _checked_distance(self.domain, flat.T)
         inside = distance <= self.eps
-        kept = self._cut(flat.T, inside)
+        kept = self._cut(flat, inside)
         return kept.reshape(steps.shape), inside.reshape(steps.shape), distance.reshape(steps.shape)
 
     def _windows(self, rows: _Rows, which: np.ndarray):
