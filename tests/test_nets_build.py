@@ -134,3 +134,21 @@ def test_invalid_nets_are_refused(atoms, message):
 def test_public_api_is_exported():
     for name in ase_sph.__all__:
         assert hasattr(ase_sph, name), name
+
+
+def test_a_net_value_follows_every_change_of_its_atoms():
+    # Net.from_atoms keeps values by geometry: a changed cell, site or label is a new value.
+    from ase_sph.provenance import Net
+
+    atoms = ase_sph.net("fcc", spacing=1.0)
+    assert Net.from_atoms(atoms).name == "fcc"
+    assert Net.from_atoms(atoms) is Net.from_atoms(atoms.copy())
+    shaken = atoms.copy()
+    shaken.positions[1] += [1e-3, 0.0, 0.0]
+    assert Net.from_atoms(shaken).name == "custom"
+    stretched = atoms.copy()
+    stretched.set_cell(stretched.cell[:] * 1.5, scale_atoms=True)
+    assert Net.from_atoms(stretched).spacing == pytest.approx(1.5, rel=1e-12)
+    noted = atoms.copy()
+    noted.info[ase_sph.nets.NOTE_KEY] = "a note"
+    assert Net.from_atoms(noted).note == "a note" and Net.from_atoms(atoms).note == ""
