@@ -89,9 +89,15 @@ def _capped_distance(outside: list[np.ndarray]) -> np.ndarray:
     ``outside[k]`` is how far a point lies beyond the k-th pair of faces
     (negative inside). Exact for boxes and capped cylinders.
     """
-    excess = np.stack(outside)
-    beyond = np.sqrt((np.maximum(excess, 0.0) ** 2).sum(axis=0))
-    return beyond + np.minimum(excess.max(axis=0), 0.0)
+    # The sums and maxima run pair by pair in the order given: the same
+    # operations as a reduction over a stacked (k, n) array, without the stack.
+    square = np.zeros_like(outside[0])
+    largest = np.full_like(outside[0], -np.inf)
+    for excess in outside:
+        positive = np.maximum(excess, 0.0)
+        square += positive * positive
+        np.maximum(largest, excess, out=largest)
+    return np.sqrt(square) + np.minimum(largest, 0.0)
 
 
 class _Shape(CSGOperators):
