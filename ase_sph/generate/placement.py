@@ -551,11 +551,12 @@ def _row_bases(cell, fractions, origin, n0, n1):
 
 def _row_keys(n0, n1, n_sites: int, rows: np.ndarray) -> np.ndarray:
     """(n0, n1, site), int64, of the rows numbered as :func:`_row_bases` numbers them."""
-    keys = np.empty((rows.size, 3), dtype=np.int64)
-    column, keys[:, 2] = np.divmod(rows, n_sites)
-    first, second = np.divmod(column, n1.size)
-    keys[:, 0], keys[:, 1] = n0[first], n1[second]
-    return keys
+    # A gather from the grid of every row's key: integer division is slower.
+    grid = np.empty((n0.size, n1.size, n_sites, 3), dtype=np.int64)
+    grid[..., 0] = n0[:, None, None]
+    grid[..., 1] = n1[None, :, None]
+    grid[..., 2] = np.arange(n_sites)
+    return grid.reshape(-1, 3)[rows]
 
 
 class _Rows(NamedTuple):
