@@ -4,8 +4,8 @@ Checked against two independent references:
 
 - brute force: every lattice point of a generous integer range, kept where
   the domain's signed distance is within the boundary rule (``tol * spacing``);
-- the candidate-by-candidate row path (``_RowPath.pieces``, what chunked
-  fills walk), bit for bit and in order.
+- the candidate-by-candidate row path (``_RowPath.tested_pieces``, the rule
+  on every candidate), bit for bit and in order.
 
 The cases put lattice points exactly on the surface and rows that touch it
 in one point (tangent rows), on nets turned by ``ase_sph.orient`` and by
@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pytest
 
-from brute import kept_lattice_points
+from brute import kept_lattice_points, rotated_net
 
 import ase_sph
 from ase_sph import Cylinder, Sphere, fill, orient
@@ -81,8 +81,8 @@ def _assert_matches_brute_force(ps, domain, atoms, origin):
 
 
 def _slow_path(plan) -> LatticePoints:
-    """The row path candidate by candidate: what chunks are made from."""
-    return LatticePoints.join(list(plan.path.pieces()))
+    """The row path candidate by candidate: the rule on every candidate."""
+    return LatticePoints.join(list(plan.path.tested_pieces()))
 
 
 def _assert_same_bits(ps, points: LatticePoints):
@@ -222,3 +222,17 @@ def test_window_ranges_equal_every_candidate_tested(domain_name, net_name):
     path._full(path.rows, np.arange(k), *full)
     for ours, theirs in zip(ranges, full):
         assert np.array_equal(ours, theirs)
+
+
+@pytest.mark.parametrize("shape", ["sphere", "cylinder"])
+def test_chunks_are_made_from_counted_runs_with_the_tested_bits(shape):
+    # pieces() writes counted runs group by group; tested_pieces() tests every candidate.
+    atoms = rotated_net("fcc")
+    domain = (Sphere([0.3, -0.2, 0.1], 9.5) if shape == "sphere"
+              else Cylinder([0.0, 0.0, 0.0], [1.0, 2.0, 2.0], 4.0, 15.0))
+    plan = plan_fill(domain, atoms)
+    fast = LatticePoints.join(list(plan.path.pieces()))
+    tested = LatticePoints.join(list(plan.path.tested_pieces()))
+    assert len(fast.site) == len(tested.site) > 1000
+    for name in ("positions", "cell_index", "site"):
+        assert getattr(fast, name).tobytes() == getattr(tested, name).tobytes()

@@ -6,8 +6,8 @@ error, whose every point is inside. The fill tests only the candidates
 outside the cores (a few at each end of each stretch, and the whole of rows
 without a core) and writes the rest in place. Checked against two references:
 
-- the candidate-by-candidate row path (``_RowPath.pieces``, what chunked
-  fills walk): the same points, bit for bit and in order;
+- the candidate-by-candidate row path (``_RowPath.tested_pieces``, the rule
+  on every candidate): the same points, bit for bit and in order;
 - brute force: every lattice point of a generous integer range, kept where
   the mesh's signed distance is within the boundary rule.
 
@@ -142,7 +142,7 @@ def test_fast_mesh_fill_is_the_row_path_and_brute_force(meshes, mesh_name, net_n
     else:
         assert not mesh.exact_intervals and runs is None
     ps = ase_sph.fill(mesh, atoms, density=1.0, origin=where)
-    _assert_same_bits(ps, LatticePoints.join(list(path.pieces())))
+    _assert_same_bits(ps, LatticePoints.join(list(path.tested_pieces())))
     assert np.array_equal(_sorted(_keys(ps)), _sorted(brute_force(mesh, atoms, plan.setup.origin)))
     assert count(mesh, atoms, origin=where) == len(ps)
 

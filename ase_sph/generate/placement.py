@@ -751,7 +751,7 @@ class _Runs(NamedTuple):
 
 
 def _write_positions(cell: np.ndarray, runs: _Runs, positions: np.ndarray,
-                     task: str = "filling") -> None:
+                     task: str | None = "filling") -> None:
     """The runs' points, rows in order, into ``positions`` (exactly ``runs.total`` rows).
 
     Bit for bit :func:`_row_points_at`: each coordinate is
@@ -773,7 +773,7 @@ def _write_positions(cell: np.ndarray, runs: _Runs, positions: np.ndarray,
         out = positions[begin:end]
         np.take(table, index, axis=0, out=out, mode="clip")
         out += np.repeat(runs.bases[row:stop], runs.counts[row:stop], axis=0)
-        if end - told >= every or end == total:
+        if task is not None and (end - told >= every or end == total):
             report(task, end, total)
             told = end
 
@@ -827,10 +827,34 @@ class _RowPath:
         return replace(self, rows=self.rows.part(slice(start, stop)))
 
     def pieces(self) -> Iterator[LatticePoints]:
+        """The points, a group of rows at a time: counted runs where the domain allows.
+
+        Bit for bit the points of :meth:`tested_pieces`, in the same order:
+        a shipped convex shape or a watertight mesh has each group's runs
+        counted exactly and written; other groups are tested candidate by
+        candidate.
+        """
+        rows = self.rows
+        for group in _row_groups(rows.lengths):
+            yield self._group_runs(group)
+            report("filling", group.stop, rows.lengths.size)
+
+    def tested_pieces(self) -> Iterator[LatticePoints]:
+        """The points with every candidate tested by the fill's rule: the reference path."""
         rows = self.rows
         for group in _row_groups(rows.lengths):
             yield self._group_points(group)
-            report("filling", group.stop, rows.lengths.size)
+
+    def _group_runs(self, group: slice) -> LatticePoints:
+        part = replace(self, rows=self.rows.part(group))
+        ranges = part.runs()
+        if ranges is None:
+            return self._group_points(group)
+        runs = part.kept_runs(ranges)
+        out = LatticePoints(np.empty((runs.total, 3)), *_empty_keys(runs.total))
+        _write_positions(self.cell, runs, out.positions, task=None)
+        _write_keys(runs, out.cell_index, out.site)
+        return out
 
     def _mask(self, columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The fill's rule on candidate points (3, m): (inside, kept) where kept adds the cut."""
