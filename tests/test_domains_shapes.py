@@ -104,3 +104,19 @@ def test_validate_domain_names_what_is_missing():
 
     with pytest.raises(InputError, match="domain volume must be a positive"):
         validate_domain(Bad())
+
+
+@pytest.mark.parametrize("shape", [
+    Box([-1.0, 0.2, -3.0], [2.5, 4.0, 1.0]),
+    Sphere([0.3, -0.1, 0.7], 2.9),
+    Cylinder([0.1, 0.2, -0.3], [1.0, 2.0, 2.0], 1.7, 5.3),
+])
+def test_signed_distance_has_the_same_bits_in_any_layout_and_any_split(shape):
+    # A fill evaluates candidates as (3, m) columns and in blocks; brute force as (n, 3) rows.
+    points = np.random.default_rng(3).uniform(-6.0, 6.0, (5000, 3))
+    rows = shape.signed_distance(points)
+    assert rows.tobytes() == shape.signed_distance(np.asfortranarray(points)).tobytes()
+    assert rows.tobytes() == shape.signed_distance(np.ascontiguousarray(points.T).T).tobytes()
+    split = np.concatenate([shape.signed_distance(points[k:k + 777])
+                            for k in range(0, len(points), 777)])
+    assert rows.tobytes() == split.tobytes()

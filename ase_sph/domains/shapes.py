@@ -126,6 +126,27 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a0 * b[:, 0] + a1 * b[:, 1] + a2 * b[:, 2]
 
 
+def _offsets(points: np.ndarray, center: np.ndarray) -> list[np.ndarray]:
+    """The components of ``points - center``, as three (n,) arrays."""
+    return [np.subtract(points[:, k], center[k]) for k in range(3)]
+
+
+def _norm2(o: list[np.ndarray]) -> np.ndarray:
+    """``o0*o0 + o1*o1 + o2*o2`` in that order (:func:`_dot` of an offset with itself)."""
+    total = o[0] * o[0]
+    for k in (1, 2):
+        total += o[k] * o[k]
+    return total
+
+
+def _along(o: list[np.ndarray], axis: np.ndarray) -> np.ndarray:
+    """``o0*a0 + o1*a1 + o2*a2`` in that order (:func:`_dot` with one vector)."""
+    total = o[0] * axis[0]
+    for k in (1, 2):
+        total += o[k] * axis[k]
+    return total
+
+
 @dataclass(frozen=True, eq=False)
 class Box(_Shape):
     """Axis-aligned box ``lo <= x <= hi`` (closed: faces belong to the box).
@@ -225,8 +246,11 @@ class Sphere(_Shape):
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the sphere, negative inside, (n,) float64."""
-        offset = _points(points) - self.center
-        return np.sqrt(_dot(offset, offset)) - self.radius
+        # sqrt(|x - c|^2) - r, summed as _dot sums, one component at a time.
+        distance = _norm2(_offsets(_points(points), self.center))
+        np.sqrt(distance, out=distance)
+        distance -= self.radius
+        return distance
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "sphere", "center": self.center.tolist(), "radius": self.radius}
@@ -318,10 +342,17 @@ class Cylinder(_Shape):
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the capped cylinder, negative inside, (n,) float64."""
-        offset = _points(points) - self.center
-        along = _dot(offset, self.axis)
-        radial = np.sqrt(np.maximum(_dot(offset, offset) - along * along, 0.0))
-        return _capped_distance([radial - self.radius, np.abs(along) - 0.5 * self.length])
+        # The operations of _dot, in place, one component at a time.
+        offset = _offsets(_points(points), self.center)
+        along = _along(offset, self.axis)
+        radial = _norm2(offset)
+        radial -= along * along
+        np.maximum(radial, 0.0, out=radial)
+        np.sqrt(radial, out=radial)
+        radial -= self.radius
+        np.abs(along, out=along)
+        along -= 0.5 * self.length
+        return _capped_distance([radial, along])
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "cylinder", "center": self.center.tolist(), "axis": self.axis.tolist(),

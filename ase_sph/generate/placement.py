@@ -575,11 +575,18 @@ class _Rows(NamedTuple):
         return _Rows(*(a[selection] for a in self))
 
 
+# Rows whose intervals a shipped shape finds at once: its temporaries stay in
+# the cache (a Cylinder's chords of 1.2e5 rows twice as fast as in one pass).
+# Other domains take _SLAB_POINTS rows a call (a mesh casts its rays per call).
+_STRETCH_ROWS = 1 << 14
+
+
 def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> _Rows:
     """Intervals of every row, chunk by chunk of n0, so memory follows the rows that meet it."""
     n0_all = np.arange(start[0], stop[0] + 1)
     n1 = np.arange(start[1], stop[1] + 1)
-    per_chunk = max(1, _SLAB_POINTS // max(1, n1.size * len(fractions)))
+    rows_at_once = _STRETCH_ROWS if _is_exact_convex(domain) else _SLAB_POINTS
+    per_chunk = max(1, rows_at_once // max(1, n1.size * len(fractions)))
     cored = _has_cores(domain)
     parts = []
     for first_n0 in range(0, n0_all.size, per_chunk):
@@ -1279,9 +1286,26 @@ def _rounding_margin(domain, cell, origin, lo, hi) -> float:
     return 2.0 * margin
 
 
+# Points whose signed distance a shipped shape computes at once: its dozen
+# temporaries then stay in the cache (three times faster for a Cylinder
+# than one pass over a few hundred thousand points).
+_DISTANCE_POINTS = 1 << 14
+
+
+def _signed_distance(domain: object, points: np.ndarray) -> np.ndarray:
+    function = getattr(domain, "signed_distance")
+    if not _is_exact_convex(domain) or len(points) <= _DISTANCE_POINTS:
+        return np.asarray(function(points))
+    distance = np.empty(len(points))
+    for start in range(0, len(points), _DISTANCE_POINTS):
+        stop = start + _DISTANCE_POINTS
+        distance[start:stop] = function(points[start:stop])
+    return distance
+
+
 def _checked_distance(domain: object, points: np.ndarray) -> np.ndarray:
     name = type(domain).__name__
-    distance = np.asarray(getattr(domain, "signed_distance")(points))
+    distance = _signed_distance(domain, points)
     if distance.shape != (len(points),) or distance.dtype.kind != "f":
         raise DomainError(
             f"{name}.signed_distance() returned {_describe(distance)}; it must return "
