@@ -358,6 +358,48 @@ def _box_chords(origins: FloatArray, direction: FloatArray, lo: FloatArray, hi: 
     return t_lo, t_hi
 
 
+def _ray_order(ray: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``np.lexsort((t, ray))`` for hits (no NaN), fast when each ray's hits come in t order.
+
+    The intersector reports the hits round by round, each round farther
+    along its rays: a stable sort by ray then leaves every ray's hits in t
+    order, and is the lexsort's permutation (both stable). Checked; where
+    some ray's hits are out of order, the lexsort itself.
+    """
+    order = np.argsort(ray, kind="stable")
+    by_ray, by_t = ray[order], t[order]
+    if ((by_t[1:] < by_t[:-1]) & (by_ray[1:] == by_ray[:-1])).any():
+        return np.lexsort((t, ray))
+    return order
+
+
+def _joined_singles(parts, n_rows: int):
+    """The parts' intervals, those of rows with one in each part that overlap joined in one.
+
+    Where every part holds exactly one interval of a row and all of them
+    share a point (the largest start is at most the smallest end),
+    :func:`merge_intervals` makes one interval of them, from the smallest
+    start to the largest end: it is made here, so that the merge sorts a
+    fifth as many. The union, and so the merge's result, is unchanged.
+    """
+    # Where each row's interval sits in each part; -1: none, -2: several.
+    at = np.full((len(parts), n_rows), -1, dtype=np.int64)
+    for k, (row, _, _) in enumerate(parts):
+        counts = np.bincount(row, minlength=n_rows)
+        at[k, row] = np.arange(row.size)
+        at[k, counts > 1] = -2
+    single = np.flatnonzero((at >= 0).all(axis=0))
+    lo = np.stack([parts[k][1][at[k, single]] for k in range(len(parts))])
+    hi = np.stack([parts[k][2][at[k, single]] for k in range(len(parts))])
+    low, high = lo.min(axis=0), hi.max(axis=0)
+    joined = lo.max(axis=0) <= hi.min(axis=0)
+    taken = np.zeros(n_rows, dtype=bool)
+    taken[single[joined]] = True
+    rest = [(row[~taken[row]], a[~taken[row]], b[~taken[row]]) for row, a, b in parts]
+    pieces = [(single[joined], low[joined], high[joined]), *rest]
+    return tuple(np.concatenate([p[k] for p in pieces]) for k in range(3))
+
+
 def _run_bounds(owner: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """First and last index of each run of inside entries, entries sorted by owner."""
     same = owner[1:] == owner[:-1]
@@ -756,9 +798,9 @@ class Mesh(CSGOperators):
         parts = [own[:3]]
         parts += [self._row_intervals(origins + shift, direction, sample=False)[:3]
                   for shift in (pad * e1, -pad * e1, pad * e2, -pad * e2)]
-        row, t_lo, t_hi = (np.concatenate([p[k] for p in parts]) for k in range(3))
         stretch = pad / float(np.linalg.norm(direction))
-        return merge_intervals(row, t_lo - stretch, t_hi + stretch), core
+        grown = [(p[0], p[1] - stretch, p[2] + stretch) for p in parts]
+        return merge_intervals(*_joined_singles(grown, len(origins))), core
 
     def _row_intervals(self, origins: FloatArray, direction: FloatArray, sample: bool = True,
                        cores: bool = False):
@@ -784,8 +826,9 @@ class Mesh(CSGOperators):
                                                    multiple_hits=True, return_locations=True)
         t = chord_lo[ray] + ((where - start[ray]) @ unit) / length
         keep = t <= chord_hi[ray]
-        order = np.lexsort((t[keep], ray[keep]))
-        tri, ray, t = tri[keep][order], ray[keep][order], t[keep][order]
+        tri, ray, t = tri[keep], ray[keep], t[keep]
+        order = _ray_order(ray, t)
+        tri, ray, t = tri[order], ray[order], t[order]
         # Segments between consecutive hits of one ray, decided at their midpoints.
         paired = np.flatnonzero(ray[1:] == ray[:-1])
         mid = 0.5 * (t[paired] + t[paired + 1])
