@@ -213,3 +213,28 @@ def test_the_comparison_sees_wrong_cores(meshes):
     assert wrong is not None
     right = plan_fill(mesh, atoms).path.runs()
     assert int(wrong.kept.sum()) > int(right.kept.sum())
+
+
+@pytest.mark.parametrize("mesh_name", ["icosphere", "cube"])
+def test_rows_in_face_planes_by_cells_are_every_row_against_every_plane(meshes, mesh_name,
+                                                                         monkeypatch):
+    from ase_sph.domains import mesh as mesh_module
+
+    mesh = meshes[mesh_name]
+    normal, offset = mesh._planes
+    extent = float(np.max(mesh.bounds[1] - mesh.bounds[0]))
+    tol = 1e-12 * extent
+    rng = np.random.default_rng(5)
+    monkeypatch.setattr(mesh_module, "_PLANE_PAIRS", 0)
+    for unit in (np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])):
+        parallel = np.flatnonzero(np.abs(normal @ unit) <= 1e-12)
+        bases = rng.random((4000, 3)) * 2.0 - 1.0
+        # Rows on, near and just beyond the bound of a face plane.
+        p = parallel[0]
+        bases[::3] -= (bases[::3] @ normal[p] - offset[p])[:, None] * normal[p]
+        bases[1::3] += ((rng.integers(-40, 40, bases[1::3].shape[0]) * 2.2e-16 + 1.0) * tol
+                        - (bases[1::3] @ normal[p] - offset[p]))[:, None] * normal[p]
+        expected = mesh_module._lying(bases, normal, offset, parallel, tol)
+        found = mesh._in_face_planes(bases, unit)
+        assert expected.any()
+        assert np.array_equal(found, expected)

@@ -88,6 +88,8 @@ _INLINE_FACES = 20_000
 _CHUNK = 1 << 18
 # A point this close to the surface (relative to the mesh's size) is on it.
 _ON_SURFACE = 1e-13
+# Rows times planes parallel to them beyond which _in_face_planes picks candidates first.
+_PLANE_PAIRS = 1 << 21
 # Halvings that place an interval's end where a hole's winding number crosses 1/2.
 _BISECTIONS = 40
 
@@ -398,6 +400,17 @@ def _joined_singles(parts, n_rows: int):
     rest = [(row[~taken[row]], a[~taken[row]], b[~taken[row]]) for row, a, b in parts]
     pieces = [(single[joined], low[joined], high[joined]), *rest]
     return tuple(np.concatenate([p[k] for p in pieces]) for k in range(3))
+
+
+def _lying(bases: FloatArray, normal: FloatArray, offset: FloatArray, parallel: np.ndarray,
+           tol: float) -> NDArray[np.bool_]:
+    """Rows within ``tol`` of one of the planes ``parallel``: every row against every plane."""
+    lying = np.zeros(len(bases), dtype=bool)
+    for start in range(0, parallel.size, 64):
+        pick = parallel[start:start + 64]
+        gap = np.abs(bases @ normal[pick].T - offset[pick])
+        lying |= (gap <= tol).any(axis=1)
+    return lying
 
 
 def _run_bounds(owner: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -894,15 +907,64 @@ class Mesh(CSGOperators):
         return normal[first], offset[first]
 
     def _in_face_planes(self, bases: FloatArray, unit: FloatArray) -> NDArray[np.bool_]:
-        """Rows lying in the plane of a face: rays along a face report no sure hits."""
+        """Rows lying in the plane of a face: rays along a face report no sure hits.
+
+        A row lies in a plane parallel to it where ``|bases @ normal - offset|``
+        is at most ``1e-12`` of the mesh's size (:func:`_lying`). With many
+        rows and planes only the rows of the cells of a coarse grid across
+        the rows that the plane's slab may cross are measured, and only the
+        rows whose gap is within rounding of the bound are measured again
+        as :func:`_lying` does, so that the answer is its answer.
+        """
         normal, offset = self._planes
         extent = float(np.max(self.bounds[1] - self.bounds[0]))
+        tol = 1e-12 * extent
         parallel = np.flatnonzero(np.abs(normal @ unit) <= 1e-12)
+        if parallel.size * len(bases) <= _PLANE_PAIRS:
+            return _lying(bases, normal, offset, parallel, tol)
+        normal_p, offset_p = normal[parallel], offset[parallel]
+        # Cells of a G x G grid across the rows (frame e1, e2, unit), each
+        # with its rows' box in that frame.
+        e1, e2 = _frame(unit)
+        frame = np.stack([e1, e2, unit])
+        local = bases @ frame.T
+        side = max(1, int(math.sqrt(len(bases) / 16.0)))
+        lo, hi = local[:, :2].min(axis=0), local[:, :2].max(axis=0)
+        index = np.clip(((local[:, :2] - lo) / np.maximum(hi - lo, 1e-300) * side).astype(np.int64),
+                        0, side - 1)
+        cell = index[:, 0] * side + index[:, 1]
+        order = np.argsort(cell, kind="stable")
+        counts = np.bincount(cell, minlength=side * side)
+        filled = np.flatnonzero(counts)
+        starts = (np.cumsum(counts) - counts)[filled]
+        box_lo = np.minimum.reduceat(local[order], starts, axis=0)
+        box_hi = np.maximum.reduceat(local[order], starts, axis=0)
+        # A row's gap, b @ n - offset, is its frame coordinates dotted with the
+        # normal's, to rounding: a cell is a candidate where its box's range
+        # of that, widened by far more than the rounding, reaches the bound.
+        scale = 3.0 * float(np.abs(bases).max()) + float(np.abs(offset_p).max())
+        slack = 1e-10 * scale
+        normal_f = normal_p @ frame.T
+        centre = 0.5 * (box_lo + box_hi) @ normal_f.T - offset_p
+        spread = 0.5 * (box_hi - box_lo) @ np.abs(normal_f).T
+        pair_cell, pair_plane = np.nonzero(np.abs(centre) <= spread + tol + slack)
+        # The (row, plane) pairs of the candidate cells.
+        n_rows = counts[filled][pair_cell]
+        first = np.repeat(starts[pair_cell] - (np.cumsum(n_rows) - n_rows), n_rows)
+        row = order[np.arange(int(n_rows.sum())) + first]
+        plane = np.repeat(pair_plane, n_rows)
+        b, n = bases[row], normal_p[plane]
+        gap = np.abs(b[:, 0] * n[:, 0] + b[:, 1] * n[:, 1] + b[:, 2] * n[:, 2] - offset_p[plane])
+        # That sum rounds otherwise than the product of matrices by a few
+        # units in the last place of the terms' size: far within 1e-14 of it.
         lying = np.zeros(len(bases), dtype=bool)
-        for start in range(0, parallel.size, 64):
-            pick = parallel[start:start + 64]
-            gap = np.abs(bases @ normal[pick].T - offset[pick])
-            lying |= (gap <= 1e-12 * extent).any(axis=1)
+        lying[row[gap <= tol - 1e-14 * scale]] = True
+        doubt = np.unique(row[np.abs(gap - tol) <= 1e-14 * scale])
+        doubt = doubt[~lying[doubt]]
+        if doubt.size:
+            # Measured as _lying does (two rows at least: a product of matrices).
+            again = _lying(bases[np.append(doubt, doubt[:1])], normal, offset, parallel, tol)
+            lying[doubt] = again[:-1]
         return lying
 
     def _bisect(self, bases: FloatArray, direction: FloatArray, t_in: FloatArray,
