@@ -88,6 +88,8 @@ _INLINE_FACES = 20_000
 _CHUNK = 1 << 18
 # A point this close to the surface (relative to the mesh's size) is on it.
 _ON_SURFACE = 1e-13
+# Rows times planes parallel to them beyond which _in_face_planes picks candidates first.
+_PLANE_PAIRS = 1 << 21
 # Halvings that place an interval's end where a hole's winding number crosses 1/2.
 _BISECTIONS = 40
 
@@ -356,6 +358,59 @@ def _box_chords(origins: FloatArray, direction: FloatArray, lo: FloatArray, hi: 
         b = (hi[k] - origins[:, k]) / direction[k]
         t_lo, t_hi = np.maximum(t_lo, np.minimum(a, b)), np.minimum(t_hi, np.maximum(a, b))
     return t_lo, t_hi
+
+
+def _ray_order(ray: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``np.lexsort((t, ray))`` for hits (no NaN), fast when each ray's hits come in t order.
+
+    The intersector reports the hits round by round, each round farther
+    along its rays: a stable sort by ray then leaves every ray's hits in t
+    order, and is the lexsort's permutation (both stable). Checked; where
+    some ray's hits are out of order, the lexsort itself.
+    """
+    order = np.argsort(ray, kind="stable")
+    by_ray, by_t = ray[order], t[order]
+    if ((by_t[1:] < by_t[:-1]) & (by_ray[1:] == by_ray[:-1])).any():
+        return np.lexsort((t, ray))
+    return order
+
+
+def _joined_singles(parts, n_rows: int):
+    """The parts' intervals, those of rows with one in each part that overlap joined in one.
+
+    Where every part holds exactly one interval of a row and all of them
+    share a point (the largest start is at most the smallest end),
+    :func:`merge_intervals` makes one interval of them, from the smallest
+    start to the largest end: it is made here, so that the merge sorts a
+    fifth as many. The union, and so the merge's result, is unchanged.
+    """
+    # Where each row's interval sits in each part; -1: none, -2: several.
+    at = np.full((len(parts), n_rows), -1, dtype=np.int64)
+    for k, (row, _, _) in enumerate(parts):
+        counts = np.bincount(row, minlength=n_rows)
+        at[k, row] = np.arange(row.size)
+        at[k, counts > 1] = -2
+    single = np.flatnonzero((at >= 0).all(axis=0))
+    lo = np.stack([parts[k][1][at[k, single]] for k in range(len(parts))])
+    hi = np.stack([parts[k][2][at[k, single]] for k in range(len(parts))])
+    low, high = lo.min(axis=0), hi.max(axis=0)
+    joined = lo.max(axis=0) <= hi.min(axis=0)
+    taken = np.zeros(n_rows, dtype=bool)
+    taken[single[joined]] = True
+    rest = [(row[~taken[row]], a[~taken[row]], b[~taken[row]]) for row, a, b in parts]
+    pieces = [(single[joined], low[joined], high[joined]), *rest]
+    return tuple(np.concatenate([p[k] for p in pieces]) for k in range(3))
+
+
+def _lying(bases: FloatArray, normal: FloatArray, offset: FloatArray, parallel: np.ndarray,
+           tol: float) -> NDArray[np.bool_]:
+    """Rows within ``tol`` of one of the planes ``parallel``: every row against every plane."""
+    lying = np.zeros(len(bases), dtype=bool)
+    for start in range(0, parallel.size, 64):
+        pick = parallel[start:start + 64]
+        gap = np.abs(bases @ normal[pick].T - offset[pick])
+        lying |= (gap <= tol).any(axis=1)
+    return lying
 
 
 def _run_bounds(owner: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -756,9 +811,9 @@ class Mesh(CSGOperators):
         parts = [own[:3]]
         parts += [self._row_intervals(origins + shift, direction, sample=False)[:3]
                   for shift in (pad * e1, -pad * e1, pad * e2, -pad * e2)]
-        row, t_lo, t_hi = (np.concatenate([p[k] for p in parts]) for k in range(3))
         stretch = pad / float(np.linalg.norm(direction))
-        return merge_intervals(row, t_lo - stretch, t_hi + stretch), core
+        grown = [(p[0], p[1] - stretch, p[2] + stretch) for p in parts]
+        return merge_intervals(*_joined_singles(grown, len(origins))), core
 
     def _row_intervals(self, origins: FloatArray, direction: FloatArray, sample: bool = True,
                        cores: bool = False):
@@ -784,8 +839,9 @@ class Mesh(CSGOperators):
                                                    multiple_hits=True, return_locations=True)
         t = chord_lo[ray] + ((where - start[ray]) @ unit) / length
         keep = t <= chord_hi[ray]
-        order = np.lexsort((t[keep], ray[keep]))
-        tri, ray, t = tri[keep][order], ray[keep][order], t[keep][order]
+        tri, ray, t = tri[keep], ray[keep], t[keep]
+        order = _ray_order(ray, t)
+        tri, ray, t = tri[order], ray[order], t[order]
         # Segments between consecutive hits of one ray, decided at their midpoints.
         paired = np.flatnonzero(ray[1:] == ray[:-1])
         mid = 0.5 * (t[paired] + t[paired + 1])
@@ -851,15 +907,64 @@ class Mesh(CSGOperators):
         return normal[first], offset[first]
 
     def _in_face_planes(self, bases: FloatArray, unit: FloatArray) -> NDArray[np.bool_]:
-        """Rows lying in the plane of a face: rays along a face report no sure hits."""
+        """Rows lying in the plane of a face: rays along a face report no sure hits.
+
+        A row lies in a plane parallel to it where ``|bases @ normal - offset|``
+        is at most ``1e-12`` of the mesh's size (:func:`_lying`). With many
+        rows and planes only the rows of the cells of a coarse grid across
+        the rows that the plane's slab may cross are measured, and only the
+        rows whose gap is within rounding of the bound are measured again
+        as :func:`_lying` does, so that the answer is its answer.
+        """
         normal, offset = self._planes
         extent = float(np.max(self.bounds[1] - self.bounds[0]))
+        tol = 1e-12 * extent
         parallel = np.flatnonzero(np.abs(normal @ unit) <= 1e-12)
+        if parallel.size * len(bases) <= _PLANE_PAIRS:
+            return _lying(bases, normal, offset, parallel, tol)
+        normal_p, offset_p = normal[parallel], offset[parallel]
+        # Cells of a G x G grid across the rows (frame e1, e2, unit), each
+        # with its rows' box in that frame.
+        e1, e2 = _frame(unit)
+        frame = np.stack([e1, e2, unit])
+        local = bases @ frame.T
+        side = max(1, int(math.sqrt(len(bases) / 16.0)))
+        lo, hi = local[:, :2].min(axis=0), local[:, :2].max(axis=0)
+        index = np.clip(((local[:, :2] - lo) / np.maximum(hi - lo, 1e-300) * side).astype(np.int64),
+                        0, side - 1)
+        cell = index[:, 0] * side + index[:, 1]
+        order = np.argsort(cell, kind="stable")
+        counts = np.bincount(cell, minlength=side * side)
+        filled = np.flatnonzero(counts)
+        starts = (np.cumsum(counts) - counts)[filled]
+        box_lo = np.minimum.reduceat(local[order], starts, axis=0)
+        box_hi = np.maximum.reduceat(local[order], starts, axis=0)
+        # A row's gap, b @ n - offset, is its frame coordinates dotted with the
+        # normal's, to rounding: a cell is a candidate where its box's range
+        # of that, widened by far more than the rounding, reaches the bound.
+        scale = 3.0 * float(np.abs(bases).max()) + float(np.abs(offset_p).max())
+        slack = 1e-10 * scale
+        normal_f = normal_p @ frame.T
+        centre = 0.5 * (box_lo + box_hi) @ normal_f.T - offset_p
+        spread = 0.5 * (box_hi - box_lo) @ np.abs(normal_f).T
+        pair_cell, pair_plane = np.nonzero(np.abs(centre) <= spread + tol + slack)
+        # The (row, plane) pairs of the candidate cells.
+        n_rows = counts[filled][pair_cell]
+        first = np.repeat(starts[pair_cell] - (np.cumsum(n_rows) - n_rows), n_rows)
+        row = order[np.arange(int(n_rows.sum())) + first]
+        plane = np.repeat(pair_plane, n_rows)
+        b, n = bases[row], normal_p[plane]
+        gap = np.abs(b[:, 0] * n[:, 0] + b[:, 1] * n[:, 1] + b[:, 2] * n[:, 2] - offset_p[plane])
+        # That sum rounds otherwise than the product of matrices by a few
+        # units in the last place of the terms' size: far within 1e-14 of it.
         lying = np.zeros(len(bases), dtype=bool)
-        for start in range(0, parallel.size, 64):
-            pick = parallel[start:start + 64]
-            gap = np.abs(bases @ normal[pick].T - offset[pick])
-            lying |= (gap <= 1e-12 * extent).any(axis=1)
+        lying[row[gap <= tol - 1e-14 * scale]] = True
+        doubt = np.unique(row[np.abs(gap - tol) <= 1e-14 * scale])
+        doubt = doubt[~lying[doubt]]
+        if doubt.size:
+            # Measured as _lying does (two rows at least: a product of matrices).
+            again = _lying(bases[np.append(doubt, doubt[:1])], normal, offset, parallel, tol)
+            lying[doubt] = again[:-1]
         return lying
 
     def _bisect(self, bases: FloatArray, direction: FloatArray, t_in: FloatArray,
