@@ -236,3 +236,15 @@ def test_chunks_are_made_from_counted_runs_with_the_tested_bits(shape):
     assert len(fast.site) == len(tested.site) > 1000
     for name in ("positions", "cell_index", "site"):
         assert getattr(fast, name).tobytes() == getattr(tested, name).tobytes()
+
+
+def test_the_runs_span_only_the_rows_that_hold_points():
+    # Rows the padded chord meets but that keep no point must not widen the table of n2.
+    atoms = ase_sph.net("fcc", spacing=1.0)
+    domain = Cylinder([0.0, 0.0, 4.0e4], [1.0, 2.0, 2.0], 3.0, 12.0)
+    plan = plan_fill(domain, atoms)
+    runs = plan.path.kept_runs(plan.path.runs())
+    assert (runs.counts == 0).any() and runs.total > 100
+    ps = fill(domain, atoms, density=1.0)
+    n2 = ps.columns["cell_index"][:, 2]
+    assert runs.span == (int(n2.min()), int(n2.max()) + 1)

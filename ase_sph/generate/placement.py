@@ -727,11 +727,17 @@ class _Runs(NamedTuple):
     bases: np.ndarray  # (k, 3) float64 a point of each run's row
     keys: np.ndarray  # (k, 3) int64 (n0, n1, site) of the row
     first: np.ndarray  # (k,) int64
-    counts: np.ndarray  # (k,) int64, all > 0
+    counts: np.ndarray  # (k,) int64, >= 0
 
     @property
     def total(self) -> int:
         return int(self.counts.sum())
+
+    @property
+    def span(self) -> tuple[int, int]:
+        """Lowest n2 and one past the highest of the runs that hold points (empty runs aside)."""
+        live = self.counts > 0
+        return int(self.first[live].min()), int((self.first + self.counts)[live].max())
 
     def blocks(self, points: int = _WRITE_POINTS):
         """(row, stop, begin, end, index): blocks of whole rows of about ``points`` points.
@@ -739,11 +745,11 @@ class _Runs(NamedTuple):
         ``index`` is the (m,) int64 offset of each point's n2 from the
         lowest n2 of the runs, so ``n2 = index + low``.
         """
-        if self.counts.size == 0:
+        if self.total == 0:
             return
         ends = np.cumsum(self.counts)
         starts = ends - self.counts
-        low = int(self.first.min())
+        low = self.span[0]
         # Point i of the whole fill, in run r, is n2 = i + shift[r] + low.
         shift = self.first - starts - low
         offsets = np.arange(points + int(self.counts.max()), dtype=np.int64)
@@ -767,10 +773,10 @@ def _write_positions(cell: np.ndarray, runs: _Runs, positions: np.ndarray,
     time straight into ``positions``, so that the output is touched once,
     front to back, and the temporaries stay in the cache.
     """
-    if runs.counts.size == 0:
+    if runs.total == 0:
         return
-    low = int(runs.first.min())
-    steps = np.arange(low, int((runs.first + runs.counts).max()), dtype=np.int64)
+    low, high = runs.span
+    steps = np.arange(low, high, dtype=np.int64)
     table = steps.astype(np.float64)[:, None] * cell[2]
     total = runs.total
     # Progress is told about 16 times.
@@ -787,9 +793,9 @@ def _write_positions(cell: np.ndarray, runs: _Runs, positions: np.ndarray,
 
 def _write_keys(runs: _Runs, cell_index: np.ndarray, site: np.ndarray) -> None:
     """The runs' lattice keys, in the order of :func:`_write_positions`."""
-    if runs.counts.size == 0:
+    if runs.total == 0:
         return
-    low = int(runs.first.min())
+    low = runs.span[0]
     n0n1 = np.ascontiguousarray(runs.keys[:, :2], dtype=np.int32).view(np.int64).ravel()
     sites = runs.keys[:, 2].astype(np.int8)
     # (n0, n1) of a row of cell_index as one int64: one 8-byte copy a point, not two.
@@ -914,6 +920,10 @@ class _RowPath:
     def kept_runs(self, ranges: "_KeptRuns") -> _Runs:
         """The runs that :meth:`runs` counted, as rows of points in the order of :meth:`pieces`."""
         rows = self.rows
+        k = rows.lengths.size
+        if ranges.owner.size == k and bool((ranges.owner == np.arange(k)).all()):
+            # One run a stretch (a convex shape): the rows as they are, no copy.
+            return _Runs(rows.bases, rows.keys, ranges.first, ranges.kept)
         live = np.flatnonzero(ranges.kept > 0)
         owner = ranges.owner[live]
         return _Runs(rows.bases[owner], rows.keys[owner], ranges.first[live], ranges.kept[live])
