@@ -9,7 +9,7 @@ table look-up:
 
 1. A voxel grid over the bounds (about :data:`GRID_VOXELS` voxels). Voxels
    that a triangle may touch (found by sampling every triangle finer than
-   half a voxel) and their neighbours are *near*; the others form connected
+   a voxel) and their neighbours are *near*; the others form connected
    regions that no surface crosses, each inside or outside as a whole (one
    exact winding number per region). A far voxel also knows whether it lies
    within ``distance_band`` of the surface, beyond which the signed distance
@@ -79,9 +79,12 @@ FLAT_HOLE = 1e-6
 
 # Voxel codes: far outside / inside beyond the band, within the band, near.
 _OUT, _IN, _OUT_BAND, _IN_BAND, _NEAR = 0, 1, 2, 3, 4
+# Triangles are sampled this finely, in voxel sizes: under one voxel, so that
+# the voxel of any triangle point neighbours the voxel of a sample.
+_SAMPLING = 0.9
 # A point of a near voxel is at most this many voxel sizes from the surface:
-# two voxel diagonals (the dilation) plus the sampling's half voxel.
-_NEAR_REACH = 2.0 * math.sqrt(3.0) + 0.5
+# two voxel diagonals (the dilation) plus the sampling's spacing.
+_NEAR_REACH = 2.0 * math.sqrt(3.0) + 1.0
 # Largest inline spec (faces): beyond it spec() still inlines, but says so.
 _INLINE_FACES = 20_000
 # Points decided at once by libigl: bounds its temporaries.
@@ -281,7 +284,9 @@ def _build_grid(vertices: FloatArray, faces: NDArray[np.int64], caps: _Caps | No
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     corner, step, shape = _grid_shape(lo, hi, band, voxels)
     surface = np.zeros(shape, dtype=bool)
-    for samples in _surface_samples(vertices, faces, 0.45 * step):
+    # Every triangle point lies within 0.9 step of a sample, so its voxel is
+    # next to (or is) the sample's: the dilation below marks it near.
+    for samples in _surface_samples(vertices, faces, _SAMPLING * step):
         index = np.floor((samples - corner) / step).astype(np.int64)
         surface[index[:, 0], index[:, 1], index[:, 2]] = True
     near = ndimage.binary_dilation(surface, structure=np.ones((3, 3, 3), dtype=bool))
