@@ -747,18 +747,20 @@ class _Runs(NamedTuple):
         """
         if self.total == 0:
             return
-        ends = np.cumsum(self.counts)
-        starts = ends - self.counts
-        low = self.span[0]
-        # Point i of the whole fill, in run r, is n2 = i + shift[r] + low.
-        shift = self.first - starts - low
-        offsets = np.arange(points + int(self.counts.max()), dtype=np.int64)
+        counts = self.counts
+        ends = np.cumsum(counts)
+        starts = ends - counts
+        offsets = np.arange(points + int(counts.max()), dtype=np.int64)
         cuts = np.searchsorted(ends, np.arange(points, int(ends[-1]), points), "left") + 1
-        cuts = np.unique(np.concatenate(([0], np.minimum(cuts, self.counts.size),
-                                         [self.counts.size])))
-        for row, stop in zip(cuts[:-1].tolist(), cuts[1:].tolist()):
-            begin, end = int(starts[row]), int(ends[stop - 1])
-            index = np.repeat(shift[row:stop] + begin, self.counts[row:stop])
+        cuts = np.unique(np.concatenate(([0], np.minimum(cuts, counts.size), [counts.size])))
+        begins, stops = starts[cuts[:-1]], ends[cuts[1:] - 1]
+        # Point j of the block that holds run r is n2 = j + shift[r] + low: the
+        # block's first point is taken out once here, not block by block.
+        shift = self.first - starts - self.span[0]
+        shift += np.repeat(begins, np.diff(cuts))
+        for row, stop, begin, end in zip(cuts[:-1].tolist(), cuts[1:].tolist(),
+                                         begins.tolist(), stops.tolist()):
+            index = np.repeat(shift[row:stop], counts[row:stop])
             index += offsets[: end - begin]
             yield row, stop, begin, end, index
 
