@@ -6,8 +6,9 @@ Each fill runs in a fresh interpreter and reports its peak resident set size
 (``ru_maxrss``); the baseline, measured in the same run, is an interpreter
 that imports ase_sph and fills a one-cell box. Bytes per particle are
 ``(peak - baseline) / n``; a fill's own arrays take 37 bytes a particle
-(positions 24, cell index 12, site 1). Not part of the test suite: it
-prints, it does not pass or fail.
+(positions 24, cell index 12, site 1), and 24 until its lattice keys are
+first read (a row or aligned-box fill makes them then; this script does not
+read them). Not part of the test suite: it prints, it does not pass or fail.
 """
 
 from __future__ import annotations
