@@ -455,6 +455,12 @@ class _FilteredPath:
         basis = fractions @ cell
         column = (n2[:, None, None] * cell[2] + basis[None, :, :]).reshape(-1, 3)
         column_keys = np.stack(np.meshgrid(n2, sites, indexing="ij"), axis=-1).reshape(-1, 2)
+        if cell[0, 2] == 0.0 and cell[1, 2] == 0.0:
+            # Every column then sits at the same heights (a plane's net: one
+            # layer): heights the box's cut always refuses are left out.
+            z = column[:, 2] + origin[2]
+            level = np.flatnonzero((z >= lo[2] - eps) & (z <= hi[2] + eps))
+            column, column_keys = column[level], column_keys[level]
         pairs_n0 = np.arange(start[0], stop[0] + 1)
         pairs_n1 = np.arange(start[1], stop[1] + 1)
         per_block = max(1, _SLAB_POINTS // column.shape[0])
@@ -481,21 +487,38 @@ class _FilteredPath:
             report("filling", int(pair[-1]) + 1, n_pairs)
 
     def _block(self, pair: np.ndarray) -> LatticePoints:
+        """The kept candidates of the (n0, n1) pairs ``pair``, pair by pair, in column order.
+
+        Candidate (p, j) is ``((k0 c0 + k1 c1) + origin) + column[j]``, computed
+        one component at a time as (m, p) arrays (long loops over the pairs).
+        """
         cell, column, eps = self.cell, self.column, self.eps
+        m = column.shape[0]
         k0 = self.pairs_n0[pair // self.pairs_n1.size]
         k1 = self.pairs_n1[pair % self.pairs_n1.size]
-        shift = k0[:, None] * cell[0] + k1[:, None] * cell[1] + self.origin
-        candidates = (shift[:, None, :] + column[None, :, :]).reshape(-1, 3)
-        # A cheap bounding-box cut first: contains() may be costly for user shapes.
-        near = np.flatnonzero(((candidates >= self.lo - eps)
-                               & (candidates <= self.hi + eps)).all(axis=1))
-        inside = near[_inside(self.domain, candidates[near], eps)]
+        components = np.empty((3, m, pair.size))
+        near = np.ones((m, pair.size), dtype=bool)
+        for k in range(3):
+            shift = k0 * cell[0, k] + k1 * cell[1, k] + self.origin[k]
+            np.add(shift[None, :], column[:, k, None], out=components[k])
+            # A cheap bounding-box cut first: contains() may be costly for user shapes.
+            near &= components[k] >= self.lo[k] - eps
+            near &= components[k] <= self.hi[k] + eps
+        # Candidates near the box in the pair-major order: index p * m + j.
+        owner, in_column = np.divmod(np.flatnonzero(near.T), m)
+        flat = in_column * pair.size + owner
+        points = np.empty((3, flat.size))
+        for k in range(3):
+            np.take(components[k].reshape(-1), flat, out=points[k])
+        keep = _inside(self.domain, points.T, eps)
         if self.cut_hi is not None:
-            inside = inside[(candidates[inside] < self.cut_hi - eps).all(axis=1)]
-        owner, in_column = np.divmod(inside, column.shape[0])
-        keys = np.column_stack([k0[owner], k1[owner], self.column_keys[in_column, 0]])
-        return LatticePoints(candidates[inside], keys.astype(np.int32),
-                             self.column_keys[in_column, 1].astype(np.int8))
+            keep &= (points < (self.cut_hi - eps)[:, None]).all(axis=0)
+        owner, in_column = owner[keep], in_column[keep]
+        positions = np.ascontiguousarray(points[:, keep].T)
+        keys = np.empty((owner.size, 3), dtype=np.int32)
+        keys[:, 0], keys[:, 1] = k0[owner], k1[owner]
+        keys[:, 2] = self.column_keys[in_column, 0]
+        return LatticePoints(positions, keys, self.column_keys[in_column, 1].astype(np.int8))
 
     def segment_counts(self) -> np.ndarray:
         """Exact points of each block: the membership test on every candidate."""
