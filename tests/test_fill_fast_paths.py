@@ -19,13 +19,13 @@ import math
 import numpy as np
 import pytest
 
-from brute import kept_lattice_points, rotated_net
+from brute import kept_lattice_points, lattice_candidates, rotated_net
 
 import ase_sph
 from ase_sph import Cylinder, Sphere, fill, orient
 from ase_sph.generate import placement
 from ase_sph.generate.chunks import count, iter_chunks, plan_fill
-from ase_sph.generate.placement import LatticePoints, collect
+from ase_sph.generate.placement import LatticePoints, collect, default_origin
 from ase_sph.shells import DEFAULT_TOL
 
 
@@ -248,3 +248,25 @@ def test_the_runs_span_only_the_rows_that_hold_points():
     ps = fill(domain, atoms, density=1.0)
     n2 = ps.columns["cell_index"][:, 2]
     assert runs.span == (int(n2.min()), int(n2.max()) + 1)
+
+
+@pytest.mark.parametrize("net_name", ["fcc", "fcc-turned", "hcp-turned"])
+@pytest.mark.parametrize("beyond", [0.5, 0.999, 1.001, 1.5, 1.999, 2.001, 3.0])
+@pytest.mark.parametrize("shape", ["sphere", "cylinder"])
+def test_points_within_twice_the_rule_of_the_surface_are_decided_by_the_rule(
+        shape, beyond, net_name):
+    # A radius puts every point of one shell at `beyond` times the rule's reach
+    # outside: inside the chord grown by twice the reach when beyond < 2, where the
+    # window's one candidate at each end must decide it (kept only for beyond <= 1).
+    atoms = NETS[net_name]()
+    plan_origin = default_origin(Sphere([0, 0, 0], 1.0), atoms)
+    keys, points = lattice_candidates(Sphere(plan_origin, 6.0), atoms, plan_origin)
+    distance = np.linalg.norm(points - plan_origin, axis=1)
+    shell = np.sort(distance[(distance > 3.5) & (distance < 5.0)])[0]
+    radius = shell - beyond * DEFAULT_TOL
+    domain = (Sphere(plan_origin, radius) if shape == "sphere"
+              else Cylinder(plan_origin, [0.3, -0.2, 1.0], radius, 2.0 * radius))
+    ps = fill(domain, atoms, density=1.0, origin=plan_origin)
+    _assert_matches_brute_force(ps, domain, atoms, plan_origin)
+    assert _slow_path(plan_fill(domain, atoms, origin=plan_origin)).site.tobytes() == \
+        np.asarray(ps.columns["site"]).tobytes()

@@ -849,13 +849,16 @@ class _RowPath:
     stop: np.ndarray  # (3,) int64 highest
     n_sites: int
     margin: float  # rounding allowance of the signed distance (length unit)
+    # The candidate just outside a convex shape's chord is surely not kept.
+    outer_out: bool = False
 
     @classmethod
     def make(cls, cell, fractions, origin, domain, lo, hi, eps, cut_hi) -> "_RowPath":
         start, stop = _index_ranges(cell, origin, lo, hi)
         rows = _row_stretches(cell, fractions, origin, domain, start, stop, eps)
-        return cls(cell, domain, eps, cut_hi, rows, start, stop, len(fractions),
-                   _rounding_margin(domain, cell, origin, lo, hi))
+        margin = _rounding_margin(domain, cell, origin, lo, hi)
+        return cls(cell, domain, eps, cut_hi, rows, start, stop, len(fractions), margin,
+                   _outer_candidates_out(domain, cell, origin, lo, hi, eps, margin))
 
     @property
     def upper(self) -> int:
@@ -1085,9 +1088,16 @@ class _RowPath:
         chord's first are tested: the kept set of a convex shape is one run,
         so a candidate beyond one that is not kept, on the side away from
         one kept with margin, is not kept either (the signed distance of a
-        convex shape is convex along the row).
+        convex shape is convex along the row). Where the chord is known to be
+        right to well within the rule's reach (``outer_out``, see
+        :func:`_outer_candidates_out`), the chord's first alone is tested.
         """
-        offsets = (_SLACK - 1, _SLACK) if self.cut_hi is None else tuple(range(_WINDOW))
+        if self.cut_hi is not None:
+            offsets: tuple[int, ...] = tuple(range(_WINDOW))
+        elif self.outer_out:
+            offsets = (_SLACK,)  # the chord's first alone: the one before is not kept
+        else:
+            offsets = (_SLACK - 1, _SLACK)
         w = len(offsets)
         first = rows.first[which]
         last = first + rows.lengths[which] - 1
@@ -1100,7 +1110,7 @@ class _RowPath:
         safe = self.eps - self.margin
         done = kept[w - 1] & kept[2 * w - 1] & (distance[w - 1] < safe) & (
             distance[2 * w - 1] < safe)
-        if offsets[0] > 0:
+        if offsets[0] > 0 and offsets[0] < _SLACK:
             # The candidates further out are left untested: the outermost tested is not kept.
             done &= ~kept[0] & ~kept[w]
         for j in range(w - 1):
@@ -1336,6 +1346,33 @@ def _signed_distance(domain: object, points: np.ndarray) -> np.ndarray:
         stop = start + _DISTANCE_POINTS
         distance[start:stop] = function(points[start:stop])
     return distance
+
+
+def _outer_candidates_out(domain, cell, origin, lo, hi, eps: float, margin: float) -> bool:
+    """Whether the candidate just outside each chord of a shipped convex shape is not kept.
+
+    A row's stretch starts at the step before ``ceil(t_lo)``, where
+    ``t_lo`` is the computed entry of the shape grown by ``2 eps``. The
+    computed roots of its quadratic (or slab) are exact roots of one whose
+    terms differ by a few units in the last place, so the exact signed
+    distance at ``t_lo`` is at least ``2 eps - error``, with ``error`` under
+    ``1e-13`` of ``extent**2 / radius`` (a ball's or cylinder's side) plus
+    ``1e-13`` of ``extent`` (flat faces), ``extent`` bounding every
+    coordinate. Along the row the distance is convex and falls up to the
+    entry, so it is no smaller before ``t_lo``; computed, it is within the
+    rounding margin of exact. When ``eps`` exceeds four times those errors,
+    the candidate before ``ceil(t_lo)`` (and after ``floor(t_hi)``) is
+    outside by more than ``eps`` and need not be tested.
+    """
+    if not _is_exact_convex(domain):
+        return False
+    reach = float(np.linalg.norm(cell, axis=1).sum())
+    extent = float(np.abs(np.concatenate([lo, hi, origin])).max() + (hi - lo).max()) + reach
+    error = 1e-13 * extent
+    radius = getattr(domain, "radius", None)
+    if radius is not None:
+        error += 1e-13 * extent**2 / float(radius)
+    return eps > 4.0 * (error + margin)
 
 
 def _checked_distance(domain: object, points: np.ndarray) -> np.ndarray:
