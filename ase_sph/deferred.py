@@ -83,6 +83,31 @@ class ColumnMap(Mapping):
     def __len__(self) -> int:
         return len(self._columns)
 
+    def __contains__(self, name: object) -> bool:
+        # A name is held whether or not its values are made yet: asking makes nothing.
+        return name in self._columns
+
+    def __reversed__(self) -> Iterator[str]:
+        return reversed(self._columns)
+
+    def copy(self) -> dict[str, np.ndarray]:
+        """A dict of the columns (deferred ones made), as ``dict.copy`` gives."""
+        return dict(self)
+
+    def __or__(self, other: Mapping) -> dict:
+        return {**self, **other}
+
+    def __ror__(self, other: Mapping) -> dict:
+        return {**other, **self}
+
+    def __repr__(self) -> str:
+        def shown(value: Any) -> str:
+            if isinstance(value, DeferredColumn) and not value._made:
+                return f"<{value.dtype} {value.shape}, made when first read>"
+            return repr(value.value() if isinstance(value, DeferredColumn) else value)
+
+        return "{" + ", ".join(f"{name!r}: {shown(v)}" for name, v in self._columns.items()) + "}"
+
     def is_deferred(self, name: str) -> bool:
         """Whether column ``name`` is still to be made."""
         value = self._columns[name]
@@ -90,14 +115,19 @@ class ColumnMap(Mapping):
 
 
 def shared(make: Callable[[], tuple[np.ndarray, ...]]) -> Callable[[int], np.ndarray]:
-    """``make`` called once for several columns made together; ``part(k)`` is its k-th array."""
+    """``make`` called once for several columns made together; ``part(k)`` is its k-th array.
+
+    ``make`` is let go once called, and with it what it holds (a fill's rows).
+    """
     lock = threading.Lock()
+    maker: list = [make]
     made: list = []
 
     def part(k: int) -> np.ndarray:
         with lock:
             if not made:
-                made.append(make())
+                made.append(maker[0]())
+                maker.clear()
             arrays = made[0]
         return arrays[k]
 

@@ -125,3 +125,49 @@ def test_a_users_set_takes_a_deferred_column_as_an_array():
                               "site": column})
     assert ps.columns["site"].tolist() == [0, 1, 2]
     assert not ps._column_map.is_deferred("site")
+
+
+def test_asking_for_names_makes_no_keys():
+    ps = fill(DOMAINS["sphere"], ase_sph.net("fcc", spacing=0.5), density=1.0)
+    assert "cell_index" in ps.columns and "site" in ps.columns and "tracer" not in ps.columns
+    assert list(reversed(ps.columns))[-1] == "positions"
+    text = repr(ps.columns)
+    assert "made when first read" in text and "'cell_index'" in text
+    slim = ps.without_columns("cell_index", "site")
+    assert "site" not in slim.columns
+    assert _deferred(ps, "cell_index") and _deferred(ps, "site")
+
+
+def test_the_columns_copy_and_join_as_a_dict_does():
+    ps = fill(DOMAINS["box"], ase_sph.net("fcc", spacing=0.5), density=1.0)
+    copied = ps.columns.copy()
+    assert isinstance(copied, dict) and list(copied) == list(ps.columns)
+    assert np.array_equal(copied["cell_index"], ps.columns["cell_index"])
+    joined = ps.columns | {"extra": 1}
+    assert joined["extra"] == 1 and np.array_equal(joined["site"], ps.columns["site"])
+    assert ({"positions": 0} | ps.columns)["positions"] is ps.columns["positions"]
+    assert repr(ps.columns).startswith("mappingproxy({'positions': array(")
+
+
+def test_keys_made_with_the_positions_are_not_called_deferred():
+    # A combination is filled candidate by candidate: its keys exist from the start.
+    domain = Box([-3.0, -3.0, -3.0], [3.0, 3.0, 3.0]) - Sphere([0.0, 0.0, 0.0], 2.0)
+    ps = fill(domain, ase_sph.net("fcc", spacing=0.5), density=1.0)
+    assert not _deferred(ps, "cell_index") and not _deferred(ps, "site")
+    assert not ps.columns["cell_index"].flags.writeable
+
+
+def test_a_fill_lets_its_rows_go_once_its_keys_are_made():
+    import gc
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        ps = fill(Sphere([0.0, 0.0, 0.0], 40.0), ase_sph.net("fcc", spacing=1.0), density=1.0)
+        ps.columns["cell_index"]
+        gc.collect()
+        held = tracemalloc.get_traced_memory()[0]
+    finally:
+        tracemalloc.stop()
+    # The columns take 37 bytes a particle; the rows took about one more.
+    assert held / len(ps) < 37.5

@@ -96,10 +96,23 @@ def _key_columns(make_keys: KeyMaker, numbers: np.ndarray, n: int) -> dict[str, 
     """``cell_index``, ``site`` and, for a net with species, ``numbers``: made on first read.
 
     The keys follow from the rows the fill wrote (:mod:`ase_sph.deferred`);
-    a net whose sites differ in species reads ``numbers`` from ``site``.
+    a net whose sites differ in species reads ``numbers`` from ``site``. A
+    path that made its keys with its positions (``make_keys.made``) hands
+    them over as they are.
     """
+    made = getattr(make_keys, "made", None)
+    if made is not None:
+        # The path made its keys with its positions: nothing is deferred.
+        for array in made:
+            array.flags.writeable = False
+        cell_index, site = made
+        columns: dict[str, object] = {"site": site, "cell_index": cell_index}
+        numbers_column = species_column(numbers, site, n)
+        if numbers_column is not None:
+            columns["numbers"] = numbers_column
+        return columns
     keys = shared(make_keys)
-    columns: dict[str, object] = {
+    columns = {
         "site": DeferredColumn(np.dtype(np.int8), (n,), lambda: keys(1)),
         "cell_index": DeferredColumn(np.dtype(np.int32), (n, 3), lambda: keys(0)),
     }

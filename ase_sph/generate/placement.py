@@ -1526,8 +1526,18 @@ def _collect(path: Path, bound: Callable[[float], None] | None) -> tuple[np.ndar
     return _made(out)
 
 
+class _MadeKeys:
+    """Keys made with the positions: ``made`` holds them, and a call returns them."""
+
+    def __init__(self, cell_index: np.ndarray, site: np.ndarray):
+        self.made = (cell_index, site)
+
+    def __call__(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.made
+
+
 def _made(points: LatticePoints) -> tuple[np.ndarray, KeyMaker]:
-    return points.positions, lambda: (points.cell_index, points.site)
+    return points.positions, _MadeKeys(points.cell_index, points.site)
 
 
 def lattice_points(
@@ -1575,7 +1585,10 @@ def collect_positions(path: Path, max_particles: int | None = None,
     The count is refused above ``max_particles`` before anything is
     allocated, keys included (:data:`BYTES_PER_PARTICLE`). The keys
     ``(cell_index, site)`` are those :func:`collect` returns, bit for bit;
-    where the path can, it makes them only when the function is called.
+    where the path can (an aligned box, rows of a shipped convex shape or of
+    a watertight mesh), it makes them only when the function is called;
+    elsewhere they are made with the positions and the function's ``made``
+    attribute holds them.
     """
 
     def bound(count: float) -> None:
