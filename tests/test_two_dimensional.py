@@ -326,6 +326,28 @@ def test_lammps_sums_a_periodic_plane_the_same(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["hexagonal", "square"])
+def test_a_periodic_plane_reads_back_from_its_lammps_file(tmp_path, name):
+    # The z range of a 2D LAMMPS box is the slab LAMMPS asks for, not the cell's third vector.
+    side = 6.0 if name == "square" else 4.0
+    height = side * (math.sqrt(3.0) if name == "hexagonal" else 1.0)
+    ps = fill(ase_sph.Rectangle([0.0, 0.0], [side, height]), net(name, spacing=1.0),
+              density=1000.0, periodic=True)
+    ase_sph.write(tmp_path / "plane.data", ps)
+    back = ase_sph.read(tmp_path / "plane.data")
+    assert back.dim == 2 and back.pbc == (True, True, False) and len(back) == len(ps)
+    np.testing.assert_array_equal(back.cell, ps.cell)
+    np.testing.assert_allclose(np.sort(back.positions, axis=0), np.sort(ps.positions, axis=0),
+                               rtol=0, atol=1e-12)
+    # A box edited off its cell in the plane is still refused.
+    text = (tmp_path / "plane.data").read_text().splitlines()
+    at = next(k for k, line in enumerate(text) if line.endswith("xlo xhi"))
+    text[at] = f"0 {side + 1.0} xlo xhi"
+    (tmp_path / "plane.data").write_text("\n".join(text) + "\n")
+    with pytest.raises(ase_sph.FormatError, match="cell"):
+        ase_sph.read(tmp_path / "plane.data")
+
+
+@pytest.mark.parametrize("name", ["hexagonal", "square"])
 def test_walls_of_a_planar_tank_complete_every_neighbourhood(name):
     atoms = net(name, spacing=H0)
     tank = ase_sph.Rectangle([0.0, 0.0], [0.04, 0.04])

@@ -634,7 +634,7 @@ def _h_of_type(cut_offs: np.ndarray, support: float, recorded: np.ndarray | None
 
 
 def _check_cell(metadata: Mapping[str, Any], bounds: np.ndarray, name: str) -> None:
-    """A periodic set's box must be its recorded cell."""
+    """A periodic set's box must be its recorded cell (in the plane, for a 2D set)."""
     if metadata.get("sph_cell") is None:
         return
     try:
@@ -644,7 +644,9 @@ def _check_cell(metadata: Mapping[str, Any], bounds: np.ndarray, name: str) -> N
                           f"{metadata['sph_cell']!r}") from None
     lengths = bounds[:, 1] - bounds[:, 0]
     slack = 4 * np.spacing(np.abs(bounds).max(axis=1))  # hi - lo rounds once or twice
-    if (np.abs(lengths - np.diag(cell)) > slack).any():
+    # A plane's z range is the slab LAMMPS asks of a 2D box, not its cell's third vector.
+    axes = slice(0, 2) if str(metadata.get("sph_dim")) == "2" else slice(0, 3)
+    if (np.abs(lengths - np.diag(cell))[axes] > slack[axes]).any():
         raise FormatError(f"{name!r}: its box edges {lengths.tolist()} are not its periodic "
                           f"cell's {np.diag(cell).tolist()}")
 
