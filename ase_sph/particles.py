@@ -244,6 +244,12 @@ class ParticleSet:
         ps._settle(copy=False, check_values=False)
         return ps
 
+    def __reduce__(self):
+        # The columns are a read-only mapping, which pickle cannot take: the
+        # set is rebuilt from its arrays (a uniform column stays one value).
+        columns = {name: _packed(array) for name, array in self.columns.items()}
+        return _rebuilt, (columns, self.cell, self.provenance, self.dim)
+
     # --- columns ---------------------------------------------------------
 
     def __len__(self) -> int:
@@ -578,6 +584,26 @@ class ParticleSet:
         if volumes is not None:
             columns["volume"] = volumes
         return cls.from_metadata(columns, metadata or {})
+
+
+def _packed(array: np.ndarray) -> object:
+    if array.ndim and array.strides[0] == 0:
+        return ("uniform", np.array(array[:1]), array.shape)
+    return array
+
+
+def _rebuilt(columns: Mapping[str, object], cell, provenance: Provenance, dim: int) -> ParticleSet:
+    """A pickled set, rebuilt (see ``ParticleSet.__reduce__``)."""
+    unpacked: dict[str, np.ndarray] = {}
+    for name, value in columns.items():
+        if isinstance(value, tuple):
+            _, first, shape = value
+            array = np.broadcast_to(first[0], shape)
+        else:
+            array = np.asarray(value)
+            array.flags.writeable = False
+        unpacked[name] = array
+    return ParticleSet._adopt(unpacked, cell=cell, provenance=provenance, dim=dim)
 
 
 def _take(array: np.ndarray, index: np.ndarray) -> np.ndarray:

@@ -210,3 +210,22 @@ def test_structure_is_scaled_to_the_spacing():
 def test_named_net_needs_a_spacing():
     with pytest.raises(InputError, match="spacing must be a positive finite number"):
         net("fcc")
+
+
+def test_a_set_pickles_and_deep_copies_with_its_columns_and_provenance():
+    import copy
+    import pickle
+
+    from ase_sph import Sphere, fill, net
+
+    ps = fill(Sphere([0.0, 0.0, 0.0], 2.0), net("fcc", spacing=0.5), density=1000.0)
+    ps = ps.with_columns(velocity=np.ones((len(ps), 3)))
+    for back in (pickle.loads(pickle.dumps(ps)), copy.deepcopy(ps)):
+        assert list(back.columns) == list(ps.columns)
+        for name in ps.columns:
+            assert np.array_equal(back.columns[name], ps.columns[name])
+            assert not back.columns[name].flags.writeable
+        # A uniform column stays one value.
+        assert back.columns["masses"].strides == (0,)
+        assert back.dim == ps.dim and back.provenance.single.net.name == "fcc"
+        assert back.summary().as_dict() == ps.summary().as_dict()
