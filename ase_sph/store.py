@@ -22,6 +22,8 @@ Layout of a store (a directory)::
     masses/ h/ rho/ volume/
                      (n,) float64 of one value each: the array's fill value,
                      so that no chunk is stored
+    numbers/         (n,) int8 atomic numbers, for a net with species: a
+                     fill value where every site has the same species
 
 A store is written under a hidden temporary name beside the target and
 renamed at the end, after the marker: an interrupted write (an exception,
@@ -127,17 +129,27 @@ def _metadata_set(columns_first: Mapping[str, np.ndarray], cell, provenance: Pro
     return ParticleSet._adopt(dict(columns_first), cell=cell, provenance=provenance)
 
 
-def _create_arrays(zarr, root, n: int, chunk: int, uniform_values: Mapping[str, float]) -> None:
+def _create_arrays(zarr, root, n: int, chunk: int, uniform_values: Mapping[str, float],
+                   species: np.ndarray | None = None) -> None:
     root.create_array("positions", shape=(n, 3), dtype="float64", chunks=(chunk, 3))
     root.create_array("cell_index", shape=(n, 3), dtype="int32", chunks=(chunk, 3))
     root.create_array("site", shape=(n,), dtype="int8", chunks=(chunk,))
     for name, value in uniform_values.items():
         # One value: the fill value stands for every particle, no chunk is written.
         root.create_array(name, shape=(n,), dtype="float64", chunks=(chunk,), fill_value=value)
+    if species is not None:
+        # One species: a fill value again; several: written chunk by chunk from the sites.
+        one = int(species[0]) if (species == species[0]).all() else 0
+        root.create_array("numbers", shape=(n,), dtype="int8", chunks=(chunk,), fill_value=one)
 
 
-def _write_chunk(path: str, task: ChunkTask) -> tuple[int, int]:
-    """Make one chunk of a fill and write it at its place; (start, size)."""
+def _write_chunk(path: str, task: ChunkTask,
+                 species: np.ndarray | None = None) -> tuple[int, int]:
+    """Make one chunk of a fill and write it at its place; (start, size).
+
+    ``species`` (the atomic number of each site) is given where the sites'
+    species differ: the chunk's ``numbers`` are then written too.
+    """
     import zarr
 
     chunk = task.run()
@@ -145,6 +157,8 @@ def _write_chunk(path: str, task: ChunkTask) -> tuple[int, int]:
     for name in _KEY_COLUMNS:
         array = zarr.open_array(f"{path}/{name}", mode="r+")
         array[chunk.start : stop] = getattr(chunk, name)
+    if species is not None:
+        zarr.open_array(f"{path}/numbers", mode="r+")[chunk.start : stop] = species[chunk.site]
     return chunk.start, len(chunk)
 
 
@@ -172,7 +186,8 @@ def _cluster(client: Any) -> Iterator[Any]:
 _SUBMIT = 16
 
 
-def _run_tasks(client: Any, path: str, tasks: list[ChunkTask], n: int) -> None:
+def _run_tasks(client: Any, path: str, tasks: list[ChunkTask], n: int,
+               species: np.ndarray | None = None) -> None:
     """Every chunk written by the workers; refused unless they wrote exactly n particles."""
     distributed = _require("distributed", "fill_to_store")
     # Submitted a few at a time: each task carries the rows it spans, and one
@@ -180,7 +195,8 @@ def _run_tasks(client: Any, path: str, tasks: list[ChunkTask], n: int) -> None:
     futures = []
     for first in range(0, len(tasks), _SUBMIT):
         part = tasks[first : first + _SUBMIT]
-        futures += client.map(_write_chunk, [path] * len(part), part, pure=False)
+        futures += client.map(_write_chunk, [path] * len(part), part, [species] * len(part),
+                              pure=False)
     written = 0
     try:
         for future in distributed.as_completed(futures):
@@ -320,6 +336,12 @@ def fill_to_store(
     values = {"masses": chosen, "h": h_value, "rho": density, "volume": chosen / density}
     first = {"positions": np.zeros((1, 3)), **{k: uniform(v, 1) for k, v in values.items()},
              "site": np.zeros(1, np.int8), "cell_index": np.zeros((1, 3), np.int32)}
+    # The species of the sites, as fill() gives them: none for ASE's placeholder X.
+    species = np.asarray(atoms.numbers, dtype=np.int8)
+    has_species = bool(species.any())
+    if has_species:
+        first["numbers"] = species[:1].copy()
+    varying = species if has_species and not (species == species[0]).all() else None
     metadata = _metadata_set(first, setup.cell, Provenance((body,))).metadata()
     attributes = {key: (value.tolist() if isinstance(value, np.ndarray) else value)
                   for key, value in metadata.items()}
@@ -331,9 +353,9 @@ def fill_to_store(
     with _signals_as_exceptions():
         try:
             root = zarr.open_group(str(temporary), mode="w-", zarr_format=3)
-            _create_arrays(zarr, root, n, chunk, values)
+            _create_arrays(zarr, root, n, chunk, values, species if has_species else None)
             with _cluster(client) as running:
-                _run_tasks(running, str(temporary), tasks, n)
+                _run_tasks(running, str(temporary), tasks, n, varying)
             root.attrs.update(attributes)
             # The marker last: only now is the store whole.
             root.attrs[_COMPLETE] = True

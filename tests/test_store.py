@@ -77,6 +77,25 @@ def test_store_reads_back_equal(client, tmp_path, case):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["set.zarr"]
 
 
+@pytest.mark.parametrize("structure", ["rocksalt", "copper"])
+def test_a_store_keeps_the_species_of_a_structure_net(client, tmp_path, structure):
+    # Two species are written chunk by chunk from the sites; one is a fill value.
+    from ase.build import bulk
+
+    atoms = (bulk("NaCl", "rocksalt", a=5.64) if structure == "rocksalt"
+             else bulk("Cu", "fcc", a=3.6, cubic=True))
+    atoms = ase_sph.net(atoms, spacing=1.0)
+    domain = Sphere([0.1, 0.2, 0.3], 6.0)
+    stored = fill_to_store(domain, atoms, tmp_path / "set.zarr", density=7.0, client=client,
+                           chunk_particles=250)
+    ps = fill(domain, atoms, density=7.0)
+    back = stored.compute()
+    _assert_equal_sets(back, ps)
+    expected = atoms.numbers[np.asarray(ps.columns["site"])]
+    assert np.array_equal(back.columns["numbers"], expected)
+    assert len(set(expected.tolist())) == (2 if structure == "rocksalt" else 1)
+
+
 def test_periodic_store_and_its_statistics(client, tmp_path):
     a = math.sqrt(2)
     box, atoms = Box([0, 0, 0], [4 * a, 3 * a, 3 * a]), ase_sph.net("fcc", spacing=1.0)
