@@ -208,3 +208,23 @@ def test_lammps_names_the_species_of_each_atom_type(ps, tmp_path):
     text = target.read_text()
     masses = text.split("\nMasses\n\n", 1)[1].split("\n\n", 1)[0].splitlines()
     assert sorted(line.split("# ")[1] for line in masses) == ["O", "Sr", "Ti"]
+
+
+def test_walls_cut_from_a_structure_keep_its_species(structure):
+    atoms = ase_sph.net(structure, spacing=SPACING)
+    tank = Box([0, 0, 0], [SHAPE[0] * A, SHAPE[1] * A, SHAPE[2] * A])
+    wall = ase_sph.walls(tank, atoms, density=5117.0, open_sides=("+z",))
+    # Each wall particle's species, from where it sits in the lattice, is its site's.
+    from ase.data import chemical_symbols
+
+    expected = _species_by_position(wall, structure, atoms.cell[:])
+    assert [chemical_symbols[z] for z in wall.columns["numbers"]] == expected.tolist()
+    fluid = fill(tank, atoms, density=5117.0)
+    case = ase_sph.bodies(fluid=fluid, wall=wall)
+    assert set(np.unique(case.columns["numbers"]).tolist()) == set(structure.numbers.tolist())
+
+
+def test_walls_of_a_named_net_have_no_species():
+    wall = ase_sph.walls(Box([0, 0, 0], [4.0, 4.0, 4.0]), ase_sph.net("fcc", spacing=1.0),
+                         density=1.0, open_sides=("+z",))
+    assert "numbers" not in wall.columns

@@ -30,7 +30,7 @@ from ..particles import ParticleSet, uniform
 from ..provenance import Body, Net, Provenance
 from ..shells import DEFAULT_TOL
 from .chunks import check_same_dim
-from .fill import DEFAULT_MAX_PARTICLES, default_h_factor
+from .fill import DEFAULT_MAX_PARTICLES, default_h_factor, species_column
 from .placement import check_count, default_origin, lattice_points
 
 __all__ = ["WallRegion", "walls"]
@@ -230,8 +230,9 @@ def walls(
     Returns
     -------
     ParticleSet
-        One body named ``name``, with ``site``, ``cell_index`` and (with
-        ``normals``) ``normal``.
+        One body named ``name``, with ``site``, ``cell_index``, (with
+        ``normals``) ``normal`` and, for a net with species, ``numbers`` (as
+        :func:`~ase_sph.fill` gives them).
 
     Raises
     ------
@@ -280,6 +281,9 @@ def walls(
         "rho": uniform(density, n), "volume": uniform(chosen / density, n),
         "site": points.site, "cell_index": points.cell_index,
     }
+    numbers = species_column(atoms.numbers, points.site, n)
+    if numbers is not None:
+        columns["numbers"] = numbers
     if normals:
         columns["normal"] = _normals(domain, points.positions, 1e-3 * spacing)
     body = Body(
