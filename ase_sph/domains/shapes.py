@@ -114,16 +114,10 @@ class _Shape(CSGOperators):
                                                  np.asarray(direction, float), pad))
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise dot product of (n, 3) arrays (or one (3,) vector), summed in a fixed order.
-
-    einsum and matmul may sum in another order for another memory layout;
-    a point on the boundary must get the same answer whatever the layout.
-    """
-    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
-    if b.ndim == 1:
-        return a0 * b[0] + a1 * b[1] + a2 * b[2]
-    return a0 * b[:, 0] + a1 * b[:, 1] + a2 * b[:, 2]
+# Dot products of offsets are summed component by component, in a fixed
+# order: einsum and matmul may sum in another order for another memory
+# layout, and a point on the boundary must get the same answer whatever the
+# layout (and long loops over one component beat (n, 3) broadcasts).
 
 
 def _offsets(points: np.ndarray, center: np.ndarray) -> list[np.ndarray]:
@@ -132,7 +126,7 @@ def _offsets(points: np.ndarray, center: np.ndarray) -> list[np.ndarray]:
 
 
 def _norm2(o: list[np.ndarray]) -> np.ndarray:
-    """``o0*o0 + o1*o1 + o2*o2`` in that order (:func:`_dot` of an offset with itself)."""
+    """``o0*o0 + o1*o1 + o2*o2``, summed in that order."""
     total = o[0] * o[0]
     for k in (1, 2):
         total += o[k] * o[k]
@@ -140,7 +134,7 @@ def _norm2(o: list[np.ndarray]) -> np.ndarray:
 
 
 def _along(o: list[np.ndarray], axis: np.ndarray) -> np.ndarray:
-    """``o0*a0 + o1*a1 + o2*a2`` in that order (:func:`_dot` with one vector)."""
+    """``o0*a0 + o1*a1 + o2*a2``, summed in that order."""
     total = o[0] * axis[0]
     for k in (1, 2):
         total += o[k] * axis[k]
@@ -237,8 +231,7 @@ class Sphere(_Shape):
         return self.center - self.radius, self.center + self.radius
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        offset = _points(points) - self.center
-        return _dot(offset, offset) <= self.radius**2
+        return _norm2(_offsets(_points(points), self.center)) <= self.radius**2
 
     def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         """Interval of t for which ``points + t * direction`` lies in the ball grown by ``pad``."""
@@ -246,7 +239,7 @@ class Sphere(_Shape):
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the sphere, negative inside, (n,) float64."""
-        # sqrt(|x - c|^2) - r, summed as _dot sums, one component at a time.
+        # sqrt(|x - c|^2) - r, one component at a time.
         distance = _norm2(_offsets(_points(points), self.center))
         np.sqrt(distance, out=distance)
         distance -= self.radius
@@ -311,9 +304,9 @@ class Cylinder(_Shape):
         return self.center - half, self.center + half
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        offset = _points(points) - self.center
-        along = _dot(offset, self.axis)
-        radial = _dot(offset, offset) - along * along
+        offset = _offsets(_points(points), self.center)
+        along = _along(offset, self.axis)
+        radial = _norm2(offset) - along * along
         return (np.abs(along) <= 0.5 * self.length) & (radial <= self.radius**2)
 
     def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
@@ -342,7 +335,7 @@ class Cylinder(_Shape):
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the capped cylinder, negative inside, (n,) float64."""
-        # The operations of _dot, in place, one component at a time.
+        # One component at a time, in place.
         offset = _offsets(_points(points), self.center)
         along = _along(offset, self.axis)
         radial = _norm2(offset)
