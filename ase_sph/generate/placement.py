@@ -39,8 +39,8 @@ from ..errors import DomainError, InputError, MemoryLimitError
 from ..progress import report
 
 __all__ = ["BYTES_PER_PARTICLE", "BoxMembership", "LatticePoints", "RowMembership",
-           "collect", "collect_positions", "default_origin", "estimate_count", "lattice_points", "make_path",
-           "rebatch"]
+           "collect", "collect_positions", "default_origin", "estimate_count", "lattice_points",
+           "make_path", "rebatch"]
 
 #: Memory a filled set takes per particle: positions, (n, 3) float64, the
 #: cell index, (n, 3) int32, and the site, int8. The other per-particle
@@ -528,9 +528,8 @@ class _FilteredPath:
 def _filtered_points(cell, fractions, origin, domain, lo, hi, eps: float = 0.0,
                      bound: Callable[[float], None] | None = None) -> LatticePoints:
     """General fill: candidates block by block, kept where the domain holds them."""
-    positions, keys = _collect(_FilteredPath.make(cell, fractions, origin, domain, lo, hi, eps,
-                                                  None), bound)
-    return LatticePoints(positions, *keys())
+    return _collected(_FilteredPath.make(cell, fractions, origin, domain, lo, hi, eps, None),
+                      bound)
 
 
 # --- the row path -------------------------------------------------------------
@@ -1110,7 +1109,7 @@ class _RowPath:
         safe = self.eps - self.margin
         done = kept[w - 1] & kept[2 * w - 1] & (distance[w - 1] < safe) & (
             distance[2 * w - 1] < safe)
-        if offsets[0] > 0 and offsets[0] < _SLACK:
+        if self.cut_hi is None and not self.outer_out:
             # The candidates further out are left untested: the outermost tested is not kept.
             done &= ~kept[0] & ~kept[w]
         for j in range(w - 1):
@@ -1315,6 +1314,17 @@ def _is_exact_convex(domain: object) -> bool:
     return type(domain) in (Box, Sphere, Cylinder)
 
 
+def _cell_reach(cell: np.ndarray) -> float:
+    """The summed lengths of the cell vectors: how far one cell reaches (length unit)."""
+    return float(np.linalg.norm(cell, axis=1).sum())
+
+
+def _coordinate_extent(cell, origin, lo, hi) -> float:
+    """A bound on every coordinate a fill of the box [lo, hi] computes (length unit)."""
+    return (float(np.abs(np.concatenate([lo, hi, origin])).max() + (hi - lo).max())
+            + _cell_reach(cell))
+
+
 def _rounding_margin(domain, cell, origin, lo, hi) -> float:
     """A bound, many times over, on how far rounding moves a point's signed distance.
 
@@ -1322,9 +1332,8 @@ def _rounding_margin(domain, cell, origin, lo, hi) -> float:
     formula; the Cylinder's radial distance comes from a difference of
     squares of lengths up to its half length.
     """
-    reach = float(np.linalg.norm(cell, axis=1).sum())
-    extent = float(np.abs(np.concatenate([lo, hi, origin])).max() + (hi - lo).max()) + reach
-    margin = 1e-12 * extent
+    reach = _cell_reach(cell)
+    margin = 1e-12 * _coordinate_extent(cell, origin, lo, hi)
     radius, length = getattr(domain, "radius", None), getattr(domain, "length", None)
     if radius is not None and length is not None:
         margin += 1e-12 * (0.5 * float(length) + float(radius) + reach) ** 2 / float(radius)
@@ -1366,8 +1375,7 @@ def _outer_candidates_out(domain, cell, origin, lo, hi, eps: float, margin: floa
     """
     if not _is_exact_convex(domain):
         return False
-    reach = float(np.linalg.norm(cell, axis=1).sum())
-    extent = float(np.abs(np.concatenate([lo, hi, origin])).max() + (hi - lo).max()) + reach
+    extent = _coordinate_extent(cell, origin, lo, hi)
     error = 1e-13 * extent
     radius = getattr(domain, "radius", None)
     if radius is not None:
@@ -1572,10 +1580,23 @@ def lattice_points(
     return collect(make_path(net, domain, origin, lo, hi, eps=eps), max_particles, what)
 
 
+def _collected(path: Path, bound: Callable[[float], None] | None) -> LatticePoints:
+    """The points of ``path`` with their keys, all made now."""
+    positions, keys = _collect(path, bound)
+    return LatticePoints(positions, *keys())
+
+
+def _count_bound(max_particles: int | None, what: str) -> Callable[[float], None]:
+    def bound(count: float) -> None:
+        if max_particles is not None:
+            check_count(count, max_particles, what, exact=True)
+
+    return bound
+
+
 def collect(path: Path, max_particles: int | None = None, what: str = "this fill") -> LatticePoints:
     """All the points of ``path`` in memory, refused above ``max_particles`` before allocating."""
-    positions, keys = collect_positions(path, max_particles, what)
-    return LatticePoints(positions, *keys())
+    return _collected(path, _count_bound(max_particles, what))
 
 
 def collect_positions(path: Path, max_particles: int | None = None,
@@ -1590,12 +1611,7 @@ def collect_positions(path: Path, max_particles: int | None = None,
     elsewhere they are made with the positions and the function's ``made``
     attribute holds them.
     """
-
-    def bound(count: float) -> None:
-        if max_particles is not None:
-            check_count(count, max_particles, what, exact=True)
-
-    return _collect(path, bound)
+    return _collect(path, _count_bound(max_particles, what))
 
 
 def check_commensurate(net: Atoms, box: AxisBoxDomain) -> None:
