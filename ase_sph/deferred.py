@@ -108,6 +108,10 @@ class ColumnMap(Mapping):
 
         return "{" + ", ".join(f"{name!r}: {shown(v)}" for name, v in self._columns.items()) + "}"
 
+    def stored(self, name: str) -> Any:
+        """Column ``name`` as held: a :class:`DeferredColumn` stays one (nothing is made)."""
+        return self._columns[name]
+
     def is_deferred(self, name: str) -> bool:
         """Whether column ``name`` is still to be made."""
         value = self._columns[name]

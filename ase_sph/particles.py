@@ -141,9 +141,7 @@ def _columns_mapping(columns: Mapping[str, object], copy: bool, check_values: bo
 
 def _stored(columns: Mapping[str, object], name: str) -> object:
     """A column as its mapping holds it: deferred columns of a ColumnMap stay deferred."""
-    if isinstance(columns, ColumnMap) and columns.is_deferred(name):
-        return columns._columns[name]
-    return columns[name]
+    return columns.stored(name) if isinstance(columns, ColumnMap) else columns[name]
 
 
 def _checked_column(name: str, value: object, n: int, copy: bool, check_values: bool):

@@ -107,18 +107,17 @@ def _key_columns(make_keys: KeyMaker, numbers: np.ndarray, n: int) -> dict[str, 
             array.flags.writeable = False
         cell_index, site = made
         columns: dict[str, object] = {"site": site, "cell_index": cell_index}
-        numbers_column = species_column(numbers, site, n)
-        if numbers_column is not None:
-            columns["numbers"] = numbers_column
-        return columns
-    keys = shared(make_keys)
-    columns = {
-        "site": DeferredColumn(np.dtype(np.int8), (n,), lambda: keys(1)),
-        "cell_index": DeferredColumn(np.dtype(np.int32), (n, 3), lambda: keys(0)),
-    }
+    else:
+        keys = shared(make_keys)
+        columns = {
+            "site": DeferredColumn(np.dtype(np.int8), (n,), lambda: keys(1)),
+            "cell_index": DeferredColumn(np.dtype(np.int32), (n, 3), lambda: keys(0)),
+        }
     species = np.asarray(numbers, dtype=np.int8)
     if species.any() and not (species == species[0]).all():
-        columns["numbers"] = DeferredColumn(np.dtype(np.int8), (n,), lambda: species[keys(1)])
+        # Species that differ by site follow the sites (made with them, if deferred).
+        columns["numbers"] = (species[made[1]] if made is not None else
+                              DeferredColumn(np.dtype(np.int8), (n,), lambda: species[keys(1)]))
     else:
         numbers_column = species_column(species, None, n)
         if numbers_column is not None:
