@@ -45,10 +45,6 @@ class DeferredColumn:
     _made: list = field(default_factory=list, repr=False)
     _lock: Any = field(default_factory=threading.Lock, repr=False)
 
-    @property
-    def ndim(self) -> int:
-        return len(self.shape)
-
     def value(self) -> np.ndarray:
         """The values, made on the first call and kept read-only."""
         with self._lock:

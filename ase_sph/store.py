@@ -53,7 +53,8 @@ from .domains import describe
 from .errors import EmptyDomainError, FileExistsInputError, FormatError, InputError
 from .errors import validate_positive, validate_positive_int
 from .generate.chunks import DEFAULT_CHUNK_PARTICLES, ChunkTask, plan_from_setup, prepare
-from .generate.fill import (_masses, _smoothing_length, _validate_mass_rule, default_h_factor)
+from .generate.fill import (_masses, _smoothing_length, _validate_mass_rule, default_h_factor,
+                            varying_species)
 from .neighbours import lattice_neighbourhood
 from .particles import ParticleSet, uniform
 from .provenance import Body, Provenance, decode_json
@@ -130,17 +131,17 @@ def _metadata_set(columns_first: Mapping[str, np.ndarray], cell, provenance: Pro
 
 
 def _create_arrays(zarr, root, n: int, chunk: int, uniform_values: Mapping[str, float],
-                   species: np.ndarray | None = None) -> None:
+                   numbers_fill: int | None = None) -> None:
     root.create_array("positions", shape=(n, 3), dtype="float64", chunks=(chunk, 3))
     root.create_array("cell_index", shape=(n, 3), dtype="int32", chunks=(chunk, 3))
     root.create_array("site", shape=(n,), dtype="int8", chunks=(chunk,))
     for name, value in uniform_values.items():
         # One value: the fill value stands for every particle, no chunk is written.
         root.create_array(name, shape=(n,), dtype="float64", chunks=(chunk,), fill_value=value)
-    if species is not None:
+    if numbers_fill is not None:
         # One species: a fill value again; several: written chunk by chunk from the sites.
-        one = int(species[0]) if (species == species[0]).all() else 0
-        root.create_array("numbers", shape=(n,), dtype="int8", chunks=(chunk,), fill_value=one)
+        root.create_array("numbers", shape=(n,), dtype="int8", chunks=(chunk,),
+                          fill_value=numbers_fill)
 
 
 def _write_chunk(path: str, task: ChunkTask,
@@ -338,10 +339,10 @@ def fill_to_store(
              "site": np.zeros(1, np.int8), "cell_index": np.zeros((1, 3), np.int32)}
     # The species of the sites, as fill() gives them: none for ASE's placeholder X.
     species = np.asarray(atoms.numbers, dtype=np.int8)
-    has_species = bool(species.any())
-    if has_species:
+    varying = species if varying_species(species) else None
+    numbers_fill = None if not species.any() else 0 if varying is not None else int(species[0])
+    if numbers_fill is not None:
         first["numbers"] = species[:1].copy()
-    varying = species if has_species and not (species == species[0]).all() else None
     metadata = _metadata_set(first, setup.cell, Provenance((body,))).metadata()
     attributes = {key: (value.tolist() if isinstance(value, np.ndarray) else value)
                   for key, value in metadata.items()}
@@ -353,7 +354,7 @@ def fill_to_store(
     with _signals_as_exceptions():
         try:
             root = zarr.open_group(str(temporary), mode="w-", zarr_format=3)
-            _create_arrays(zarr, root, n, chunk, values, species if has_species else None)
+            _create_arrays(zarr, root, n, chunk, values, numbers_fill)
             with _cluster(client) as running:
                 _run_tasks(running, str(temporary), tasks, n, varying)
             root.attrs.update(attributes)

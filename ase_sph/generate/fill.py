@@ -76,6 +76,12 @@ def _masses(density: float, volume: float, v_p: float, n: int) -> tuple[float, f
     return nominal, consistent
 
 
+def varying_species(numbers: np.ndarray) -> bool:
+    """Whether the sites (or atoms) of ``numbers`` differ in species, ASE's ``X`` aside."""
+    numbers = np.asarray(numbers)
+    return bool(numbers.any()) and not bool((numbers == numbers.flat[0]).all())
+
+
 def species_column(numbers: np.ndarray, site: np.ndarray | None, n: int) -> np.ndarray | None:
     """The ``numbers`` column of ``n`` particles: the species of each one's site.
 
@@ -87,7 +93,7 @@ def species_column(numbers: np.ndarray, site: np.ndarray | None, n: int) -> np.n
     numbers = np.asarray(numbers, dtype=np.int8)
     if not numbers.any():
         return None
-    if (numbers == numbers[0]).all():
+    if not varying_species(numbers):
         return np.broadcast_to(numbers[:1], (n,))
     return numbers if site is None else numbers[site]
 
@@ -114,7 +120,7 @@ def _key_columns(make_keys: KeyMaker, numbers: np.ndarray, n: int) -> dict[str, 
             "cell_index": DeferredColumn(np.dtype(np.int32), (n, 3), lambda: keys(0)),
         }
     species = np.asarray(numbers, dtype=np.int8)
-    if species.any() and not (species == species[0]).all():
+    if varying_species(species):
         # Species that differ by site follow the sites (made with them, if deferred).
         columns["numbers"] = (species[made[1]] if made is not None else
                               DeferredColumn(np.dtype(np.int8), (n,), lambda: species[keys(1)]))
