@@ -1,10 +1,12 @@
 """The fast row fill of a watertight Mesh: cores kept whole, only the row ends tested.
 
 A watertight mesh names, with its rows' intervals, *cores*: stretches between
-two ray hits of a row that is not doubtful, shrunk by more than the hits'
-error, whose every point is inside. The fill tests only the candidates
-outside the cores (a few at each end of each stretch, and the whole of rows
-without a core) and writes the rest in place. Checked against two references:
+two crossings of a row that is not doubtful, shrunk by more than the
+crossings' error, whose every point is inside; and which stretches are
+*sure* (hold every point the rule keeps). The fill tests only the
+candidates outside the cores (none at the ends of a sure stretch, a few at
+each end of others, and the whole of rows without a core) and writes the
+rest in place. Checked against two references:
 
 - the candidate-by-candidate row path (``_RowPath.tested_pieces``, the rule
   on every candidate): the same points, bit for bit and in order;
@@ -147,38 +149,56 @@ def test_fast_mesh_fill_is_the_row_path_and_brute_force(meshes, mesh_name, net_n
     assert count(mesh, atoms, origin=where) == len(ps)
 
 
-def test_cores_are_inside_and_leave_the_row_ends_to_the_test(meshes):
+def test_cores_are_inside_and_sure_stretches_end_where_the_rule_does(meshes):
+    """Cores are inside; a sure stretch (no slack) has its neighbours beyond the rule.
+
+    The torus's rows through its hole hold several stretches; a stretch that
+    is not sure leaves its first and last candidate to the test.
+    """
     mesh = meshes["torus"]
     atoms = _net("fcc", mesh)
     path = plan_fill(mesh, atoms).path
     rows = path.rows
+    cell = np.asarray(atoms.cell[:])
     has = rows.core_last >= rows.core_first
     assert has.any()
-    # Several stretches a row: the torus's rows through its hole.
     assert np.unique(rows.keys, axis=0).shape[0] < rows.keys.shape[0]
-    assert (rows.core_first[has] > rows.first[has]).all()
-    assert (rows.core_last[has] < (rows.first + rows.lengths - 1)[has]).all()
     owner = np.repeat(np.flatnonzero(has), (rows.core_last - rows.core_first + 1)[has])
     steps = np.concatenate([np.arange(a, b + 1) for a, b in
                             zip(rows.core_first[has], rows.core_last[has])])
-    points = rows.bases[owner] + steps[:, None] * np.asarray(atoms.cell[:])[2]
-    assert (mesh.signed_distance(points) < 0).all()
+    assert (mesh.signed_distance(rows.bases[owner] + steps[:, None] * cell[2]) < 0).all()
+    sure = ~rows.edge_start & ~rows.edge_end
+    assert sure.mean() > 0.9
+    tested = ~sure & has
+    assert (rows.core_first[tested] > rows.first[tested]).all()
+    # The candidates next to a sure stretch, where no other stretch of the row lies.
+    last = rows.first + rows.lengths - 1
+    keys = [tuple(k) for k in rows.keys]
+    taken = {(key, n2) for key, a, b in zip(keys, rows.first, last) for n2 in range(a, b + 1)}
+    outer = [(i, n2) for i in np.flatnonzero(sure) for n2 in (rows.first[i] - 1, last[i] + 1)
+             if (keys[i], n2) not in taken]
+    at = np.array([i for i, _ in outer])
+    n2 = np.array([n for _, n in outer], dtype=float)
+    distance = mesh.signed_distance(rows.bases[at] + n2[:, None] * cell[2])
+    assert (distance > path.eps).all()
 
 
 def test_mesh_with_holes_gives_no_cores(meshes):
     mesh = meshes["icosphere-holes"]
     origins = np.array([[0.0, 0.0, -3.0], [0.1, 0.2, -3.0]])
-    (row, _, _), (core_row, _, _) = mesh.intervals_and_cores(origins, np.array([0, 0, 0.1]))
-    assert row.size == 2 and core_row.size == 0
+    (row, _, _), (core_row, _, _), sure = mesh.intervals_and_cores(origins,
+                                                                   np.array([0, 0, 0.1]))
+    assert row.size == 2 and core_row.size == 0 and not sure.any()
     closed = meshes["icosphere"]
-    (row, t_lo, t_hi), (core_row, c_lo, c_hi) = closed.intervals_and_cores(
+    (row, t_lo, t_hi), (core_row, c_lo, c_hi), sure = closed.intervals_and_cores(
         origins, np.array([0, 0, 0.1]))
+    assert sure.all()
     assert core_row.tolist() == row.tolist()
     assert (c_lo > t_lo).all() and (c_hi < t_hi).all() and (c_hi - c_lo > 15).all()
 
 
 class _WideCores:
-    """A watertight mesh whose cores claim too much: the rows' whole chords."""
+    """A watertight mesh whose cores (and sure stretches) claim three steps too much."""
 
     def __init__(self, mesh):
         self.mesh = mesh
@@ -198,8 +218,10 @@ class _WideCores:
         return self.mesh.contains(points)
 
     def intervals_and_cores(self, origins, direction, pad=0.0):
-        result, (row, lo, hi) = self.mesh.intervals_and_cores(origins, direction, pad)
-        return result, (row, lo - 3.0, hi + 3.0)
+        (row, lo, hi), (c_row, c_lo, c_hi), sure = self.mesh.intervals_and_cores(
+            origins, direction, pad)
+        # A sure stretch bounds its core: both claim too much.
+        return (row, lo - 3.0, hi + 3.0), (c_row, c_lo - 3.0, c_hi + 3.0), sure
 
 
 def test_the_comparison_sees_wrong_cores(meshes):

@@ -19,17 +19,24 @@ table look-up:
    signed distance; the winding-number test for a closed mesh free of
    self-intersections), for a mesh with holes by libigl's fast winding
    number of the original triangles.
-3. Rows (:meth:`Mesh.intervals`) are cut by one ray per row (trimesh's ray
-   intersector, Embree through ``embreex`` where it is installed): the hits
-   split the row into segments, each classified at its midpoint by
-   :meth:`Mesh.contains`. A row whose segments disagree with the parity of
-   its hits (a ray through an edge or vertex, a grazing ray), that lies in
-   the plane of a face, or that passes near a hole that is not flat is
-   sampled every half step instead, its stretches' ends placed by
-   bisection. For a watertight mesh, the hits' stretches of the other rows,
-   shrunk by more than the hits' error, are *cores*
-   (:meth:`Mesh.intervals_and_cores`): every point of them is inside, so
-   that a fill tests only the candidates near the ends of each stretch.
+3. Rows (:meth:`Mesh.intervals`) of a watertight mesh are cut where they
+   cross its triangles, found for all rows at once by exact-sign tests in
+   the plane across them (:mod:`ase_sph.domains.crossings`): the running
+   sum of the crossings' signs is the row's winding number, each stretch
+   is checked at its midpoint by :meth:`Mesh.contains`, and each end
+   carries its error and the t-range within the pad of its triangle, so
+   that the stretches hold every point within the pad (*sure*). Rows
+   whose signs rounding could decide (through an edge or a vertex, in a
+   face's plane), or whose crossings disagree with :meth:`Mesh.contains`,
+   are sampled every half step instead, their stretches' ends placed by
+   bisection. The inside stretches of the other rows, shrunk by more than
+   their ends' error, are *cores* (:meth:`Mesh.intervals_and_cores`):
+   every point of them is inside, so that a fill tests only the
+   candidates between a core and its stretch's ends, which are rare.
+   A mesh with holes is cut by one ray per row (trimesh's ray
+   intersector, Embree through ``embreex`` where it is installed), each
+   segment between hits classified at its midpoint, doubtful rows
+   sampled as above.
 
 A mesh with holes is capped for the rays, the grid and the distances: each
 boundary loop is closed by a fan of triangles around its centroid. The
@@ -43,8 +50,8 @@ to the previous one: features thinner than that are seen by the samples of
 doubtful rows only.
 
 Needs the ``mesh`` extra (``pip install "ase_sph[mesh]"``: trimesh, libigl,
-and embreex for speed). Lengths in the mesh's unit times ``unit_scale``;
-volumes in that unit cubed.
+and embreex for the rays of meshes with holes). Lengths in the mesh's unit
+times ``unit_scale``; volumes in that unit cubed.
 """
 
 from __future__ import annotations
@@ -62,6 +69,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import DomainError, InputError, validate_positive
+from .crossings import row_crossings
 from .csg import CSGOperators, merge_intervals
 
 __all__ = ["GRID_VOXELS", "Mesh"]
@@ -93,6 +101,9 @@ _CHUNK = 1 << 18
 _ON_SURFACE = 1e-13
 # Rows times planes parallel to them beyond which _in_face_planes picks candidates first.
 _PLANE_PAIRS = 1 << 21
+# A core keeps this far (relative to the mesh's scale) from its crossings,
+# beyond their error: the projection of the rows moves them by about 1e-15.
+_CORE_MARGIN = 1e-12
 # Halvings that place an interval's end where a hole's winding number crosses 1/2.
 _BISECTIONS = 40
 
@@ -770,9 +781,12 @@ class Mesh(CSGOperators):
     def intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         """Inside stretches of the rows ``origins[i] + t * direction`` (see RowDomain).
 
-        With ``pad > 0`` the stretches of the row and of four rows offset by
-        ``pad`` across it, each lengthened by ``pad``: the mesh grown by
-        ``pad``, as seen from the row, to within the offsets' spread.
+        With ``pad > 0``, the mesh grown by ``pad`` as seen from the row.
+        For a watertight mesh the stretches hold every point within ``pad``
+        of the mesh, except on rows left to samples (see
+        :meth:`intervals_and_cores`); for a mesh with holes, the stretches
+        of the row and of four rows offset by ``pad`` across it, each
+        lengthened by ``pad``, to within the offsets' spread.
         """
         origins = _points(origins)
         direction = np.asarray(direction, dtype=np.float64).reshape(-1)
@@ -784,19 +798,24 @@ class Mesh(CSGOperators):
     def exact_intervals(self) -> bool:
         """Whether :meth:`intervals_and_cores` gives cores: for a watertight mesh.
 
-        Between two hits of a row whose hits agree with their segments'
-        midpoints, a watertight mesh's row is inside; a mesh with holes is
-        cut at caps the winding number's surface only approaches.
+        Between two crossings of a row whose winding numbers agree with
+        their segments' midpoints, a watertight mesh's row is inside; a mesh
+        with holes is cut at caps the winding number's surface only
+        approaches.
         """
         return self.watertight
 
     def intervals_and_cores(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
-        """:meth:`intervals` and the *cores*: stretches whose every point is inside.
+        """:meth:`intervals`, the *cores*: stretches whose every point is inside, and *sure*.
 
-        A core is a stretch between two ray hits of a row that is not
+        A core is a stretch between two crossings of a row that is not
         doubtful (see the module's description), shrunk at each end by more
-        than the hits' error; empty unless :attr:`exact_intervals`. Returns
-        two (row, t_lo, t_hi) triples.
+        than the crossings' error; empty unless :attr:`exact_intervals`.
+        ``sure`` (one bool a stretch of :meth:`intervals`) marks the
+        stretches that hold every point within ``pad`` of the mesh, so that
+        a fill need test nothing beyond them: those of a watertight mesh's
+        rows that the crossings settle. Returns two (row, t_lo, t_hi)
+        triples and ``sure``.
         """
         origins = _points(origins)
         direction = np.asarray(direction, dtype=np.float64).reshape(-1)
@@ -806,27 +825,106 @@ class Mesh(CSGOperators):
 
     def _intervals(self, origins: FloatArray, direction: FloatArray, pad: float,
                    cores: bool = False):
-        """The merged stretches grown by ``pad``, and the cores when asked (else empty)."""
-        own = self._row_intervals(origins, direction, cores=cores)
-        core = own[3:] if cores else (np.empty(0, np.int64), np.empty(0), np.empty(0))
+        """The merged stretches grown by ``pad``, the cores when asked (else empty), and
+        which stretches are sure (hold every point within ``pad`` of the mesh)."""
+        if self.watertight:
+            return self._crossed_intervals(origins, direction, pad, cores)
+        own = self._row_intervals(origins, direction)
+        no_cores = (np.empty(0, np.int64), np.empty(0), np.empty(0))
         if pad <= 0.0:
-            return merge_intervals(*own[:3]), core
+            merged = merge_intervals(*own)
+            return merged, no_cores, np.zeros(merged[0].size, dtype=bool)
         e1, e2 = _frame(direction)
         # The offset rows only widen the row's own stretches: their hits suffice.
-        parts = [own[:3]]
-        parts += [self._row_intervals(origins + shift, direction, sample=False)[:3]
+        parts = [own]
+        parts += [self._row_intervals(origins + shift, direction, sample=False)
                   for shift in (pad * e1, -pad * e1, pad * e2, -pad * e2)]
         stretch = pad / float(np.linalg.norm(direction))
         grown = [(p[0], p[1] - stretch, p[2] + stretch) for p in parts]
-        return merge_intervals(*_joined_singles(grown, len(origins))), core
+        merged = merge_intervals(*_joined_singles(grown, len(origins)))
+        return merged, no_cores, np.zeros(merged[0].size, dtype=bool)
 
-    def _row_intervals(self, origins: FloatArray, direction: FloatArray, sample: bool = True,
-                       cores: bool = False):
-        """Unmerged inside stretches, from the rays' hits or, for doubtful rows, samples.
+    def _crossed_intervals(self, origins: FloatArray, direction: FloatArray, pad: float,
+                           cores: bool):
+        """A watertight mesh's stretches from the rows' exact-sign crossings.
+
+        Between crossings a row's winding number is the running sum of
+        their signs; a stretch of winding number >= 1, checked at its
+        midpoint by :meth:`contains`, is inside. Its ends are widened by
+        their crossings' error and a margin, and joined with the t-ranges
+        within ``pad`` of each triangle the row crosses or passes near: the
+        stretches then hold every point within ``pad`` of the mesh (sure).
+        Rows the signs did not settle, whose crossings do not balance or
+        disagree with :meth:`contains`, are sampled (not sure). Cores are
+        the inside stretches shrunk by their ends' error and the margin.
+        """
+        n = len(origins)
+        length = float(np.linalg.norm(direction))
+        stretch = pad / length
+        cross = row_crossings(self.vertices, self.faces, origins, direction, pad)
+        row, t, error = cross.row, cross.t, cross.error
+        doubtful = cross.doubtful.copy()
+        counts = np.bincount(row, minlength=n)
+        crossed = np.flatnonzero(counts)
+        first = (np.cumsum(counts) - counts)[crossed]
+        winding = np.cumsum(cross.sign, dtype=np.int64)
+        winding -= np.repeat(winding[first] - cross.sign[first], counts[crossed])
+        # A closed surface is left as often as it is entered.
+        doubtful[crossed[winding[first + counts[crossed] - 1] != 0]] = True
+        paired = np.flatnonzero(row[1:] == row[:-1])
+        seg_row = row[paired]
+        inside = winding[paired] >= 1
+        mid = 0.5 * (t[paired] + t[paired + 1])
+        checked = self.contains(origins[seg_row] + mid[:, None] * direction)
+        doubtful[seg_row[checked != inside]] = True
+        run_first, run_last = _run_bounds(seg_row, inside & ~doubtful[seg_row])
+        run_row = seg_row[run_first]
+        enter, leave = paired[run_first], paired[run_last] + 1
+        margin = _CORE_MARGIN * self._scale / length
+        t_in, t_out = t[enter], t[leave]
+        widen_in, widen_out = error[enter] + margin, error[leave] + margin
+        # A stretch's ends take their triangles' ranges; other crossings add theirs.
+        ends = np.zeros(row.size, dtype=bool)
+        ends[enter] = ends[leave] = True
+        others = np.flatnonzero(~ends)
+        parts = [(run_row, np.minimum(t_in - widen_in, cross.reach_lo[enter]),
+                  np.maximum(t_out + widen_out, cross.reach_hi[leave])),
+                 (row[others], cross.reach_lo[others], cross.reach_hi[others]),
+                 (cross.near_row, cross.near_lo, cross.near_hi)]
+        suspect = np.flatnonzero(doubtful)
+        if suspect.size:
+            parts.append(self._sampled_suspects(origins, direction, suspect, seg_row, mid,
+                                                stretch))
+        merged = merge_intervals(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
+        sure = ~doubtful[merged[0]]
+        if not cores:
+            return merged, (np.empty(0, np.int64), np.empty(0), np.empty(0)), sure
+        c_lo, c_hi = t_in + widen_in, t_out - widen_out
+        keep = c_lo < c_hi
+        return merged, (run_row[keep], c_lo[keep], c_hi[keep]), sure
+
+    def _sampled_suspects(self, origins, direction, suspect, seg_row, mid, stretch):
+        """Stretches of the doubtful rows ``suspect`` from samples (with the segments' midpoints)."""
+        lo, hi = self.bounds
+        margin = 1e-6 * float(np.max(hi - lo)) + 1e-300
+        t_lo, t_hi = _box_chords(origins[suspect], direction, lo - margin, hi + margin)
+        meets = np.flatnonzero(t_lo < t_hi)
+        rows = suspect[meets]
+        mine = np.isin(seg_row, rows)
+        row, a, b = self._sampled_rows(origins[rows], direction, t_lo[meets], t_hi[meets],
+                                       mid[mine], np.searchsorted(rows, seg_row[mine]))
+        return rows[row], a - stretch, b + stretch
+
+    @cached_property
+    def _scale(self) -> float:
+        """The mesh's size and distance from the origin: the scale of its rounding."""
+        lo, hi = self.bounds
+        return float(np.max(hi - lo)) + float(np.abs(np.concatenate([lo, hi])).max())
+
+    def _row_intervals(self, origins: FloatArray, direction: FloatArray, sample: bool = True):
+        """Unmerged inside stretches of a mesh with holes, from the rays' hits or samples.
 
         With ``sample=False`` doubtful rows keep their hits' segments too.
-        With ``cores`` (a watertight mesh) also the cores: the hits' stretches
-        of rows that are not doubtful, shrunk by the hits' error.
         """
         lo, hi = self.bounds
         margin = 1e-6 * float(np.max(hi - lo)) + 1e-300
@@ -834,7 +932,7 @@ class Mesh(CSGOperators):
         rows = np.flatnonzero(t_lo < t_hi)
         if rows.size == 0:
             empty = np.empty(0)
-            return (np.empty(0, np.int64), empty, empty) * (2 if cores else 1)
+            return np.empty(0, np.int64), empty, empty
         chord_lo, chord_hi = t_lo[rows], t_hi[rows]
         bases = origins[rows]
         start = bases + chord_lo[:, None] * direction
@@ -882,21 +980,13 @@ class Mesh(CSGOperators):
             t_end[fix] = self._bisect(bases[run_ray[fix]], direction, mid[run_last[fix]],
                                       outer[fix])
         parts = [(rows[run_ray], t_start, t_end)]
-        core: tuple = ()
-        if cores and sample:
-            # The hits lie on their triangles' planes to double rounding; the
-            # triangle Embree (float32) names may be a neighbour near an edge.
-            scale = float(np.max(hi - lo)) + float(np.abs(np.concatenate([lo, hi])).max())
-            shrink = 1e-5 * scale / length
-            sure = t_end - t_start > 2.0 * shrink
-            core = (rows[run_ray][sure], t_start[sure] + shrink, t_end[sure] - shrink)
         suspect = np.flatnonzero(doubtful)
         if suspect.size:
             row, a, b = self._sampled_rows(bases[suspect], direction, chord_lo[suspect],
                                            chord_hi[suspect], mid[doubtful[seg_ray]],
                                            np.searchsorted(suspect, seg_ray[doubtful[seg_ray]]))
             parts.append((rows[suspect][row], a, b))
-        return tuple(np.concatenate([p[k] for p in parts]) for k in range(3)) + core
+        return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
 
     @cached_property
     def _planes(self) -> tuple[FloatArray, FloatArray]:
@@ -1043,13 +1133,20 @@ class Mesh(CSGOperators):
 
     # --- description --------------------------------------------------------------
 
+    @cached_property
+    def _inline(self) -> tuple[tuple, tuple]:
+        """The vertices and faces as nested tuples: made once (every fill describes its
+        domain), and immutable, so that descriptions may share them."""
+        return (tuple(map(tuple, self.vertices.tolist())),
+                tuple(map(tuple, self.faces.tolist())))
+
     def spec(self) -> dict[str, Any]:
         """``{"kind": "mesh", ...}``: the file and unit scale, or the arrays inline."""
         spec: dict[str, Any] = {"kind": "mesh"}
         if self.source is not None:
             spec.update(path=self.source, unit_scale=self.unit_scale, sha256=self.source_sha256)
         else:
-            spec.update(vertices=self.vertices.tolist(), faces=self.faces.tolist())
+            spec.update(vertices=self._inline[0], faces=self._inline[1])
             if len(self.faces) > _INLINE_FACES:
                 spec["note"] = f"{len(self.faces)} faces inline: save the mesh to a file"
         if self.distance_band is not None:

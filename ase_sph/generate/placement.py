@@ -255,12 +255,23 @@ class _CoredRowDomain(Protocol):
     def exact_intervals(self) -> bool: ...
 
     def intervals_and_cores(self, origins: np.ndarray, direction: np.ndarray,
-                            pad: float = 0.0) -> tuple: ...
+                            pad: float = 0.0) -> tuple:
+        """(intervals, cores, sure): sure (one bool an interval) holds every point within pad."""
+        ...
 
 
 def _has_cores(domain: object) -> bool:
     """The domain gives cores (stretches surely inside) with its intervals."""
     return isinstance(domain, _CoredRowDomain) and bool(domain.exact_intervals)
+
+
+def _checked_sure(domain: object, sure: Any, count: int) -> np.ndarray:
+    sure = np.asarray(sure)
+    if sure.shape != (count,) or sure.dtype != np.bool_:
+        raise DomainError(
+            f"{type(domain).__name__}.intervals_and_cores() returned sure as {_describe(sure)}; "
+            f"it must be a ({count},) bool array, one an interval")
+    return sure
 
 
 def _checked_triple(domain: object, bases: np.ndarray, result: Any):
@@ -535,15 +546,16 @@ def _filtered_points(cell, fractions, origin, domain, lo, hi, eps: float = 0.0,
 # --- the row path -------------------------------------------------------------
 
 
-def _merge_row_intervals(row, first, last, span):
+def _merge_row_intervals(row, first, last, sure, span):
     """Clip each interval to start after the previous one of its row ends.
 
     The slack on each side could make two stretches of a non-convex row
     overlap; a point must be made once. Returns also which interval starts
-    are a true edge of the domain (not joined to the stretch before).
+    are a true edge of the domain (not joined to the stretch before), and
+    ``sure`` in the new order.
     """
     order = np.lexsort((first, row))
-    row, first, last = row[order], first[order], last[order]
+    row, first, last, sure = row[order], first[order], last[order], sure[order]
     width = int(span) + 4 * _SLACK + 8
     base = last.min() - 1
     key = row * width + (last - base)
@@ -552,7 +564,7 @@ def _merge_row_intervals(row, first, last, span):
     previous_end = np.concatenate(([0], running[:-1]))
     joined = same_row & (first <= previous_end + 1)
     first = np.where(same_row, np.maximum(first, previous_end + 1), first)
-    return row, first, last, ~joined
+    return row, first, last, ~joined, sure
 
 
 def _row_bases(cell, fractions, origin, n0, n1):
@@ -616,29 +628,35 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
         bases = _row_bases(cell, fractions, origin, n0, n1)
         # Twice the boundary rule's reach: a row grazing the boundary is kept.
         if cored:
-            result, cores = domain.intervals_and_cores(bases, cell[2], 2.0 * eps)
+            result, cores, sure = domain.intervals_and_cores(bases, cell[2], 2.0 * eps)
             row, t_lo, t_hi = _checked_triple(domain, bases, result)
             core_row, core_lo, core_hi = _checked_triple(domain, bases, cores)
+            sure = _checked_sure(domain, sure, row.size)
         else:
             row, t_lo, t_hi = _checked_intervals(domain, bases, cell[2], 2.0 * eps)
+            sure = np.zeros(row.size, dtype=bool)
+        # A sure stretch holds every point the rule keeps: no slack to test.
+        slack = np.where(sure, 0, _SLACK)
         lo_t, hi_t = start[2] - _SLACK, stop[2] + _SLACK
         with np.errstate(invalid="ignore"):
-            first = np.ceil(np.clip(t_lo, lo_t, hi_t)).astype(np.int64) - _SLACK
-            last = np.floor(np.clip(t_hi, lo_t, hi_t)).astype(np.int64) + _SLACK
+            first = np.ceil(np.clip(t_lo, lo_t, hi_t)).astype(np.int64) - slack
+            last = np.floor(np.clip(t_hi, lo_t, hi_t)).astype(np.int64) + slack
         edge_end = np.ones(row.size, dtype=bool)
         if row.size > 1 and not bool((row[1:] > row[:-1]).all()):
             # Some row has several stretches (or they come unsorted): merge them.
-            row, first, last, edge_start = _merge_row_intervals(row, first, last,
-                                                                stop[2] - start[2])
+            row, first, last, edge_start, sure = _merge_row_intervals(row, first, last, sure,
+                                                                      stop[2] - start[2])
             edge_end = np.concatenate((row[1:] != row[:-1], [True])) | (
                 np.concatenate((first[1:], [0])) > last + 1)
         else:
             edge_start = np.ones(row.size, dtype=bool)
+        edge_start &= ~sure
+        edge_end &= ~sure
         lengths = np.maximum(last - first + 1, 0)
         core_first = np.ones(row.size, dtype=np.int64)
         core_last = np.zeros(row.size, dtype=np.int64)
         if cored and core_row.size and row.size:
-            _place_cores(row, first, last, core_row, core_lo, core_hi, lo_t, hi_t,
+            _place_cores(row, first, last, sure, core_row, core_lo, core_hi, lo_t, hi_t,
                          core_first, core_last)
         keep = np.flatnonzero(lengths)
         kept_rows = row[keep]
@@ -650,12 +668,13 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
     return _Rows(*(np.concatenate([p[k] for p in parts]) for k in range(8)))
 
 
-def _place_cores(row, first, last, core_row, core_lo, core_hi, lo_t, hi_t, core_first,
+def _place_cores(row, first, last, sure, core_row, core_lo, core_hi, lo_t, hi_t, core_first,
                  core_last) -> None:
     """Give each stretch (sorted by row, first) the longest core inside it, as n2.
 
     A core's n2 range is the steps within its t range (the domain has
-    shrunk it by more than its rounding); it leaves the stretch's first and last candidate to the test (the check
+    shrunk it by more than its rounding); unless the stretch is sure, it
+    leaves the stretch's first and last candidate to the test (the check
     that the intervals miss nothing). Cores no stretch holds are dropped.
     """
     with np.errstate(invalid="ignore"):
@@ -670,8 +689,9 @@ def _place_cores(row, first, last, core_row, core_lo, core_hi, lo_t, hi_t, core_
     valid = j >= 0
     j = np.maximum(j, 0)
     valid &= row[j] == core_row
-    c_first = np.maximum(c_first, first[j] + 1)
-    c_last = np.minimum(c_last, last[j] - 1)
+    tested = np.where(sure[j], 0, 1)
+    c_first = np.maximum(c_first, first[j] + tested)
+    c_last = np.minimum(c_last, last[j] - tested)
     valid &= c_last >= c_first
     j, c_first, c_last = j[valid], c_first[valid], c_last[valid]
     # The longest core of each stretch: sorted by length, the last one per stretch.
@@ -991,10 +1011,11 @@ class _RowPath:
         inside, mask = self._mask(columns)
         # The stretch's first and last candidate are tested (a core leaves them out).
         seg_start = np.cumsum(seg_len) - seg_len
+        # (A sure stretch may have none tested: its ends are not checked.)
         first_at = seg_start[0::2]
         last_at = np.where(has, seg_start[1::2] + tail_len, seg_start[0::2] + head_len) - 1
-        if (inside[first_at] & rows.edge_start[which]).any() or (
-                inside[last_at] & rows.edge_end[which]).any():
+        start_checked, end_checked = rows.edge_start[which], rows.edge_end[which]
+        if (inside[first_at[start_checked]]).any() or (inside[last_at[end_checked]]).any():
             raise _missed_points(self.domain)
         owner = np.repeat(seg_owner, seg_len)
         kept = np.flatnonzero(mask)
