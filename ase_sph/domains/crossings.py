@@ -183,31 +183,32 @@ def row_crossings(vertices: FloatArray, faces: IntArray, origins: FloatArray,
     if n == 0 or len(faces) == 0:
         return Crossings(empty_i, empty_f, np.empty(0, np.int8), empty_f, empty_f, empty_f,
                          doubtful, empty_i, empty_f, empty_f)
-    triangle, row = _strip_pairs(px, py, qx[faces], qy[faces], reach)
-    a, b, c = faces[triangle, 0], faces[triangle, 1], faces[triangle, 2]
-    rx, ry = px[row], py[row]
-    ax, ay = qx[a] - rx, qy[a] - ry
-    bx, by = qx[b] - rx, qy[b] - ry
-    cx, cy = qx[c] - rx, qy[c] - ry
+    fx, fy = qx[faces], qy[faces]
+    triangle, row = _strip_pairs(px, py, fx, fy, reach)
+    # The corners of each pair's triangle relative to its row: one gather of
+    # the triangles' six coordinates, rows of a (6, pairs) array.
+    corners = np.take(np.concatenate([fx, fy], axis=1).T, triangle, axis=1)
+    corners[:3] -= px[row]
+    corners[3:] -= py[row]
+    ax, bx, cx, ay, by, cy = corners
     e_ab, r_ab = _edge(ax, ay, bx, by)
     e_bc, r_bc = _edge(bx, by, cx, cy)
     e_ca, r_ca = _edge(cx, cy, ax, ay)
-    above = (e_ab > r_ab) | (e_bc > r_bc) | (e_ca > r_ca)
-    below = (e_ab < -r_ab) | (e_bc < -r_bc) | (e_ca < -r_ca)
+    positive = [e_ab > r_ab, e_bc > r_bc, e_ca > r_ca]
+    negative = [e_ab < -r_ab, e_bc < -r_bc, e_ca < -r_ca]
     # Inside: all three certainly of one sign; outside: two certainly opposite.
-    ccw = (e_ab > r_ab) & (e_bc > r_bc) & (e_ca > r_ca)
-    cw = (e_ab < -r_ab) & (e_bc < -r_bc) & (e_ca < -r_ca)
-    hit = ccw | cw
-    outside = above & below
+    cw = negative[0] & negative[1] & negative[2]
+    hit = (positive[0] & positive[1] & positive[2]) | cw
+    outside = (positive[0] | positive[1] | positive[2]) & (negative[0] | negative[1] | negative[2])
     doubtful[row[~(hit | outside)]] = True
     h = np.flatnonzero(hit)
-    crossing = _crossing_t(h, triangle, a, b, c, row, qw, pw, (e_ab, e_bc, e_ca),
+    crossing = _crossing_t(h, triangle, faces, row, qw, pw, (e_ab, e_bc, e_ca),
                            r_ab + r_bc + r_ca, _steepness(faces, qx, qy, qw), length, size)
     # A row crosses a triangle counter-clockwise across (e1, e2), whose normal
     # has unit's sense, where it leaves.
     sign = np.where(cw[h], 1, -1).astype(np.int8)
     prisms = _prisms(vertices, faces, direction, reach + 1e-12 * size)
-    reach_lo, reach_hi = _crossing_ranges(prisms, triangle[h], origins[row[h]], crossing)
+    reach_lo, reach_hi = _crossing_ranges(prisms, triangle[h], origins, row[h], crossing)
     others = np.flatnonzero(~hit)
     others = others[_maybe_near(others, triangle, (e_ab, e_bc, e_ca), (r_ab, r_bc, r_ca),
                                 _edge_lengths(faces, qx, qy), reach)]
@@ -239,13 +240,14 @@ def _steepness(faces: IntArray, qx: FloatArray, qy: FloatArray, qw: FloatArray):
     return spread, perimeter
 
 
-def _crossing_t(h, triangle, a, b, c, row, qw, pw, edges, rounding, steepness, length, size):
+def _crossing_t(h, triangle, faces, row, qw, pw, edges, rounding, steepness, length, size):
     """t of the crossings ``h`` from the barycentric weights, and a bound on its error."""
     e_ab, e_bc, e_ca = (e[h] for e in edges)
     total = e_ab + e_bc + e_ca
-    w = e_bc * qw[a[h]]
-    w += e_ca * qw[b[h]]
-    w += e_ab * qw[c[h]]
+    wa, wb, wc = np.take(qw[faces].T, triangle[h], axis=1)
+    w = e_bc * wa
+    w += e_ca * wb
+    w += e_ab * wc
     w /= total
     base = pw[row[h]]
     t = (w - base) / length
@@ -374,7 +376,8 @@ def _prism_ranges(prisms: _Prisms, triangle: IntArray, origins: FloatArray):
     return t_lo, t_hi
 
 
-def _crossing_ranges(prisms: _Prisms, triangle: IntArray, origins: FloatArray, crossing):
+def _crossing_ranges(prisms: _Prisms, triangle: IntArray, origins: FloatArray, row: IntArray,
+                     crossing):
     """The t within reach of each crossing's triangle: its slab about the crossing.
 
     The row meets the plane at the crossing (to within its error), so its
@@ -386,7 +389,7 @@ def _crossing_ranges(prisms: _Prisms, triangle: IntArray, origins: FloatArray, c
     lo, hi = t - half, t + half
     steep = np.flatnonzero(~np.isfinite(half))
     if steep.size:
-        lo[steep], hi[steep] = _prism_ranges(prisms, triangle[steep], origins[steep])
+        lo[steep], hi[steep] = _prism_ranges(prisms, triangle[steep], origins[row[steep]])
         lo[steep] = np.minimum(lo[steep], t[steep] - error[steep])
         hi[steep] = np.maximum(hi[steep], t[steep] + error[steep])
     return lo, hi

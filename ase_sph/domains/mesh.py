@@ -895,7 +895,11 @@ class Mesh(CSGOperators):
         if suspect.size:
             parts.append(self._sampled_suspects(origins, direction, suspect, seg_row, mid,
                                                 stretch))
-        merged = merge_intervals(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
+        if all(p[0].size == 0 for p in parts[1:]) and bool((run_row[1:] > run_row[:-1]).all()):
+            # One stretch a row and nothing else (a convex part): merged as they are.
+            merged = parts[0]
+        else:
+            merged = merge_intervals(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
         sure = ~doubtful[merged[0]]
         if not cores:
             return merged, (np.empty(0, np.int64), np.empty(0), np.empty(0)), sure

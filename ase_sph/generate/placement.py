@@ -695,8 +695,9 @@ def _place_cores(row, first, last, sure, core_row, core_lo, core_hi, lo_t, hi_t,
     valid &= c_last >= c_first
     j, c_first, c_last = j[valid], c_first[valid], c_last[valid]
     # The longest core of each stretch: sorted by length, the last one per stretch.
-    order = np.lexsort((c_last - c_first, j))
-    j, c_first, c_last = j[order], c_first[order], c_last[order]
+    if not bool((j[1:] > j[:-1]).all()):
+        order = np.lexsort((c_last - c_first, j))
+        j, c_first, c_last = j[order], c_first[order], c_last[order]
     final = np.concatenate((j[1:] != j[:-1], [True])) if j.size else np.zeros(0, bool)
     core_first[j[final]], core_last[j[final]] = c_first[final], c_last[final]
 
@@ -988,14 +989,26 @@ class _RowPath:
         head_len = np.where(has, rows.core_first - rows.first, rows.lengths)
         tail_len = np.where(has, last - rows.core_last, 0)
         tested = head_len + tail_len
+        # A core that is its whole stretch (a sure one) is a run as it is.
+        whole = has & (tested == 0)
+        busy = np.flatnonzero(~whole)
         parts = []
-        for group in _row_groups(tested, 4 * _SLAB_POINTS):
-            parts.append(self._cored_group(np.arange(group.start, group.stop), has[group],
-                                           head_len[group], tail_len[group]))
+        for group in _row_groups(tested[busy], 4 * _SLAB_POINTS):
+            which = busy[group]
+            parts.append(self._cored_group(which, has[which], head_len[which], tail_len[which]))
+        if whole.any():
+            kept = np.flatnonzero(whole)
+            parts.append(_KeptRuns(kept, rows.core_first[kept],
+                                   rows.core_last[kept] - rows.core_first[kept] + 1))
         if not parts:
             empty = np.empty(0, dtype=np.int64)
             return _KeptRuns(empty, empty, empty)
-        return _KeptRuns(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
+        runs = _KeptRuns(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
+        if len(parts) > 1:
+            # Rows are busy or whole, never both: their runs in stretch order.
+            order = np.argsort(runs.owner, kind="stable")
+            runs = _KeptRuns(*(a[order] for a in runs))
+        return runs
 
     def _cored_group(self, which: np.ndarray, has: np.ndarray, head_len: np.ndarray,
                      tail_len: np.ndarray) -> "_KeptRuns":
