@@ -680,33 +680,79 @@ class Mesh(CSGOperators):
         extent = float(np.max(self.bounds[1] - self.bounds[0]))
         return max(self.band, grid.reach if grid is not None else extent)
 
+    @cached_property
+    def _tree(self) -> Any:
+        """libigl's AABB tree of the (capped) surface, built once (3 ms for 5 000 faces)."""
+        igl = _require("igl")
+        v, f = self._surface
+        tree = igl.AABB()
+        tree.init(v, f)
+        return tree
+
+    @cached_property
+    def _pseudonormals(self) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64]]:
+        """Face, angle-weighted vertex and edge normals, and the face-edge map: libigl's."""
+        igl = _require("igl")
+        v, f = self._surface
+        faces = igl.per_face_normals(v, f, np.full(3, 1.0 / math.sqrt(3.0)))
+        vertices = igl.per_vertex_normals(v, f, igl.PER_VERTEX_NORMALS_WEIGHTING_TYPE_ANGLE)
+        edges, _, emap = igl.per_edge_normals(v, f, igl.PER_EDGE_NORMALS_WEIGHTING_TYPE_UNIFORM)
+        return faces, vertices, edges, emap
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The AABB tree is native and not picklable: rebuilt where it is next used.
+        state = dict(self.__dict__)
+        state.pop("_tree", None)
+        return state
+
+    def _distance(self, points: FloatArray) -> tuple[FloatArray, NDArray[np.int64], FloatArray]:
+        """Distance to the (capped) surface, the nearest face and the nearest point."""
+        v, f = self._surface
+        squared, face, closest = self._tree.squared_distance(v, f, np.ascontiguousarray(points))
+        return np.sqrt(squared), face, closest
+
+    def _signed(self, points: FloatArray) -> FloatArray:
+        """Signed distance by the pseudonormal at the nearest point: libigl's, bit for bit.
+
+        libigl's ``signed_distance`` builds its tree and normals at every
+        call (6 ms for 5 000 faces); the tree and the normals are kept here.
+        Its test: the nearest point's barycentric coordinates at most 1e-12
+        name the vertex (two) or the edge (one) whose normal decides.
+        """
+        igl = _require("igl")
+        v, f = self._surface
+        face_n, vertex_n, edge_n, emap = self._pseudonormals
+        distance, face, closest = self._distance(points)
+        corner = v[f[face]]
+        weights = igl.barycentric_coordinates(
+            closest, *(np.ascontiguousarray(corner[:, k]) for k in range(3)))
+        small = weights <= 1e-12
+        kind = small.sum(axis=1)
+        normal = face_n[face]
+        on_edge = np.flatnonzero(kind == 1)
+        normal[on_edge] = edge_n[emap[face[on_edge] + len(f) * np.argmax(small[on_edge], axis=1)]]
+        at_vertex = np.flatnonzero(kind == 2)
+        normal[at_vertex] = vertex_n[f[face[at_vertex], np.argmax(~small[at_vertex], axis=1)]]
+        side = np.einsum("ij,ij->i", points - closest, normal)
+        return np.where(side >= 0.0, distance, -distance)
+
     def _near(self, points: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
-        """Exact distance (NaN beyond the reach) and membership of points near the surface.
+        """Exact distance and membership of points near the surface.
 
         A point within ``1e-13`` of the mesh's size of the surface is on it,
         and in the (closed) domain whatever the rounding of its side.
         """
-        igl = _require("igl")
-        reach = self._reach() * (1.0 + 1e-9)
         extent = float(np.max(self.bounds[1] - self.bounds[0]))
-        v, f = self._surface
         distance = np.empty(len(points))
         inside = np.empty(len(points), dtype=bool)
         for start in range(0, len(points), _CHUNK):
             chunk = points[start:start + _CHUNK]
             part = slice(start, start + len(chunk))
             if self.watertight:
-                signed = igl.signed_distance(chunk, v, f, igl.SIGNED_DISTANCE_TYPE_PSEUDONORMAL,
-                                             -reach, reach)[0]
-                lost = np.isnan(signed)
-                wind = signed <= _ON_SURFACE * extent
-                if lost.any():
-                    wind[lost] = self._winding(chunk[lost], np.full(lost.sum(), np.inf)) >= 0.5
-                distance[part], inside[part] = np.abs(signed), wind
+                signed = self._signed(chunk)
+                distance[part], inside[part] = np.abs(signed), signed <= _ON_SURFACE * extent
             else:
-                unsigned = np.abs(igl.signed_distance(chunk, v, f,
-                                                      igl.SIGNED_DISTANCE_TYPE_UNSIGNED,
-                                                      -reach, reach)[0])
+                unsigned = self._distance(chunk)[0]
                 distance[part] = unsigned
                 inside[part] = (self._winding(chunk, unsigned) >= 0.5) | (
                     unsigned <= _ON_SURFACE * extent)
@@ -748,24 +794,19 @@ class Mesh(CSGOperators):
         the capped mesh (the caps stand for the winding number's surface
         across each hole).
         """
-        igl = _require("igl")
         points = _points(points)
         codes = self._codes(points)
         band = self.band
         sign = np.where(codes & 1, -1.0, 1.0)
         result = sign * band
         banded = np.flatnonzero((codes == _IN_BAND) | (codes == _OUT_BAND))
-        v, f = self._surface
         for start in range(0, banded.size, _CHUNK):
             pick = banded[start:start + _CHUNK]
-            unsigned = np.abs(igl.signed_distance(points[pick], v, f,
-                                                  igl.SIGNED_DISTANCE_TYPE_UNSIGNED,
-                                                  -band, band)[0])
-            result[pick] = sign[pick] * np.where(np.isnan(unsigned), band, unsigned)
+            result[pick] = sign[pick] * np.minimum(self._distance(points[pick])[0], band)
         near = np.flatnonzero(codes == _NEAR)
         if near.size:
             distance, inside = self._near(points[near])
-            clipped = np.where(np.isnan(distance), band, np.minimum(distance, band))
+            clipped = np.minimum(distance, band)
             result[near] = np.where(inside, -clipped, clipped)
         return result
 
