@@ -9,6 +9,7 @@ Strackee's formula).
 
 import json
 import math
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -397,3 +398,30 @@ def test_protocols_and_operators():
     assert isinstance(mesh, RowDomain)
     both = mesh | Sphere([1.5, 0, 0], 0.5)
     assert both.contains(np.array([[1.8, 0.0, 0.0], [0.0, 0.0, 0.0]])).all()
+
+
+@pytest.mark.parametrize("name", ["sphere", "box", "torus"])
+def test_signed_distance_is_libigls_with_its_tree_kept(name):
+    """The kept tree and normals give libigl's own signed distance, bit for bit.
+
+    Points at, near and between the vertices, edges and faces, where the
+    pseudonormal of a vertex or an edge decides the sign.
+    """
+    import igl
+
+    shape = {"sphere": lambda: trimesh.creation.icosphere(subdivisions=3),
+             "box": lambda: trimesh.creation.box(extents=(1.0, 2.0, 3.0)),
+             "torus": lambda: trimesh.creation.torus(major_radius=1.0, minor_radius=0.3)}[name]()
+    mesh = Mesh(shape.vertices, shape.faces)
+    v, f = mesh.vertices, mesh.faces
+    rng = np.random.default_rng(4)
+    edges = 0.5 * (v[f[:, 0]] + v[f[:, 1]])
+    points = np.concatenate([v, edges, v + 1e-3 * rng.standard_normal(v.shape),
+                             edges + 1e-4 * rng.standard_normal(edges.shape),
+                             rng.uniform(-2.0, 2.0, size=(5000, 3))])
+    expected = igl.signed_distance(points, np.asarray(v), np.asarray(f),
+                                   igl.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)[0]
+    assert np.array_equal(mesh._signed(points), expected)
+    # A pickled mesh rebuilds its tree where it is next used.
+    again = pickle.loads(pickle.dumps(mesh))
+    assert np.array_equal(again.signed_distance(points), mesh.signed_distance(points))
