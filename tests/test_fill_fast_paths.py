@@ -270,3 +270,68 @@ def test_points_within_twice_the_rule_of_the_surface_are_decided_by_the_rule(
     _assert_matches_brute_force(ps, domain, atoms, plan_origin)
     assert _slow_path(plan_fill(domain, atoms, origin=plan_origin)).site.tobytes() == \
         np.asarray(ps.columns["site"]).tobytes()
+
+
+def _surface_samples(shape, count=20000, seed=3):
+    """Points on the shape's boundary (a box's corners, a ball's sphere, a cylinder's rims)."""
+    rng = np.random.default_rng(seed)
+    if isinstance(shape, ase_sph.Box):
+        corners = np.array(np.meshgrid([0, 1], [0, 1], [0, 1])).reshape(3, -1).T
+        return shape.lo + corners * (shape.hi - shape.lo)
+    if isinstance(shape, Sphere):
+        u = rng.standard_normal((count, 3))
+        return shape.center + shape.radius * u / np.linalg.norm(u, axis=1)[:, None]
+    e1 = np.cross(shape.axis, np.eye(3)[int(np.argmin(np.abs(shape.axis)))])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(shape.axis, e1)
+    angle = rng.uniform(0, 2 * np.pi, count)
+    rim = shape.radius * (np.cos(angle)[:, None] * e1 + np.sin(angle)[:, None] * e2)
+    ends = np.where(rng.random(count) < 0.5, -0.5, 0.5)[:, None] * shape.length * shape.axis
+    return shape.center + rim + ends
+
+
+@pytest.mark.parametrize("shape", [
+    ase_sph.Box([-1.0, 0.5, 2.0], [3.0, 1.5, 2.5]),
+    Sphere([0.3, -0.2, 1.0], 2.5),
+    Cylinder([0.1, 0.2, 0.3], [1, 2, 2], 1.5, 4.0),
+    Cylinder([0.0, 0.0, 0.0], [0, 0, 1], 2.0, 1.0),
+])
+def test_support_is_the_largest_projection_of_the_boundary(shape):
+    samples = _surface_samples(shape)
+    rng = np.random.default_rng(8)
+    for u in rng.standard_normal((40, 3)):
+        u /= np.linalg.norm(u)
+        sampled = float((samples @ u).max())
+        support = shape.support(u)
+        # Sampled rims fall short of the support by at most the samples' spacing.
+        assert sampled <= support + 1e-12
+        assert support - sampled <= 1e-3 * (1.0 + abs(support))
+
+
+@pytest.mark.parametrize("net_name", ["fcc", "fcc-turned", "hcp-turned", "bcc-110"])
+@pytest.mark.parametrize("domain_name", ["sphere", "cylinder-tilted", "cylinder-x"])
+def test_pruned_rows_are_every_row_that_meets_the_shape(domain_name, net_name):
+    """The n1 ranges from the shape's support keep every row whose chord is not empty."""
+    atoms = NETS[net_name]()
+    domain = _domains(None)[domain_name]
+    setup = plan_fill(domain, atoms).setup
+    cell = np.asarray(atoms.cell[:])
+    fractions = atoms.get_scaled_positions(wrap=False)
+    start, stop = placement._index_ranges(cell, setup.origin, *domain.bounds)
+    n0 = np.arange(start[0], stop[0] + 1)
+    n1 = np.arange(start[1], stop[1] + 1)
+    pad = 2.0 * setup.eps
+    bases = placement._row_bases(cell, fractions, setup.origin, n0, n1)
+    row, _, _ = domain.intervals(bases, cell[2], pad)
+    keys = placement._row_keys(n0, n1, len(fractions), row)
+    lo, hi = placement._n1_ranges(cell, fractions, setup.origin, domain, n0, n1, pad)
+    at = keys[:, 0] - n0[0]
+    assert ((keys[:, 1] >= lo[at]) & (keys[:, 1] <= hi[at])).all()
+    # The ranges prune: they hold fewer rows than the bounding box.
+    assert np.maximum(hi - lo + 1, 0).sum() < n1.size * n0.size
+    # And the ragged rows are the box's rows, bit for bit.
+    width = np.maximum(hi - lo + 1, 0)
+    ragged, ragged_keys = placement._ragged_rows(cell, fractions, setup.origin, n0, lo, width)
+    index = ((ragged_keys[:, 0] - n0[0]) * n1.size + (ragged_keys[:, 1] - n1[0])) * len(
+        fractions) + ragged_keys[:, 2]
+    assert ragged.tobytes() == bases[index].tobytes()

@@ -189,6 +189,11 @@ class Box(_Shape):
         """The box itself: ``contains`` is exactly ``lo <= x <= hi``."""
         return self.lo, self.hi
 
+    def support(self, normal: np.ndarray) -> float:
+        """The largest ``x . normal`` over the box (length unit; ``normal`` a unit 3-vector)."""
+        normal = np.asarray(normal, dtype=np.float64)
+        return float(np.maximum(self.lo * normal, self.hi * normal).sum())
+
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the box's surface, negative inside, (n,) float64."""
         points = _points(points)
@@ -232,6 +237,10 @@ class Sphere(_Shape):
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         return _norm2(_offsets(_points(points), self.center)) <= self.radius**2
+
+    def support(self, normal: np.ndarray) -> float:
+        """The largest ``x . normal`` over the ball (length unit; ``normal`` a unit 3-vector)."""
+        return float(self.center @ np.asarray(normal, dtype=np.float64)) + self.radius
 
     def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         """Interval of t for which ``points + t * direction`` lies in the ball grown by ``pad``."""
@@ -308,6 +317,17 @@ class Cylinder(_Shape):
         along = _along(offset, self.axis)
         radial = _norm2(offset) - along * along
         return (np.abs(along) <= 0.5 * self.length) & (radial <= self.radius**2)
+
+    def support(self, normal: np.ndarray) -> float:
+        """The largest ``x . normal`` over the cylinder (length unit; ``normal`` a unit 3-vector).
+
+        An end disc's rim reaches ``radius * sqrt(1 - (axis . normal)^2)``
+        beyond its centre, which lies ``length / 2 * |axis . normal|`` out.
+        """
+        normal = np.asarray(normal, dtype=np.float64)
+        along = float(self.axis @ normal)
+        return (float(self.center @ normal) + 0.5 * self.length * abs(along)
+                + self.radius * math.sqrt(max(0.0, 1.0 - along * along)))
 
     def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         """Interval of t for which ``points + t * direction`` lies in the cylinder."""

@@ -617,15 +617,9 @@ _STRETCH_ROWS = 1 << 14
 
 def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> _Rows:
     """Intervals of every row, chunk by chunk of n0, so memory follows the rows that meet it."""
-    n0_all = np.arange(start[0], stop[0] + 1)
-    n1 = np.arange(start[1], stop[1] + 1)
-    rows_at_once = _STRETCH_ROWS if _is_exact_convex(domain) else _SLAB_POINTS
-    per_chunk = max(1, rows_at_once // max(1, n1.size * len(fractions)))
     cored = _has_cores(domain)
     parts = []
-    for first_n0 in range(0, n0_all.size, per_chunk):
-        n0 = n0_all[first_n0 : first_n0 + per_chunk]
-        bases = _row_bases(cell, fractions, origin, n0, n1)
+    for bases, keys_of in _row_chunks(cell, fractions, origin, domain, start, stop, 2.0 * eps):
         # Twice the boundary rule's reach: a row grazing the boundary is kept.
         if cored:
             result, cores, sure = domain.intervals_and_cores(bases, cell[2], 2.0 * eps)
@@ -660,12 +654,115 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
                          core_first, core_last)
         keep = np.flatnonzero(lengths)
         kept_rows = row[keep]
-        parts.append(_Rows(bases[kept_rows], _row_keys(n0, n1, len(fractions), kept_rows),
+        parts.append(_Rows(bases[kept_rows], keys_of(kept_rows),
                            first[keep], lengths[keep], edge_start[keep], edge_end[keep],
                            core_first[keep], core_last[keep]))
+    if not parts:
+        empty, flags = np.empty(0, dtype=np.int64), np.empty(0, dtype=bool)
+        return _Rows(np.empty((0, 3)), np.empty((0, 3), dtype=np.int64), empty, empty, flags,
+                     flags, empty, empty)
     if len(parts) == 1:
         return parts[0]
     return _Rows(*(np.concatenate([p[k] for p in parts]) for k in range(8)))
+
+
+def _row_chunks(cell, fractions, origin, domain, start, stop, pad: float):
+    """(bases, keys_of) of the rows to cut, a few thousand rows at a time, in (n0, n1, site) order.
+
+    A shipped convex shape tells how far it reaches across the rows
+    (``support``): of each n0's rows, only the n1 whose rows can come
+    within ``pad`` of it are made (:func:`_n1_ranges`). Other domains get
+    every row of the bounding box. ``keys_of(rows)`` gives the (n0, n1,
+    site) of rows of the chunk.
+    """
+    n0_all = np.arange(start[0], stop[0] + 1)
+    n1 = np.arange(start[1], stop[1] + 1)
+    n_sites = len(fractions)
+    if not (_is_exact_convex(domain) and callable(getattr(domain, "support", None))):
+        per_chunk = max(1, _SLAB_POINTS // max(1, n1.size * n_sites))
+        for first_n0 in range(0, n0_all.size, per_chunk):
+            n0 = n0_all[first_n0 : first_n0 + per_chunk]
+            yield (_row_bases(cell, fractions, origin, n0, n1),
+                   lambda rows, n0=n0: _row_keys(n0, n1, n_sites, rows))
+        return
+    lo, hi = _n1_ranges(cell, fractions, origin, domain, n0_all, n1, pad)
+    width = np.maximum(hi - lo + 1, 0)
+    # Chunks of about _STRETCH_ROWS rows: a shape's temporaries stay in the cache.
+    ends = np.cumsum(width * n_sites)
+    cuts = np.unique(np.searchsorted(ends, np.arange(0, int(ends[-1]), _STRETCH_ROWS), "right"))
+    cuts = np.unique(np.concatenate(([0], cuts, [n0_all.size])))
+    for a, b in zip(cuts[:-1].tolist(), cuts[1:].tolist()):
+        if ends[b - 1] - (ends[a - 1] if a else 0) == 0:
+            continue
+        bases, keys = _ragged_rows(cell, fractions, origin, n0_all[a:b], lo[a:b], width[a:b])
+        yield bases, (lambda rows, keys=keys: keys[rows])
+
+
+def _n1_ranges(cell, fractions, origin, domain, n0, n1, pad: float):
+    """Per n0, the n1 range of the rows that may come within ``pad`` of a convex shape.
+
+    A row along cell[2] has one value of ``x . u`` for every unit u across
+    it; it can meet the shape grown by ``pad`` only where that value lies
+    between ``-support(-u) - pad`` and ``support(u) + pad``. Sixteen such u
+    (the shape's projection circumscribed by a 16-gon) bound n1 for each
+    n0 and site; the ranges are widened by one row and by the rounding.
+    """
+    unit = cell[2] / np.linalg.norm(cell[2])
+    helper = np.eye(3)[int(np.argmin(np.abs(unit)))]
+    e1 = np.cross(unit, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(unit, e1)
+    sites = fractions @ cell + origin
+    lo_box, hi_box = float(n1[0]), float(n1[-1])
+    size = _cell_reach(cell) * float(np.abs(np.concatenate([n0, n1])).max() + 1) + float(
+        np.abs(sites).max())
+    slop = pad + 1e-9 * size
+    angles = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
+    directions = np.cos(angles)[:, None] * e1 + np.sin(angles)[:, None] * e2
+    h_lo = np.array([-domain.support(-u) for u in directions]) - slop
+    h_hi = np.array([domain.support(u) for u in directions]) + slop
+    a0, a1 = directions @ cell[0], directions @ cell[1]
+    # Directions that n1 does not move the row along bound nothing here.
+    moving = np.abs(a1) > 1e-9 * float(np.linalg.norm(cell[1]))
+    if not moving.any():
+        return np.full(n0.size, n1[0], dtype=np.int64), np.full(n0.size, n1[-1], dtype=np.int64)
+    a0, a1, h_lo, h_hi = a0[moving], a1[moving], h_lo[moving], h_hi[moving]
+    # value[site, direction, n0] = n0 a0 + site . u: where n1 a1 must bring it into [h_lo, h_hi].
+    value = n0[None, None, :] * a0[None, :, None] + (sites @ directions[moving].T)[:, :, None]
+    bound_a = (h_lo[None, :, None] - value) / a1[None, :, None]
+    bound_b = (h_hi[None, :, None] - value) / a1[None, :, None]
+    low = np.maximum(np.ceil(np.minimum(bound_a, bound_b)) - 1.0, lo_box).max(axis=1)
+    high = np.minimum(np.floor(np.maximum(bound_a, bound_b)) + 1.0, hi_box).min(axis=1)
+    some = low <= high
+    lo = np.where(some, low, np.inf).min(axis=0)
+    hi = np.where(some, high, -np.inf).max(axis=0)
+    empty = ~(lo <= hi)
+    lo[empty], hi[empty] = 0.0, -1.0
+    return lo.astype(np.int64), hi.astype(np.int64)
+
+
+def _ragged_rows(cell, fractions, origin, n0, n1_first, width):
+    """Bases and keys of the rows (n0[i], n1_first[i] + j, site), j < width[i], in that order.
+
+    Each coordinate is computed as :func:`_row_bases` computes it,
+    ``((n0 c0 + n1 c1) + f_b @ cell) + origin``: the same bits.
+    """
+    n_sites = len(fractions)
+    pairs = int(width.sum())
+    n0_r = np.repeat(n0, width)
+    n1_r = np.repeat(n1_first - (np.cumsum(width) - width), width) + np.arange(pairs)
+    sites = fractions @ cell
+    bases = np.empty((pairs, n_sites, 3))
+    for k in range(3):
+        plane = n0_r * cell[0, k] + n1_r * cell[1, k]
+        for b in range(n_sites):
+            np.add(plane, sites[b, k], out=bases[:, b, k])
+            bases[:, b, k] += origin[k]
+    keys = np.empty((pairs, n_sites, 3), dtype=np.int64)
+    keys[..., 0] = n0_r[:, None]
+    keys[..., 1] = n1_r[:, None]
+    keys[..., 2] = np.arange(n_sites)
+    return bases.reshape(-1, 3), keys.reshape(-1, 3)
 
 
 def _place_cores(row, first, last, sure, core_row, core_lo, core_hi, lo_t, hi_t, core_first,
