@@ -331,7 +331,16 @@ def test_pruned_rows_are_every_row_that_meets_the_shape(domain_name, net_name):
     assert np.maximum(hi - lo + 1, 0).sum() < n1.size * n0.size
     # And the ragged rows are the box's rows, bit for bit.
     width = np.maximum(hi - lo + 1, 0)
-    ragged, ragged_keys = placement._ragged_rows(cell, fractions, setup.origin, n0, lo, width)
+    chunks = placement._RowChunks(cell, fractions, setup.origin, n0, n1,
+                                  placement._ragged_rows(cell, fractions, setup.origin, n0, lo,
+                                                         width))
+    ragged, ragged_keys = chunks.take(np.arange(len(chunks.ragged[0])))
     index = ((ragged_keys[:, 0] - n0[0]) * n1.size + (ragged_keys[:, 1] - n1[0])) * len(
         fractions) + ragged_keys[:, 2]
     assert ragged.tobytes() == bases[index].tobytes()
+    # Rows of the box numbered as _row_bases numbers them, recomputed: the same bits.
+    box = placement._RowChunks(cell, fractions, setup.origin, n0, n1)
+    some = np.arange(0, len(bases), 7)
+    again, again_keys = box.take(some)
+    assert again.tobytes() == bases[some].tobytes()
+    assert np.array_equal(again_keys, placement._row_keys(n0, n1, len(fractions), some))

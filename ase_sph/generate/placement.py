@@ -619,7 +619,8 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
     """Intervals of every row, chunk by chunk of n0, so memory follows the rows that meet it."""
     cored = _has_cores(domain)
     parts = []
-    for bases, keys_of in _row_chunks(cell, fractions, origin, domain, start, stop, 2.0 * eps):
+    chunks = _RowChunks.of(cell, fractions, origin, domain, start, stop, 2.0 * eps)
+    for bases, offset in chunks:
         # Twice the boundary rule's reach: a row grazing the boundary is kept.
         if cored:
             result, cores, sure = domain.intervals_and_cores(bases, cell[2], 2.0 * eps)
@@ -653,49 +654,81 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
             _place_cores(row, first, last, sure, core_row, core_lo, core_hi, lo_t, hi_t,
                          core_first, core_last)
         keep = np.flatnonzero(lengths)
-        kept_rows = row[keep]
-        parts.append(_Rows(bases[kept_rows], keys_of(kept_rows),
-                           first[keep], lengths[keep], edge_start[keep], edge_end[keep],
-                           core_first[keep], core_last[keep]))
+        parts.append((offset + row[keep], first[keep], lengths[keep], edge_start[keep],
+                      edge_end[keep], core_first[keep], core_last[keep]))
     if not parts:
         empty, flags = np.empty(0, dtype=np.int64), np.empty(0, dtype=bool)
         return _Rows(np.empty((0, 3)), np.empty((0, 3), dtype=np.int64), empty, empty, flags,
                      flags, empty, empty)
     if len(parts) == 1:
-        return parts[0]
-    return _Rows(*(np.concatenate([p[k] for p in parts]) for k in range(8)))
+        joined = list(parts[0])
+    else:
+        joined = [np.concatenate([p[k] for p in parts]) for k in range(7)]
+    # The kept rows' bases and keys, gathered once from the rows made.
+    return _Rows(*chunks.take(joined[0]), *joined[1:])
 
 
-def _row_chunks(cell, fractions, origin, domain, start, stop, pad: float):
-    """(bases, keys_of) of the rows to cut, a few thousand rows at a time, in (n0, n1, site) order.
+class _RowChunks:
+    """The rows to cut, in (n0, n1, site) order, a few thousand at a time.
 
-    A shipped convex shape tells how far it reaches across the rows
-    (``support``): of each n0's rows, only the n1 whose rows can come
-    within ``pad`` of it are made (:func:`_n1_ranges`). Other domains get
-    every row of the bounding box. ``keys_of(rows)`` gives the (n0, n1,
-    site) of rows of the chunk.
+    Iterating gives ``(bases, offset)``: the bases of a chunk of rows
+    numbered from ``offset``; :meth:`take` gives the bases and keys of rows
+    by number. A shipped convex shape tells how far it reaches across the
+    rows (``support``): of each n0's rows, only the n1 whose rows can come
+    within ``pad`` of it are made (:func:`_n1_ranges`), all at once, and
+    cut in chunks of about ``_STRETCH_ROWS`` (a shape's temporaries stay in
+    the cache). Other domains get every row of the bounding box, made
+    chunk by chunk of ``_SLAB_POINTS`` rows (a mesh cuts its rows per call).
     """
-    n0_all = np.arange(start[0], stop[0] + 1)
-    n1 = np.arange(start[1], stop[1] + 1)
-    n_sites = len(fractions)
-    if not (_is_exact_convex(domain) and callable(getattr(domain, "support", None))):
-        per_chunk = max(1, _SLAB_POINTS // max(1, n1.size * n_sites))
-        for first_n0 in range(0, n0_all.size, per_chunk):
-            n0 = n0_all[first_n0 : first_n0 + per_chunk]
-            yield (_row_bases(cell, fractions, origin, n0, n1),
-                   lambda rows, n0=n0: _row_keys(n0, n1, n_sites, rows))
-        return
-    lo, hi = _n1_ranges(cell, fractions, origin, domain, n0_all, n1, pad)
-    width = np.maximum(hi - lo + 1, 0)
-    # Chunks of about _STRETCH_ROWS rows: a shape's temporaries stay in the cache.
-    ends = np.cumsum(width * n_sites)
-    cuts = np.unique(np.searchsorted(ends, np.arange(0, int(ends[-1]), _STRETCH_ROWS), "right"))
-    cuts = np.unique(np.concatenate(([0], cuts, [n0_all.size])))
-    for a, b in zip(cuts[:-1].tolist(), cuts[1:].tolist()):
-        if ends[b - 1] - (ends[a - 1] if a else 0) == 0:
-            continue
-        bases, keys = _ragged_rows(cell, fractions, origin, n0_all[a:b], lo[a:b], width[a:b])
-        yield bases, (lambda rows, keys=keys: keys[rows])
+
+    def __init__(self, cell, fractions, origin, n0, n1, ragged=None):
+        self.cell, self.fractions, self.origin = cell, fractions, origin
+        self.n0, self.n1, self.n_sites = n0, n1, len(fractions)
+        self.ragged = ragged  # (bases, n0 per pair, n1 per pair) of the ragged rows, or None
+
+    @classmethod
+    def of(cls, cell, fractions, origin, domain, start, stop, pad: float) -> "_RowChunks":
+        n0 = np.arange(start[0], stop[0] + 1)
+        n1 = np.arange(start[1], stop[1] + 1)
+        if not (_is_exact_convex(domain) and callable(getattr(domain, "support", None))):
+            return cls(cell, fractions, origin, n0, n1)
+        lo, hi = _n1_ranges(cell, fractions, origin, domain, n0, n1, pad)
+        width = np.maximum(hi - lo + 1, 0)
+        return cls(cell, fractions, origin, n0, n1,
+                   _ragged_rows(cell, fractions, origin, n0, lo, width))
+
+    def __iter__(self):
+        if self.ragged is not None:
+            bases = self.ragged[0]
+            for offset in range(0, len(bases), _STRETCH_ROWS):
+                yield bases[offset : offset + _STRETCH_ROWS], offset
+            return
+        per_row = max(1, self.n1.size * self.n_sites)
+        per_chunk = max(1, _SLAB_POINTS // per_row)
+        for first in range(0, self.n0.size, per_chunk):
+            n0 = self.n0[first : first + per_chunk]
+            yield _row_bases(self.cell, self.fractions, self.origin, n0, self.n1), first * per_row
+
+    def take(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bases (k, 3) and keys (k, 3) int64 of the rows numbered ``rows`` (sorted)."""
+        if self.ragged is not None:
+            bases, n0_r, n1_r = self.ragged
+            pair, site = np.divmod(rows, self.n_sites)
+            return bases[rows], np.column_stack([n0_r[pair], n1_r[pair], site])
+        return (_box_row_bases(self.cell, self.fractions, self.origin, self.n0, self.n1, rows),
+                _row_keys(self.n0, self.n1, self.n_sites, rows))
+
+
+def _box_row_bases(cell, fractions, origin, n0, n1, rows):
+    """The bases of rows numbered as :func:`_row_bases` numbers them: the same bits."""
+    pairs, site = np.divmod(rows, len(fractions))
+    i0, i1 = np.divmod(pairs, n1.size)
+    sites = fractions @ cell
+    bases = np.empty((rows.size, 3))
+    for k in range(3):
+        np.add(n0[i0] * cell[0, k] + n1[i1] * cell[1, k], sites[site, k], out=bases[:, k])
+        bases[:, k] += origin[k]
+    return bases
 
 
 def _n1_ranges(cell, fractions, origin, domain, n0, n1, pad: float):
@@ -742,7 +775,8 @@ def _n1_ranges(cell, fractions, origin, domain, n0, n1, pad: float):
 
 
 def _ragged_rows(cell, fractions, origin, n0, n1_first, width):
-    """Bases and keys of the rows (n0[i], n1_first[i] + j, site), j < width[i], in that order.
+    """Bases of the rows (n0[i], n1_first[i] + j, site), j < width[i], in that order, and
+    the n0 and n1 of each (n0, n1) pair.
 
     Each coordinate is computed as :func:`_row_bases` computes it,
     ``((n0 c0 + n1 c1) + f_b @ cell) + origin``: the same bits.
@@ -758,11 +792,7 @@ def _ragged_rows(cell, fractions, origin, n0, n1_first, width):
         for b in range(n_sites):
             np.add(plane, sites[b, k], out=bases[:, b, k])
             bases[:, b, k] += origin[k]
-    keys = np.empty((pairs, n_sites, 3), dtype=np.int64)
-    keys[..., 0] = n0_r[:, None]
-    keys[..., 1] = n1_r[:, None]
-    keys[..., 2] = np.arange(n_sites)
-    return bases.reshape(-1, 3), keys.reshape(-1, 3)
+    return bases.reshape(-1, 3), n0_r, n1_r
 
 
 def _place_cores(row, first, last, sure, core_row, core_lo, core_hi, lo_t, hi_t, core_first,
@@ -1261,17 +1291,16 @@ class _RowPath:
                 inside[ends] & rows.edge_end[which]).any():
             raise _missed_points(self.domain)
         per_row = np.add.reduceat(mask, starts)
-        owner = np.repeat(np.arange(which.size), counts)
+        # Steps rise along a row: its first and last kept are its extremes.
         kept_steps = steps[mask]
-        kept_owner = owner[mask]
-        lo = np.full(which.size, np.iinfo(np.int64).max)
-        hi = np.full(which.size, np.iinfo(np.int64).min)
-        np.minimum.at(lo, kept_owner, kept_steps)
-        np.maximum.at(hi, kept_owner, kept_steps)
+        kept_end = np.cumsum(per_row)
         has = per_row > 0
-        first_in[which[has]], last_in[which[has]] = lo[has], hi[has]
+        lo = kept_steps[(kept_end - per_row)[has]]
+        hi = kept_steps[kept_end[has] - 1]
+        first_in[which[has]], last_in[which[has]] = lo, hi
         count[which] = per_row
-        single[which] = ~has | (hi - lo + 1 == per_row)
+        single[which] = ~has
+        single[which[has]] = hi - lo + 1 == per_row[has]
 
     def oracle(self) -> "RowMembership | None":
         """Exact membership of lattice keys in this fill, where each row keeps one stretch."""
