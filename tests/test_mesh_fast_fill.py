@@ -96,11 +96,9 @@ def _origin(name: str, mesh: Mesh):
 ORIGINS = ["default", "generic", "far"]
 
 
-def brute_force(mesh, atoms, origin, tol=DEFAULT_TOL):
-    """Keys (n0, n1, n2, site) of every lattice point the rule keeps."""
-    cell = np.asarray(atoms.cell[:], dtype=np.float64)
-    spacing = float(atoms.info.get("spacing", np.linalg.norm(cell, axis=1).min()))
-    return kept_lattice_points(mesh, atoms, origin, tol * spacing)[0]
+def brute_force(mesh, atoms, origin, reach):
+    """Keys (n0, n1, n2, site) of every lattice point within ``reach`` (the rule's) of the mesh."""
+    return kept_lattice_points(mesh, atoms, origin, reach)[0]
 
 
 def _keys(ps) -> np.ndarray:
@@ -145,7 +143,8 @@ def test_fast_mesh_fill_is_the_row_path_and_brute_force(meshes, mesh_name, net_n
         assert not mesh.exact_intervals and runs is None
     ps = ase_sph.fill(mesh, atoms, density=1.0, origin=where)
     _assert_same_bits(ps, LatticePoints.join(list(path.tested_pieces())))
-    assert np.array_equal(_sorted(_keys(ps)), _sorted(brute_force(mesh, atoms, plan.setup.origin)))
+    assert np.array_equal(_sorted(_keys(ps)),
+                          _sorted(brute_force(mesh, atoms, plan.setup.origin, plan.setup.eps)))
     assert count(mesh, atoms, origin=where) == len(ps)
 
 

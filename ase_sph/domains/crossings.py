@@ -207,12 +207,18 @@ def row_crossings(vertices: FloatArray, faces: IntArray, origins: FloatArray,
     # A row crosses a triangle counter-clockwise across (e1, e2), whose normal
     # has unit's sense, where it leaves.
     sign = np.where(cw[h], 1, -1).astype(np.int8)
-    prisms = _prisms(vertices, faces, direction, reach + 1e-12 * size)
-    reach_lo, reach_hi = _crossing_ranges(prisms, triangle[h], origins, row[h], crossing)
     others = np.flatnonzero(~hit)
     others = others[_maybe_near(others, triangle, (e_ab, e_bc, e_ca), (r_ab, r_bc, r_ca),
                                 _edge_lengths(faces, qx, qy), reach)]
-    near_lo, near_hi = _prism_ranges(prisms, triangle[others], origins[row[others]])
+    # Prisms of the triangles some row crosses or passes near: for a mesh far
+    # finer than the rows, a few of its faces.
+    used = np.zeros(len(faces), dtype=bool)
+    used[triangle[h]] = True
+    used[triangle[others]] = True
+    local = np.cumsum(used) - 1
+    prisms = _prisms(vertices, faces[used], direction, reach + 1e-12 * size)
+    reach_lo, reach_hi = _crossing_ranges(prisms, local[triangle[h]], origins, row[h], crossing)
+    near_lo, near_hi = _prism_ranges(prisms, local[triangle[others]], origins[row[others]])
     near = near_lo <= near_hi
     hit_row, t, error = row[h], crossing[0], crossing[1]
     order = _by_row_then_t(hit_row, t, sign)

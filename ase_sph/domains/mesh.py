@@ -528,6 +528,9 @@ class Mesh(CSGOperators):
     @staticmethod
     def _closed_volume(vertices: FloatArray, faces: NDArray[np.int64], caps: _Caps | None) -> float:
         v = vertices if caps is None else caps.vertices
+        # About the mesh's own centre: about a far origin the triple products
+        # cancel to rounding noise (at 1e6 a unit capsule's volume was 415).
+        v = v - 0.5 * (v.min(axis=0) + v.max(axis=0))
         a, b, c = v[faces[:, 0]], v[faces[:, 1]], v[faces[:, 2]]
         return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
@@ -847,7 +850,8 @@ class Mesh(CSGOperators):
         return self.watertight
 
     def intervals_and_cores(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
-        """:meth:`intervals`, the *cores*: stretches whose every point is inside, and *sure*.
+        """:meth:`intervals`, the *cores*: stretches whose every point is in the (closed)
+        domain, and *sure*.
 
         A core is a stretch between two crossings of a row that is not
         doubtful (see the module's description), shrunk at each end by more
@@ -895,7 +899,8 @@ class Mesh(CSGOperators):
         their crossings' error and a margin, and joined with the t-ranges
         within ``pad`` of each triangle the row crosses or passes near: the
         stretches then hold every point within ``pad`` of the mesh (sure).
-        Rows the signs did not settle, whose crossings do not balance or
+        Rows the signs did not settle, whose crossings do not balance, reach
+        a winding number beyond 0 and 1 (a surface that crosses itself) or
         disagree with :meth:`contains`, are sampled (not sure). Cores are
         the inside stretches shrunk by their ends' error and the margin.
         """
@@ -918,6 +923,9 @@ class Mesh(CSGOperators):
         mid = 0.5 * (t[paired] + t[paired + 1])
         checked = self.contains(origins[seg_row] + mid[:, None] * direction)
         doubtful[seg_row[checked != inside]] = True
+        # A winding number beyond 0 and 1: the surface crosses itself (or shells
+        # nest alike), and the pseudonormals' sign near it is not the winding's.
+        doubtful[seg_row[(winding[paired] > 1) | (winding[paired] < 0)]] = True
         run_first, run_last = _run_bounds(seg_row, inside & ~doubtful[seg_row])
         run_row = seg_row[run_first]
         enter, leave = paired[run_first], paired[run_last] + 1
