@@ -338,8 +338,9 @@ def test_pruned_rows_are_every_row_that_meets_the_shape(domain_name, net_name):
     index = ((ragged_keys[:, 0] - n0[0]) * n1.size + (ragged_keys[:, 1] - n1[0])) * len(
         fractions) + ragged_keys[:, 2]
     assert ragged.tobytes() == bases[index].tobytes()
-    # Rows of the box numbered as _row_bases numbers them, recomputed: the same bits.
+    # Rows of the box, numbered as _row_bases numbers them and taken from its chunks.
     box = placement._RowChunks(cell, fractions, setup.origin, n0, n1)
+    assert sum(len(chunk) for chunk, _ in box) == len(bases)
     some = np.arange(0, len(bases), 7)
     again, again_keys = box.take(some)
     assert again.tobytes() == bases[some].tobytes()

@@ -136,7 +136,10 @@ def _strip_pairs(px: FloatArray, py: FloatArray, fx: FloatArray, fy: FloatArray,
             np.maximum(y_max, np.where(meets, np.maximum(y_a, y_b), -np.inf), out=y_max)
     widen = guard + 1e-9 * (np.abs(y_min) + np.abs(y_max))
     base = e_strip * span - ylo
-    ok = y_min <= y_max
+    ok = np.flatnonzero(y_min <= y_max)
+    # Searched in order (the entries come triangle by triangle): cache-friendly.
+    low = (base + y_min - widen - key_guard)[ok]
+    ok = ok[np.argsort(low, kind="stable")]
     first = np.searchsorted(sorted_key, (base + y_min - widen - key_guard)[ok], "left")
     stop = np.searchsorted(sorted_key, (base + y_max + widen + key_guard)[ok], "right")
     count = np.maximum(stop - first, 0)
@@ -203,7 +206,7 @@ def row_crossings(vertices: FloatArray, faces: IntArray, origins: FloatArray,
     doubtful[row[~(hit | outside)]] = True
     h = np.flatnonzero(hit)
     crossing = _crossing_t(h, triangle, faces, row, qw, pw, (e_ab, e_bc, e_ca),
-                           r_ab + r_bc + r_ca, _steepness(faces, qx, qy, qw), length, size)
+                           _crossing_errors(faces, qx, qy, qw, size), length)
     # A row crosses a triangle counter-clockwise across (e1, e2), whose normal
     # has unit's sense, where it leaves.
     sign = np.where(cw[h], 1, -1).astype(np.int8)
@@ -236,36 +239,46 @@ def _edge(ax: FloatArray, ay: FloatArray, bx: FloatArray, by: FloatArray):
     return left, bound
 
 
-def _steepness(faces: IntArray, qx: FloatArray, qy: FloatArray, qw: FloatArray):
-    """Per triangle: its range of w (along the rows), and its projected perimeter."""
+def _crossing_errors(faces: IntArray, qx: FloatArray, qy: FloatArray, qw: FloatArray,
+                     size: float) -> FloatArray:
+    """Per triangle, a bound on the error of w at any crossing of it (length unit).
+
+    For a row inside the triangle every corner lies within the triangle's
+    diameter D of it, so each edge function rounds by at most
+    ``2 * 1e-15 * D^2`` and their sum ``R`` by three times that, while the
+    weights' total is twice the area A to within R. The weights' rounding
+    moves w within the triangle's w-range S by ``4 R / (2A - 2R)`` of it;
+    the projection's rounding (``size * 1e-15``) moves the point across the
+    triangle, and w with it by the slope, ``S * perimeter / 2A``; w, the
+    row's base and their difference round by about ``1e-15 * size`` each.
+    """
     w = qw[faces]
     x, y = qx[faces], qy[faces]
     spread = w.max(axis=1) - w.min(axis=1)
-    perimeter = sum(np.hypot(x[:, i] - x[:, j], y[:, i] - y[:, j])
-                    for i, j in ((0, 1), (1, 2), (2, 0)))
-    return spread, perimeter
+    sides = [np.hypot(x[:, i] - x[:, j], y[:, i] - y[:, j]) for i, j in ((0, 1), (1, 2), (2, 0))]
+    diameter = np.maximum(np.maximum(sides[0], sides[1]), sides[2])
+    rounding = 6.0 * _EDGE_ROUNDING * diameter * diameter
+    twice_area = np.abs((x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0])
+                        - (y[:, 1] - y[:, 0]) * (x[:, 2] - x[:, 0])) * (1.0 - 1e-12)
+    margin = np.maximum(twice_area - 2.0 * rounding, 1e-300)
+    perimeter = sides[0] + sides[1] + sides[2]
+    error = spread * (4.0 * rounding + 8.0 * _PROJECTION_ROUNDING * size * perimeter) / margin
+    return error + 24.0 * _PROJECTION_ROUNDING * size
 
 
-def _crossing_t(h, triangle, faces, row, qw, pw, edges, rounding, steepness, length, size):
+def _crossing_t(h, triangle, faces, row, qw, pw, edges, errors, length):
     """t of the crossings ``h`` from the barycentric weights, and a bound on its error."""
     e_ab, e_bc, e_ca = (e[h] for e in edges)
     total = e_ab + e_bc + e_ca
-    wa, wb, wc = np.take(qw[faces].T, triangle[h], axis=1)
+    which = triangle[h]
+    wa, wb, wc = np.take(qw[faces].T, which, axis=1)
     w = e_bc * wa
     w += e_ca * wb
     w += e_ab * wc
     w /= total
-    base = pw[row[h]]
-    t = (w - base) / length
-    # The weights' rounding moves w within the triangle's w-range; the
-    # projection's rounding (of size * 1e-15) moves the point across the
-    # triangle, and w with it by the slope: range * perimeter / (2 area).
-    spread, perimeter = (part[triangle[h]] for part in steepness)
-    r = rounding[h]
-    margin = np.maximum(np.abs(total) - r, 1e-300)
-    error = spread * (4.0 * r + 8.0 * _PROJECTION_ROUNDING * size * perimeter) / margin
-    error += 8.0 * _PROJECTION_ROUNDING * (np.abs(w) + np.abs(base) + size)
-    return t, error / length
+    w -= pw[row[h]]
+    w /= length
+    return w, errors[which] / length
 
 
 def _by_row_then_t(row: IntArray, t: FloatArray, sign: NDArray[np.int8]) -> IntArray:

@@ -340,12 +340,18 @@ def _mark_ball(mask: np.ndarray, corner: FloatArray, step: float, centre: FloatA
 
 def _lookup(grid: _Grid, points: FloatArray) -> NDArray[np.uint8]:
     """Code of each point's voxel; points off the grid are far outside."""
-    index = np.floor((points - grid.lo) / grid.step)
-    shape = np.array(grid.code.shape)
-    on = ((index >= 0) & (index < shape)).all(axis=1)
-    codes = np.zeros(len(points), dtype=np.uint8)
-    i = index[on].astype(np.int64)
-    codes[on] = grid.code[i[:, 0], i[:, 1], i[:, 2]]
+    shape = grid.code.shape
+    strides = (shape[1] * shape[2], shape[2], 1)
+    # One flat voxel number a point, component by component (long loops).
+    flat = np.zeros(len(points), dtype=np.int64)
+    on = np.ones(len(points), dtype=bool)
+    for k in range(3):
+        index = np.floor((points[:, k] - grid.lo[k]) / grid.step)
+        on &= (index >= 0) & (index < shape[k])
+        np.clip(index, 0, shape[k] - 1, out=index)
+        flat += index.astype(np.int64) * strides[k]
+    codes = np.take(grid.code.reshape(-1), flat)
+    codes[~on] = _OUT
     return codes
 
 

@@ -685,6 +685,7 @@ class _RowChunks:
         self.cell, self.fractions, self.origin = cell, fractions, origin
         self.n0, self.n1, self.n_sites = n0, n1, len(fractions)
         self.ragged = ragged  # (bases, n0 per pair, n1 per pair) of the ragged rows, or None
+        self._made: list[tuple[int, np.ndarray]] = []  # (offset, bases) of the box's chunks
 
     @classmethod
     def of(cls, cell, fractions, origin, domain, start, stop, pad: float) -> "_RowChunks":
@@ -705,30 +706,27 @@ class _RowChunks:
             return
         per_row = max(1, self.n1.size * self.n_sites)
         per_chunk = max(1, _SLAB_POINTS // per_row)
+        self._made.clear()
         for first in range(0, self.n0.size, per_chunk):
             n0 = self.n0[first : first + per_chunk]
-            yield _row_bases(self.cell, self.fractions, self.origin, n0, self.n1), first * per_row
+            bases = _row_bases(self.cell, self.fractions, self.origin, n0, self.n1)
+            self._made.append((first * per_row, bases))
+            yield bases, first * per_row
 
     def take(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Bases (k, 3) and keys (k, 3) int64 of the rows numbered ``rows`` (sorted)."""
+        """Bases (k, 3) and keys (k, 3) int64 of the rows numbered ``rows`` (sorted, made)."""
         if self.ragged is not None:
             bases, n0_r, n1_r = self.ragged
             pair, site = np.divmod(rows, self.n_sites)
             return bases[rows], np.column_stack([n0_r[pair], n1_r[pair], site])
-        return (_box_row_bases(self.cell, self.fractions, self.origin, self.n0, self.n1, rows),
+        offsets = [offset for offset, _ in self._made]
+        cuts = np.searchsorted(rows, offsets[1:] + [np.iinfo(np.int64).max])
+        pieces, start = [], 0
+        for (offset, bases), stop in zip(self._made, cuts.tolist()):
+            pieces.append(bases[rows[start:stop] - offset])
+            start = stop
+        return (np.concatenate(pieces) if pieces else np.empty((0, 3)),
                 _row_keys(self.n0, self.n1, self.n_sites, rows))
-
-
-def _box_row_bases(cell, fractions, origin, n0, n1, rows):
-    """The bases of rows numbered as :func:`_row_bases` numbers them: the same bits."""
-    pairs, site = np.divmod(rows, len(fractions))
-    i0, i1 = np.divmod(pairs, n1.size)
-    sites = fractions @ cell
-    bases = np.empty((rows.size, 3))
-    for k in range(3):
-        np.add(n0[i0] * cell[0, k] + n1[i1] * cell[1, k], sites[site, k], out=bases[:, k])
-        bases[:, k] += origin[k]
-    return bases
 
 
 def _n1_ranges(cell, fractions, origin, domain, n0, n1, pad: float):
