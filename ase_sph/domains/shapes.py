@@ -190,7 +190,7 @@ class Box(_Shape):
         return self.lo, self.hi
 
     def support(self, normal: np.ndarray) -> float:
-        """The largest ``x . normal`` over the box (length unit; ``normal`` a unit 3-vector)."""
+        """The largest ``dot(x, normal)`` over the box, ``normal`` a unit vector (length unit)."""
         normal = np.asarray(normal, dtype=np.float64)
         return float(np.maximum(self.lo * normal, self.hi * normal).sum())
 
@@ -239,7 +239,7 @@ class Sphere(_Shape):
         return _norm2(_offsets(_points(points), self.center)) <= self.radius**2
 
     def support(self, normal: np.ndarray) -> float:
-        """The largest ``x . normal`` over the ball (length unit; ``normal`` a unit 3-vector)."""
+        """The largest ``dot(x, normal)`` over the ball, ``normal`` a unit vector (length unit)."""
         return float(self.center @ np.asarray(normal, dtype=np.float64)) + self.radius
 
     def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
@@ -319,7 +319,7 @@ class Cylinder(_Shape):
         return (np.abs(along) <= 0.5 * self.length) & (radial <= self.radius**2)
 
     def support(self, normal: np.ndarray) -> float:
-        """The largest ``x . normal`` over the cylinder (length unit; ``normal`` a unit 3-vector).
+        """The largest ``dot(x, normal)`` over the cylinder, ``normal`` a unit vector (length unit).
 
         An end disc's rim reaches ``radius * sqrt(1 - (axis . normal)^2)``
         beyond its centre, which lies ``length / 2 * |axis . normal|`` out.
