@@ -322,6 +322,11 @@ def test_pruned_rows_are_every_row_that_meets_the_shape(domain_name, net_name):
     n1 = np.arange(start[1], stop[1] + 1)
     pad = 2.0 * setup.eps
     bases = placement._row_bases(cell, fractions, setup.origin, n0, n1)
+    # The box's rows, bit for bit ((n0 c0 + n1 c1) + f_b @ cell) + origin, by broadcasting.
+    sites = fractions @ cell
+    expected = ((n0[:, None, None, None] * cell[0] + n1[None, :, None, None] * cell[1])
+                + sites[None, None, :, :]) + setup.origin
+    assert bases.tobytes() == expected.reshape(-1, 3).tobytes()
     row, _, _ = domain.intervals(bases, cell[2], pad)
     keys = placement._row_keys(n0, n1, len(fractions), row)
     lo, hi = placement._n1_ranges(cell, fractions, setup.origin, domain, n0, n1, pad)

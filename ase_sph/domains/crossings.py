@@ -71,8 +71,9 @@ class Crossings(NamedTuple):
     near_hi: FloatArray  # (m,) to
 
 
-def _frame(unit: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """e1, e2 with (e1, e2, unit) right-handed and orthonormal."""
+def frame_across(direction: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """e1, e2 across ``direction``: (e1, e2, direction / |direction|) right-handed, orthonormal."""
+    unit = direction / np.linalg.norm(direction)
     helper = np.eye(3)[int(np.argmin(np.abs(unit)))]
     e1 = np.cross(unit, helper)
     e1 /= np.linalg.norm(e1)
@@ -137,10 +138,11 @@ def _strip_pairs(px: FloatArray, py: FloatArray, fx: FloatArray, fy: FloatArray,
     widen = guard + 1e-9 * (np.abs(y_min) + np.abs(y_max))
     base = e_strip * span - ylo
     ok = np.flatnonzero(y_min <= y_max)
-    # Searched in order (the entries come triangle by triangle): cache-friendly.
     low = (base + y_min - widen - key_guard)[ok]
-    ok = ok[np.argsort(low, kind="stable")]
-    first = np.searchsorted(sorted_key, (base + y_min - widen - key_guard)[ok], "left")
+    # Searched in order (the entries come triangle by triangle): cache-friendly.
+    by_low = np.argsort(low, kind="stable")
+    ok = ok[by_low]
+    first = np.searchsorted(sorted_key, low[by_low], "left")
     stop = np.searchsorted(sorted_key, (base + y_max + widen + key_guard)[ok], "right")
     count = np.maximum(stop - first, 0)
     triangle = np.repeat(live[entry[ok]], count)
@@ -174,7 +176,7 @@ def row_crossings(vertices: FloatArray, faces: IntArray, origins: FloatArray,
     n = len(origins)
     length = float(np.linalg.norm(direction))
     unit = direction / length
-    e1, e2 = _frame(unit)
+    e1, e2 = frame_across(direction)
     px, py, pw = _projected(origins, (e1, e2, unit))
     qx, qy, qw = _projected(vertices, (e1, e2, unit))
     size = float(np.abs(vertices).max()) + float(np.abs(origins).max()) if n else 1.0
@@ -205,14 +207,15 @@ def row_crossings(vertices: FloatArray, faces: IntArray, origins: FloatArray,
     outside = (positive[0] | positive[1] | positive[2]) & (negative[0] | negative[1] | negative[2])
     doubtful[row[~(hit | outside)]] = True
     h = np.flatnonzero(hit)
+    sides = _edge_lengths(faces, qx, qy)
     crossing = _crossing_t(h, triangle, faces, row, qw, pw, (e_ab, e_bc, e_ca),
-                           _crossing_errors(faces, qx, qy, qw, size), length)
+                           _crossing_errors(faces, qx, qy, qw, sides, size), length)
     # A row crosses a triangle counter-clockwise across (e1, e2), whose normal
     # has unit's sense, where it leaves.
     sign = np.where(cw[h], 1, -1).astype(np.int8)
     others = np.flatnonzero(~hit)
     others = others[_maybe_near(others, triangle, (e_ab, e_bc, e_ca), (r_ab, r_bc, r_ca),
-                                _edge_lengths(faces, qx, qy), reach)]
+                                sides, reach)]
     # Prisms of the triangles some row crosses or passes near: for a mesh far
     # finer than the rows, a few of its faces.
     used = np.zeros(len(faces), dtype=bool)
@@ -240,7 +243,7 @@ def _edge(ax: FloatArray, ay: FloatArray, bx: FloatArray, by: FloatArray):
 
 
 def _crossing_errors(faces: IntArray, qx: FloatArray, qy: FloatArray, qw: FloatArray,
-                     size: float) -> FloatArray:
+                     sides: FloatArray, size: float) -> FloatArray:
     """Per triangle, a bound on the error of w at any crossing of it (length unit).
 
     For a row inside the triangle every corner lies within the triangle's
@@ -255,13 +258,12 @@ def _crossing_errors(faces: IntArray, qx: FloatArray, qy: FloatArray, qw: FloatA
     w = qw[faces]
     x, y = qx[faces], qy[faces]
     spread = w.max(axis=1) - w.min(axis=1)
-    sides = [np.hypot(x[:, i] - x[:, j], y[:, i] - y[:, j]) for i, j in ((0, 1), (1, 2), (2, 0))]
-    diameter = np.maximum(np.maximum(sides[0], sides[1]), sides[2])
+    diameter = sides.max(axis=1)
     rounding = 6.0 * _EDGE_ROUNDING * diameter * diameter
     twice_area = np.abs((x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0])
                         - (y[:, 1] - y[:, 0]) * (x[:, 2] - x[:, 0])) * (1.0 - 1e-12)
     margin = np.maximum(twice_area - 2.0 * rounding, 1e-300)
-    perimeter = sides[0] + sides[1] + sides[2]
+    perimeter = sides.sum(axis=1)
     error = spread * (4.0 * rounding + 8.0 * _PROJECTION_ROUNDING * size * perimeter) / margin
     return error + 24.0 * _PROJECTION_ROUNDING * size
 

@@ -69,7 +69,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import DomainError, InputError, validate_positive
-from .crossings import row_crossings
+from .crossings import frame_across, row_crossings
 from .csg import CSGOperators, merge_intervals
 
 __all__ = ["GRID_VOXELS", "Mesh"]
@@ -356,15 +356,6 @@ def _lookup(grid: _Grid, points: FloatArray) -> NDArray[np.uint8]:
 
 
 # --- rays -----------------------------------------------------------------------
-
-
-def _frame(direction: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Two unit vectors perpendicular to ``direction`` and to each other."""
-    unit = direction / np.linalg.norm(direction)
-    helper = np.eye(3)[int(np.argmin(np.abs(unit)))]
-    e1 = np.cross(unit, helper)
-    e1 /= np.linalg.norm(e1)
-    return e1, np.cross(unit, e1)
 
 
 def _box_chords(origins: FloatArray, direction: FloatArray, lo: FloatArray, hi: FloatArray):
@@ -885,7 +876,7 @@ class Mesh(CSGOperators):
         if pad <= 0.0:
             merged = merge_intervals(*own)
             return merged, no_cores, np.zeros(merged[0].size, dtype=bool)
-        e1, e2 = _frame(direction)
+        e1, e2 = frame_across(direction)
         # The offset rows only widen the row's own stretches: their hits suffice.
         parts = [own]
         parts += [self._row_intervals(origins + shift, direction, sample=False)
@@ -962,11 +953,15 @@ class Mesh(CSGOperators):
         keep = c_lo < c_hi
         return merged, (run_row[keep], c_lo[keep], c_hi[keep]), sure
 
-    def _sampled_suspects(self, origins, direction, suspect, seg_row, mid, stretch):
-        """Stretches of the doubtful rows ``suspect`` from samples (with the segments' midpoints)."""
+    def _bounds_chords(self, origins: FloatArray, direction: FloatArray):
+        """Each row's t-range within the mesh's bounds, grown by 1e-6 of its size."""
         lo, hi = self.bounds
         margin = 1e-6 * float(np.max(hi - lo)) + 1e-300
-        t_lo, t_hi = _box_chords(origins[suspect], direction, lo - margin, hi + margin)
+        return _box_chords(origins, direction, lo - margin, hi + margin)
+
+    def _sampled_suspects(self, origins, direction, suspect, seg_row, mid, stretch):
+        """Stretches of the doubtful rows ``suspect`` from samples (with the segments' midpoints)."""
+        t_lo, t_hi = self._bounds_chords(origins[suspect], direction)
         meets = np.flatnonzero(t_lo < t_hi)
         rows = suspect[meets]
         mine = np.isin(seg_row, rows)
@@ -985,9 +980,7 @@ class Mesh(CSGOperators):
 
         With ``sample=False`` doubtful rows keep their hits' segments too.
         """
-        lo, hi = self.bounds
-        margin = 1e-6 * float(np.max(hi - lo)) + 1e-300
-        t_lo, t_hi = _box_chords(origins, direction, lo - margin, hi + margin)
+        t_lo, t_hi = self._bounds_chords(origins, direction)
         rows = np.flatnonzero(t_lo < t_hi)
         if rows.size == 0:
             empty = np.empty(0)
@@ -1079,7 +1072,7 @@ class Mesh(CSGOperators):
         normal_p, offset_p = normal[parallel], offset[parallel]
         # Cells of a G x G grid across the rows (frame e1, e2, unit), each
         # with its rows' box in that frame.
-        e1, e2 = _frame(unit)
+        e1, e2 = frame_across(unit)
         frame = np.stack([e1, e2, unit])
         local = bases @ frame.T
         side = max(1, int(math.sqrt(len(bases) / 16.0)))

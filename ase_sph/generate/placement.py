@@ -35,6 +35,7 @@ import numpy as np
 from ase import Atoms
 
 from ..domains import AxisBoxDomain, Box, CentredDomain, Cylinder, DistanceDomain, RowDomain, Sphere
+from ..domains.crossings import frame_across
 from ..errors import DomainError, InputError, MemoryLimitError
 from ..progress import report
 
@@ -570,17 +571,11 @@ def _merge_row_intervals(row, first, last, sure, span):
 def _row_bases(cell, fractions, origin, n0, n1):
     """One point of every lattice row along cell[2], rows in (n0, n1, site) order.
 
-    Each coordinate is ``((n0 c0 + n1 c1) + f_b @ cell) + origin``, computed
-    one component and one site at a time (long loops over n1).
+    ``n1`` is a run of consecutive indices: the box's rows are the ragged
+    rows (:func:`_ragged_rows`) of one width.
     """
-    sites = fractions @ cell
-    bases = np.empty((n0.size, n1.size, len(fractions), 3))
-    for k in range(3):
-        plane = n0[:, None] * cell[0, k] + n1[None, :] * cell[1, k]
-        for b in range(len(fractions)):
-            np.add(plane, sites[b, k], out=bases[:, :, b, k])
-            bases[:, :, b, k] += origin[k]
-    return bases.reshape(-1, 3)
+    return _ragged_rows(cell, fractions, origin, n0, np.full(n0.size, n1[0]),
+                        np.full(n0.size, n1.size))[0]
 
 
 def _row_keys(n0, n1, n_sites: int, rows: np.ndarray) -> np.ndarray:
@@ -691,7 +686,7 @@ class _RowChunks:
     def of(cls, cell, fractions, origin, domain, start, stop, pad: float) -> "_RowChunks":
         n0 = np.arange(start[0], stop[0] + 1)
         n1 = np.arange(start[1], stop[1] + 1)
-        if not (_is_exact_convex(domain) and callable(getattr(domain, "support", None))):
+        if not _is_exact_convex(domain):
             return cls(cell, fractions, origin, n0, n1)
         lo, hi = _n1_ranges(cell, fractions, origin, domain, n0, n1, pad)
         width = np.maximum(hi - lo + 1, 0)
@@ -738,11 +733,7 @@ def _n1_ranges(cell, fractions, origin, domain, n0, n1, pad: float):
     (the shape's projection circumscribed by a 16-gon) bound n1 for each
     n0 and site; the ranges are widened by one row and by the rounding.
     """
-    unit = cell[2] / np.linalg.norm(cell[2])
-    helper = np.eye(3)[int(np.argmin(np.abs(unit)))]
-    e1 = np.cross(unit, helper)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(unit, e1)
+    e1, e2 = frame_across(cell[2])
     sites = fractions @ cell + origin
     lo_box, hi_box = float(n1[0]), float(n1[-1])
     size = _cell_reach(cell) * float(np.abs(np.concatenate([n0, n1])).max() + 1) + float(
@@ -776,8 +767,8 @@ def _ragged_rows(cell, fractions, origin, n0, n1_first, width):
     """Bases of the rows (n0[i], n1_first[i] + j, site), j < width[i], in that order, and
     the n0 and n1 of each (n0, n1) pair.
 
-    Each coordinate is computed as :func:`_row_bases` computes it,
-    ``((n0 c0 + n1 c1) + f_b @ cell) + origin``: the same bits.
+    Each coordinate is ``((n0 c0 + n1 c1) + f_b @ cell) + origin``,
+    computed one component and one site at a time (long loops over the rows).
     """
     n_sites = len(fractions)
     pairs = int(width.sum())
