@@ -259,3 +259,27 @@ def test_rows_in_face_planes_by_cells_are_every_row_against_every_plane(meshes, 
         found = mesh._in_face_planes(bases, unit)
         assert expected.any()
         assert np.array_equal(found, expected)
+
+
+class _BadSure(_WideCores):
+    """A cored domain whose ``sure`` is not one bool a stretch."""
+
+    def __init__(self, mesh, spoil):
+        super().__init__(mesh)
+        self.spoil = spoil
+
+    def intervals_and_cores(self, origins, direction, pad=0.0):
+        result, cores, sure = self.mesh.intervals_and_cores(origins, direction, pad)
+        return result, cores, self.spoil(sure)
+
+
+@pytest.mark.parametrize("spoil", [lambda s: s[:-1], lambda s: s.astype(np.int8),
+                                   lambda s: s[:, None]])
+def test_a_bad_sure_is_named(meshes, spoil):
+    from ase_sph.errors import DomainError
+
+    mesh = meshes["icosphere"]
+    atoms = _net("fcc", mesh)
+    origin = np.asarray(plan_fill(mesh, atoms).setup.origin)
+    with pytest.raises(DomainError, match=r"_BadSure.intervals_and_cores\(\) returned sure as"):
+        placement.make_path(atoms, _BadSure(mesh, spoil), origin, *mesh.bounds, eps=DEFAULT_TOL)
