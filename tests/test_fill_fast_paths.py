@@ -350,3 +350,75 @@ def test_pruned_rows_are_every_row_that_meets_the_shape(domain_name, net_name):
     again, again_keys = box.take(some)
     assert again.tobytes() == bases[some].tobytes()
     assert np.array_equal(again_keys, placement._row_keys(n0, n1, len(fractions), some))
+
+
+@pytest.mark.parametrize("shape", [
+    ase_sph.Box([-3.1, -2.2, -4.0], [2.9, 3.3, 1.7]),
+    Sphere([0.3, -0.2, 0.1], 4.1),
+    Cylinder([0.1, 0.2, 0.3], [1, 2, 2], 2.5, 7.0),
+])
+@pytest.mark.parametrize("pad", [0.0, -0.3, 0.7])
+def test_chords_of_several_pads_are_each_pads_chord(shape, pad):
+    # _chords shares the terms of its pads: each chord is still chord()'s, bit for bit.
+    rng = np.random.default_rng(5)
+    points = rng.uniform(-6.0, 6.0, (4000, 3))
+    direction = np.array([0.3, -1.1, 0.8])
+    chords = shape._chords(points, direction, (pad, 2.0 * pad + 0.1, pad))
+    for got, p in zip(chords, (pad, 2.0 * pad + 0.1, pad)):
+        t_lo, t_hi = shape.chord(points, direction, p)
+        assert got[0].tobytes() == t_lo.tobytes() and got[1].tobytes() == t_hi.tobytes()
+    # A chord is where no face pair (nor a side) is passed by more than the pad: its
+    # points lie within sqrt(parts) times a positive pad of the shape (a box's corners,
+    # a cylinder's rims), within a negative one, and the points beyond it do not.
+    parts = {ase_sph.Box: 3, Cylinder: 2, Sphere: 1}[type(shape)]
+    reach = pad * math.sqrt(parts) if pad > 0 else pad
+    t_lo, t_hi = shape.chord(points, direction, pad)
+    met = np.flatnonzero(t_lo <= t_hi)[:300]
+    assert met.size > 50
+    for fraction in (0.0, 0.3, 1.0):
+        t = t_lo[met] + fraction * (t_hi[met] - t_lo[met])
+        distance = shape.signed_distance(points[met] + t[:, None] * direction)
+        assert (distance <= reach + 1e-9).all()
+    outside = shape.signed_distance(points[met] + (t_hi[met] + 1e-3)[:, None] * direction)
+    assert (outside > pad).all()
+
+
+def test_most_rows_of_a_convex_fill_are_settled_untested():
+    # The cores from the chord at the inner pad settle nearly every row: few are tested.
+    atoms = NETS["fcc-turned"]()
+    for domain in _domains(None).values():
+        path = plan_fill(domain, atoms).path
+        settled = path._settled(path.rows)
+        assert settled.mean() > 0.8, domain
+        # And what they settle is what the rule keeps (their cores are the kept runs).
+        ranges = path.inside_ranges()
+        k = path.rows.lengths.size
+        full = placement._RowRanges(np.ones(k, np.int64), np.zeros(k, np.int64),
+                                    np.zeros(k, np.int64), np.ones(k, bool))
+        path._full(path.rows, np.arange(k), *full)
+        assert np.array_equal(ranges.first_in[settled], full.first_in[settled])
+        assert np.array_equal(ranges.last_in[settled], full.last_in[settled])
+
+
+@pytest.mark.parametrize("net_name", ["fcc-turned", "hcp-turned"])
+@pytest.mark.parametrize("faces, beyond", [
+    (1, 0.55), (1, 0.9), (1, 1.1),
+    (2, 0.55), (2, 0.69), (2, 0.73), (3, 0.55), (3, 0.56), (3, 0.6), (3, 0.7),
+])
+def test_points_beyond_a_corner_are_kept_by_their_distance(net_name, faces, beyond):
+    # A lattice point just beyond one, two or three faces of a box, by `beyond` times
+    # the rule's reach each: its distance is sqrt(faces) * beyond reaches, kept when at
+    # most one. Such a point lies within each face's share of a chord at a pad near the
+    # reach: the cores must be cut at a pad that allows for the corner.
+    atoms = NETS[net_name]()
+    origin = default_origin(Sphere([0, 0, 0], 1.0), atoms)
+    keys, points = lattice_candidates(Sphere(origin, 3.0), atoms, origin)
+    p = points[np.argmin(np.linalg.norm(points - origin, axis=1))]
+    reach = DEFAULT_TOL * 1.0
+    hi = p - beyond * reach * np.array([1.0, 1.0, 1.0])
+    hi[faces:] = p[faces:] + 1.3  # the other coordinates well inside
+    domain = ase_sph.Box(hi - 5.0, hi)
+    ps = fill(domain, atoms, density=1.0, origin=origin)
+    held = (np.abs(np.asarray(ps.positions) - p).max(axis=1) < 1e-9).any()
+    assert held == (math.sqrt(faces) * beyond <= 1.0)
+    _assert_matches_brute_force(ps, domain, atoms, origin)

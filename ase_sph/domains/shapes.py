@@ -34,13 +34,20 @@ def _slab(p: np.ndarray, d: float, lo: float, hi: float):
     return np.minimum(a, b), np.maximum(a, b)
 
 
+def _ball_chords(q: np.ndarray, d: np.ndarray, radii: tuple[float, ...]):
+    """Intervals of t with |q + t d| <= radius, rows of q against one d, for each radius."""
+    a = float(d @ d)
+    qq = np.einsum("ij,ij->i", q, q)
+    if a == 0.0:
+        inside = [qq <= radius**2 for radius in radii]
+        return [(np.where(i, -np.inf, np.inf), np.where(i, np.inf, -np.inf)) for i in inside]
+    b = q @ d
+    return [_chord_roots(b, qq, a, radius) for radius in radii]
+
+
 def _ball_chord(q: np.ndarray, d: np.ndarray, radius: float):
     """Interval of t with |q + t d| <= radius, rows of q against one d."""
-    a = float(d @ d)
-    if a == 0.0:
-        inside = np.einsum("ij,ij->i", q, q) <= radius**2
-        return np.where(inside, -np.inf, np.inf), np.where(inside, np.inf, -np.inf)
-    return _chord_roots(q @ d, np.einsum("ij,ij->i", q, q), a, radius)
+    return _ball_chords(q, d, (radius,))[0]
 
 
 def _chord_roots(b: np.ndarray, qq: np.ndarray, a: float, radius: float):
@@ -106,6 +113,30 @@ class _Shape(CSGOperators):
     dim = 3
 
     def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
+        """Interval of t for which ``points + t * direction`` lies in the shape grown by ``pad``.
+
+        Parameters
+        ----------
+        points : (n, 3) float64
+            A point of each line (length unit).
+        direction : (3,) float64
+            The lines' common direction (any length).
+        pad : float
+            Growth of the shape (length unit); negative shrinks it.
+
+        Returns
+        -------
+        t_lo, t_hi : (n,) float64
+            The interval, in units of ``direction``; ``t_lo > t_hi`` where
+            the line misses the shape.
+        """
+        return self._chords(np.asarray(points, float), np.asarray(direction, float), (pad,))[0]
+
+    def _chords(self, points: np.ndarray, direction: np.ndarray, pads: tuple[float, ...]):
+        """:meth:`chord` for several pads at once, the terms they share computed once.
+
+        The chord of each pad is bit for bit the one :meth:`chord` gives.
+        """
         raise NotImplementedError  # pragma: no cover - every shape has its own
 
     def intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
@@ -177,13 +208,16 @@ class Box(_Shape):
         points = _points(points)
         return np.asarray(((points >= self.lo) & (points <= self.hi)).all(axis=1))
 
-    def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
-        """Interval of t for which ``points + t * direction`` lies in the box grown by ``pad``."""
-        t_lo, t_hi = np.full(len(points), -np.inf), np.full(len(points), np.inf)
-        for k in range(3):
-            a, b = _slab(points[:, k], float(direction[k]), self.lo[k] - pad, self.hi[k] + pad)
-            t_lo, t_hi = np.maximum(t_lo, a), np.minimum(t_hi, b)
-        return t_lo, t_hi
+    def _chords(self, points: np.ndarray, direction: np.ndarray, pads: tuple[float, ...]):
+        chords = []
+        for pad in pads:
+            t_lo, t_hi = np.full(len(points), -np.inf), np.full(len(points), np.inf)
+            for k in range(3):
+                a, b = _slab(points[:, k], float(direction[k]), self.lo[k] - pad,
+                             self.hi[k] + pad)
+                t_lo, t_hi = np.maximum(t_lo, a), np.minimum(t_hi, b)
+            chords.append((t_lo, t_hi))
+        return chords
 
     def axis_box(self) -> tuple[np.ndarray, np.ndarray]:
         """The box itself: ``contains`` is exactly ``lo <= x <= hi``."""
@@ -242,9 +276,9 @@ class Sphere(_Shape):
         """The largest ``dot(x, normal)`` over the ball, ``normal`` a unit vector (length unit)."""
         return float(self.center @ np.asarray(normal, dtype=np.float64)) + self.radius
 
-    def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
-        """Interval of t for which ``points + t * direction`` lies in the ball grown by ``pad``."""
-        return _ball_chord(points - self.center, np.asarray(direction, float), self.radius + pad)
+    def _chords(self, points: np.ndarray, direction: np.ndarray, pads: tuple[float, ...]):
+        return _ball_chords(points - self.center, direction,
+                            tuple(self.radius + pad for pad in pads))
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the sphere, negative inside, (n,) float64."""
@@ -329,20 +363,17 @@ class Cylinder(_Shape):
         return (float(self.center @ normal) + 0.5 * self.length * abs(along)
                 + self.radius * math.sqrt(max(0.0, 1.0 - along * along)))
 
-    def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
-        """Interval of t for which ``points + t * direction`` lies in the cylinder."""
-        direction = np.asarray(direction, dtype=np.float64)
+    def _chords(self, points: np.ndarray, direction: np.ndarray, pads: tuple[float, ...]):
         offset = points - self.center
         along = offset @ self.axis
         d_along = float(direction @ self.axis)
-        a_lo, a_hi = _slab(along, d_along, -0.5 * self.length - pad, 0.5 * self.length + pad)
         # Radial part: components perpendicular to the axis, one at a time
         # (long contiguous loops rather than (n, 3) broadcasts).
         d = direction - d_along * self.axis
         a = float(d @ d)
+        radii = tuple(self.radius + pad for pad in pads)
         if a == 0.0:
-            q = offset - along[:, None] * self.axis
-            r_lo, r_hi = _ball_chord(q, d, self.radius + pad)
+            radial = _ball_chords(offset - along[:, None] * self.axis, d, radii)
         else:
             qq = np.zeros(len(along))
             b = np.zeros(len(along))
@@ -350,8 +381,13 @@ class Cylinder(_Shape):
                 q_k = offset[:, k] - along * self.axis[k]
                 qq += q_k * q_k
                 b += q_k * d[k]
-            r_lo, r_hi = _chord_roots(b, qq, a, self.radius + pad)
-        return np.maximum(a_lo, r_lo), np.minimum(a_hi, r_hi)
+            radial = [_chord_roots(b, qq, a, radius) for radius in radii]
+        chords = []
+        for pad, (r_lo, r_hi) in zip(pads, radial):
+            a_lo, a_hi = _slab(along, d_along, -0.5 * self.length - pad,
+                               0.5 * self.length + pad)
+            chords.append((np.maximum(a_lo, r_lo), np.minimum(a_hi, r_hi)))
+        return chords
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the capped cylinder, negative inside, (n,) float64."""

@@ -610,8 +610,14 @@ class _Rows(NamedTuple):
 _STRETCH_ROWS = 1 << 14
 
 
-def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> _Rows:
-    """Intervals of every row, chunk by chunk of n0, so memory follows the rows that meet it."""
+def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float,
+                   inner_pad: float | None = None) -> _Rows:
+    """Intervals of every row, chunk by chunk of n0, so memory follows the rows that meet it.
+
+    With ``inner_pad`` (a shipped convex shape, see :func:`_inner_pad`), each
+    stretch's core is the candidates of its chord at that pad: all of them
+    kept by the fill's rule.
+    """
     cored = _has_cores(domain)
     parts = []
     chunks = _RowChunks.of(cell, fractions, origin, domain, start, stop, 2.0 * eps)
@@ -622,6 +628,11 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
             row, t_lo, t_hi = _checked_triple(domain, bases, result)
             core_row, core_lo, core_hi = _checked_triple(domain, bases, cores)
             sure = _checked_sure(domain, sure, row.size)
+        elif inner_pad is not None:
+            (t_lo, t_hi), (i_lo, i_hi) = domain._chords(bases, cell[2], (2.0 * eps, inner_pad))
+            row = np.flatnonzero(t_lo <= t_hi)
+            t_lo, t_hi, i_lo, i_hi = t_lo[row], t_hi[row], i_lo[row], i_hi[row]
+            sure = np.zeros(row.size, dtype=bool)
         else:
             row, t_lo, t_hi = _checked_intervals(domain, bases, cell[2], 2.0 * eps)
             sure = np.zeros(row.size, dtype=bool)
@@ -648,6 +659,10 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float) -> 
         if cored and core_row.size and row.size:
             _place_cores(row, first, last, sure, core_row, core_lo, core_hi, lo_t, hi_t,
                          core_first, core_last)
+        elif inner_pad is not None:
+            with np.errstate(invalid="ignore"):
+                core_first = np.ceil(np.clip(i_lo, lo_t, hi_t)).astype(np.int64)
+                core_last = np.floor(np.clip(i_hi, lo_t, hi_t)).astype(np.int64)
         keep = np.flatnonzero(lengths)
         parts.append((offset + row[keep], first[keep], lengths[keep], edge_start[keep],
                       edge_end[keep], core_first[keep], core_last[keep]))
@@ -713,7 +728,10 @@ class _RowChunks:
         if self.ragged is not None:
             bases, n0_r, n1_r = self.ragged
             pair, site = np.divmod(rows, self.n_sites)
-            return bases[rows], np.column_stack([n0_r[pair], n1_r[pair], site])
+            # np.take and column writes: twice as fast as fancy indexing and column_stack.
+            keys = np.empty((rows.size, 3), dtype=np.int64)
+            keys[:, 0], keys[:, 1], keys[:, 2] = n0_r[pair], n1_r[pair], site
+            return np.take(bases, rows, axis=0), keys
         offsets = [offset for offset, _ in self._made]
         cuts = np.searchsorted(rows, offsets[1:] + [np.iinfo(np.int64).max])
         pieces, start = [], 0
@@ -991,10 +1009,14 @@ class _RowPath:
     @classmethod
     def make(cls, cell, fractions, origin, domain, lo, hi, eps, cut_hi) -> "_RowPath":
         start, stop = _index_ranges(cell, origin, lo, hi)
-        rows = _row_stretches(cell, fractions, origin, domain, start, stop, eps)
         margin = _rounding_margin(domain, cell, origin, lo, hi)
+        outer_out = _outer_candidates_out(domain, cell, origin, lo, hi, eps, margin)
+        inner = None
+        if outer_out and cut_hi is None:
+            inner = _inner_pad(domain, cell, origin, lo, hi, eps, margin)
+        rows = _row_stretches(cell, fractions, origin, domain, start, stop, eps, inner)
         return cls(cell, domain, eps, cut_hi, rows, start, stop, len(fractions), margin,
-                   _outer_candidates_out(domain, cell, origin, lo, hi, eps, margin))
+                   outer_out)
 
     @property
     def upper(self) -> int:
@@ -1194,10 +1216,13 @@ class _RowPath:
         last_in = np.zeros(k, dtype=np.int64)
         count = np.zeros(k, dtype=np.int64)
         single = np.ones(k, dtype=bool)
+        settled = self._settled(rows)
+        first_in[settled], last_in[settled] = rows.core_first[settled], rows.core_last[settled]
+        count[settled] = rows.core_last[settled] - rows.core_first[settled] + 1
         windowed = np.zeros(k, dtype=bool)
         if _is_exact_convex(self.domain):
-            windowed = rows.lengths > 2 * _WINDOW + 2
-        todo = np.flatnonzero(~windowed)
+            windowed = (rows.lengths > 2 * _WINDOW + 2) & ~settled
+        todo = np.flatnonzero(~windowed & ~settled)
         if windowed.any():
             done, lo_in, hi_in = self._windows(rows, np.flatnonzero(windowed))
             which = np.flatnonzero(windowed)
@@ -1207,6 +1232,21 @@ class _RowPath:
         if todo.size:
             self._full(rows, todo, first_in, last_in, count, single)
         return _RowRanges(first_in, last_in, count, single)
+
+    def _settled(self, rows: _Rows) -> np.ndarray:
+        """Stretches of a shipped convex shape whose core is their chord's candidates, (k,) bool.
+
+        The candidates of the chord at twice the rule's reach are a
+        stretch's candidates but its ``_SLACK`` at each end; the core's are
+        all kept (:func:`_inner_pad`), and those outside the chord are not
+        (``outer_out``). Where both hold the same candidates, the core is
+        what the fill keeps of the row, untested.
+        """
+        if not self.outer_out or self.cut_hi is not None:
+            return np.zeros(rows.lengths.size, dtype=bool)
+        last = rows.first + rows.lengths - 1
+        return ((rows.core_first == rows.first + _SLACK) & (rows.core_last == last - _SLACK)
+                & (rows.core_last >= rows.core_first))
 
     def _tested(self, rows: _Rows, which: np.ndarray, steps: np.ndarray):
         """The fill's rule at steps (w, r) of rows ``which``: (kept, inside, signed distance).
@@ -1506,30 +1546,56 @@ def _signed_distance(domain: object, points: np.ndarray) -> np.ndarray:
     return distance
 
 
-def _outer_candidates_out(domain, cell, origin, lo, hi, eps: float, margin: float) -> bool:
-    """Whether the candidate just outside each chord of a shipped convex shape is not kept.
+def _chord_error(domain, cell, origin, lo, hi) -> float:
+    """A bound on how far a shipped shape's computed chord ends lie from its grown surface.
 
-    A row's stretch starts at the step before ``ceil(t_lo)``, where
-    ``t_lo`` is the computed entry of the shape grown by ``2 eps``. The
-    computed roots of its quadratic (or slab) are exact roots of one whose
-    terms differ by a few units in the last place, so the exact signed
-    distance at ``t_lo`` is at least ``2 eps - error``, with ``error`` under
-    ``1e-13`` of ``extent**2 / radius`` (a ball's or cylinder's side) plus
-    ``1e-13`` of ``extent`` (flat faces), ``extent`` bounding every
-    coordinate. Along the row the distance is convex and falls up to the
-    entry, so it is no smaller before ``t_lo``; computed, it is within the
-    rounding margin of exact. When ``eps`` exceeds four times those errors,
-    the candidate before ``ceil(t_lo)`` (and after ``floor(t_hi)``) is
-    outside by more than ``eps`` and need not be tested.
+    The computed roots of the chord's quadratic (or slab) are exact roots
+    of one whose terms differ by a few units in the last place, so the
+    exact distance to the grown surface at a computed end is under ``1e-13``
+    of ``extent**2 / radius`` (a ball's or cylinder's side) plus ``1e-13``
+    of ``extent`` (flat faces), ``extent`` bounding every coordinate
+    (length unit).
     """
-    if not _is_exact_convex(domain):
-        return False
     extent = _coordinate_extent(cell, origin, lo, hi)
     error = 1e-13 * extent
     radius = getattr(domain, "radius", None)
     if radius is not None:
         error += 1e-13 * extent**2 / float(radius)
-    return eps > 4.0 * (error + margin)
+    return error
+
+
+def _outer_candidates_out(domain, cell, origin, lo, hi, eps: float, margin: float) -> bool:
+    """Whether the candidate just outside each chord of a shipped convex shape is not kept.
+
+    A row's stretch starts at the step before ``ceil(t_lo)``, where
+    ``t_lo`` is the computed entry of the shape grown by ``2 eps``. The
+    exact signed distance at ``t_lo`` is at least ``2 eps - error``
+    (:func:`_chord_error`). Along the row the distance is convex and falls
+    up to the entry, so it is no smaller before ``t_lo``; computed, it is
+    within the rounding margin of exact. When ``eps`` exceeds four times
+    those errors, the candidate before ``ceil(t_lo)`` (and after
+    ``floor(t_hi)``) is outside by more than ``eps`` and need not be tested.
+    """
+    if not _is_exact_convex(domain):
+        return False
+    return eps > 4.0 * (_chord_error(domain, cell, origin, lo, hi) + margin)
+
+
+def _inner_pad(domain, cell, origin, lo, hi, eps: float, margin: float) -> float:
+    """The pad of a shipped convex shape's chord whose every candidate the fill keeps.
+
+    Within the computed chord of the shape grown by ``pad``, a point lies
+    beyond no face pair (nor the side of a ball or cylinder) by more than
+    ``pad + error`` (:func:`_chord_error`: each part's ends are that close to
+    its surface, and each part is convex along the row). The exact signed
+    distance of an intersection of at most three such parts (a box's three
+    slabs; a cylinder's slab and side; a ball) is then at most
+    ``sqrt(3) (pad + error)``. With the pad returned, that is ``eps -
+    margin``, and the computed distance, within the rounding margin of
+    exact, is at most ``eps``: kept. Called where :func:`_outer_candidates_out`
+    holds, so that the pad is positive (length unit).
+    """
+    return (eps - margin) / math.sqrt(3.0) - _chord_error(domain, cell, origin, lo, hi)
 
 
 def _checked_distance(domain: object, points: np.ndarray) -> np.ndarray:
