@@ -340,6 +340,7 @@ def test_pruned_rows_are_every_row_that_meets_the_shape(domain_name, net_name):
                                   placement._ragged_rows(cell, fractions, setup.origin, n0, lo,
                                                          width))
     ragged, ragged_keys = chunks.take(np.arange(len(chunks.ragged[0])))
+    ragged_keys = np.asarray(ragged_keys)  # made when read
     index = ((ragged_keys[:, 0] - n0[0]) * n1.size + (ragged_keys[:, 1] - n1[0])) * len(
         fractions) + ragged_keys[:, 2]
     assert ragged.tobytes() == bases[index].tobytes()
@@ -422,3 +423,29 @@ def test_points_beyond_a_corner_are_kept_by_their_distance(net_name, faces, beyo
     held = (np.abs(np.asarray(ps.positions) - p).max(axis=1) < 1e-9).any()
     assert held == (math.sqrt(faces) * beyond <= 1.0)
     _assert_matches_brute_force(ps, domain, atoms, origin)
+
+
+def test_row_keys_are_made_only_when_read(monkeypatch):
+    # Selecting rows selects keys without making them; reading makes the selected ones.
+    atoms = NETS["fcc-turned"]()
+    domain = _domains(None)["cylinder-tilted"]
+    plan = plan_fill(domain, atoms)
+    keys = plan.path.rows.keys
+    assert isinstance(keys, placement._RowKeys)
+    every = np.asarray(keys)
+    assert every.shape == keys.shape and every.dtype == np.int64
+    mask = np.arange(len(keys)) % 3 == 1
+    picks = np.array([0, 5, 7, len(keys) - 1])
+    for selection in (slice(3, 40), mask, picks):
+        assert np.array_equal(np.asarray(keys[selection]), every[selection])
+    assert np.array_equal(np.asarray(keys[mask][1:9]), every[mask][1:9])
+    # A fill whose keys are not read makes none; reading them makes them.
+    made = []
+    real = placement._RaggedKeys.__call__
+    monkeypatch.setattr(placement._RaggedKeys, "__call__",
+                        lambda self, rows: made.append(rows.size) or real(self, rows))
+    ps = fill(domain, atoms, density=1.0)
+    assert made == []
+    cell_index = np.asarray(ps.columns["cell_index"])
+    assert made and cell_index.shape == (len(ps), 3)
+    _assert_matches_brute_force(ps, domain, atoms, plan.setup.origin)

@@ -588,11 +588,62 @@ def _row_keys(n0, n1, n_sites: int, rows: np.ndarray) -> np.ndarray:
     return grid.reshape(-1, 3)[rows]
 
 
+class _RowKeys:
+    """The (k, 3) int64 keys (n0, n1, site) of numbered rows, made when read as an array.
+
+    Selecting rows (a slice, an index or a mask) makes no key: a fill whose
+    keys are never read never makes its rows' keys. ``np.asarray`` makes them.
+    """
+
+    __slots__ = ("_make", "_rows")
+
+    def __init__(self, make: Callable[[np.ndarray], np.ndarray], rows: np.ndarray):
+        self._make, self._rows = make, rows
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (int(self._rows.size), 3)
+
+    def __len__(self) -> int:
+        return int(self._rows.size)
+
+    def __getitem__(self, selection: slice | np.ndarray) -> "_RowKeys":
+        return _RowKeys(self._make, self._rows[selection])
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+        keys = self._make(self._rows)
+        return keys if dtype is None else keys.astype(dtype)
+
+
+class _RaggedKeys:
+    """Keys of the ragged rows (:func:`_ragged_rows`) by number: (n0, n1) of each pair, site."""
+
+    def __init__(self, n0_r: np.ndarray, n1_r: np.ndarray, n_sites: int):
+        self.n0_r, self.n1_r, self.n_sites = n0_r, n1_r, n_sites
+
+    def __call__(self, rows: np.ndarray) -> np.ndarray:
+        pair, site = np.divmod(rows, self.n_sites)
+        # Column writes: faster than column_stack's copies.
+        keys = np.empty((rows.size, 3), dtype=np.int64)
+        keys[:, 0], keys[:, 1], keys[:, 2] = self.n0_r[pair], self.n1_r[pair], site
+        return keys
+
+
+class _BoxKeys:
+    """Keys of the rows of the bounding box by number, as :func:`_row_keys` gives them."""
+
+    def __init__(self, n0: np.ndarray, n1: np.ndarray, n_sites: int):
+        self.n0, self.n1, self.n_sites = n0, n1, n_sites
+
+    def __call__(self, rows: np.ndarray) -> np.ndarray:
+        return _row_keys(self.n0, self.n1, self.n_sites, rows)
+
+
 class _Rows(NamedTuple):
     """The candidate stretches of the rows that meet a domain."""
 
     bases: np.ndarray  # (k, 3) a point of each stretch's row
-    keys: np.ndarray  # (k, 3) int64 (n0, n1, site)
+    keys: "np.ndarray | _RowKeys"  # (k, 3) int64 (n0, n1, site)
     first: np.ndarray  # (k,) int64 first n2 of the stretch
     lengths: np.ndarray  # (k,) int64
     edge_start: np.ndarray  # (k,) bool: the first candidate must be outside
@@ -601,7 +652,7 @@ class _Rows(NamedTuple):
     core_last: np.ndarray  # (k,) int64 last n2 surely inside (none: 0)
 
     def part(self, selection) -> "_Rows":
-        return _Rows(*(a[selection] for a in self))
+        return _Rows(*(a[selection] for a in self))  # type: ignore[arg-type]
 
 
 # Rows whose intervals a shipped shape finds at once: its temporaries stay in
@@ -663,9 +714,12 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float,
             with np.errstate(invalid="ignore"):
                 core_first = np.ceil(np.clip(i_lo, lo_t, hi_t)).astype(np.int64)
                 core_last = np.floor(np.clip(i_hi, lo_t, hi_t)).astype(np.int64)
-        keep = np.flatnonzero(lengths)
-        parts.append((offset + row[keep], first[keep], lengths[keep], edge_start[keep],
-                      edge_end[keep], core_first[keep], core_last[keep]))
+        fields: tuple[np.ndarray, ...] = (offset + row, first, lengths, edge_start, edge_end,
+                                          core_first, core_last)
+        if not bool(lengths.all()):
+            keep = np.flatnonzero(lengths)
+            fields = tuple(a[keep] for a in fields)
+        parts.append(fields)
     if not parts:
         empty, flags = np.empty(0, dtype=np.int64), np.empty(0, dtype=bool)
         return _Rows(np.empty((0, 3)), np.empty((0, 3), dtype=np.int64), empty, empty, flags,
@@ -723,15 +777,16 @@ class _RowChunks:
             self._made.append((first * per_row, bases))
             yield bases, first * per_row
 
-    def take(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Bases (k, 3) and keys (k, 3) int64 of the rows numbered ``rows`` (sorted, made)."""
+    def take(self, rows: np.ndarray) -> tuple[np.ndarray, _RowKeys]:
+        """Bases (k, 3) and keys (k, 3) int64, made when read, of the rows numbered ``rows``.
+
+        ``rows`` is sorted, and numbers rows made.
+        """
         if self.ragged is not None:
             bases, n0_r, n1_r = self.ragged
-            pair, site = np.divmod(rows, self.n_sites)
-            # np.take and column writes: twice as fast as fancy indexing and column_stack.
-            keys = np.empty((rows.size, 3), dtype=np.int64)
-            keys[:, 0], keys[:, 1], keys[:, 2] = n0_r[pair], n1_r[pair], site
-            return np.take(bases, rows, axis=0), keys
+            # np.take: twice as fast as fancy indexing.
+            return (np.take(bases, rows, axis=0),
+                    _RowKeys(_RaggedKeys(n0_r, n1_r, self.n_sites), rows))
         offsets = [offset for offset, _ in self._made]
         cuts = np.searchsorted(rows, offsets[1:] + [np.iinfo(np.int64).max])
         pieces, start = [], 0
@@ -739,7 +794,7 @@ class _RowChunks:
             pieces.append(bases[rows[start:stop] - offset])
             start = stop
         return (np.concatenate(pieces) if pieces else np.empty((0, 3)),
-                _row_keys(self.n0, self.n1, self.n_sites, rows))
+                _RowKeys(_BoxKeys(self.n0, self.n1, self.n_sites), rows))
 
 
 def _n1_ranges(cell, fractions, origin, domain, n0, n1, pad: float):
@@ -902,7 +957,7 @@ class _Runs(NamedTuple):
     """Kept runs in the fill's order: row r holds ``n2 = first[r] .. first[r] + counts[r] - 1``."""
 
     bases: np.ndarray  # (k, 3) float64 a point of each run's row
-    keys: np.ndarray  # (k, 3) int64 (n0, n1, site) of the row
+    keys: "np.ndarray | _RowKeys"  # (k, 3) int64 (n0, n1, site) of the row, made when read
     first: np.ndarray  # (k,) int64
     counts: np.ndarray  # (k,) int64, >= 0
 
@@ -975,8 +1030,9 @@ def _write_keys(runs: _Runs, cell_index: np.ndarray, site: np.ndarray) -> None:
     if runs.total == 0:
         return
     low = runs.span[0]
-    n0n1 = np.ascontiguousarray(runs.keys[:, :2], dtype=np.int32).view(np.int64).ravel()
-    sites = runs.keys[:, 2].astype(np.int8)
+    keys = np.asarray(runs.keys)
+    n0n1 = np.ascontiguousarray(keys[:, :2], dtype=np.int32).view(np.int64).ravel()
+    sites = keys[:, 2].astype(np.int8)
     # (n0, n1) of a row of cell_index as one int64: one 8-byte copy a point, not two.
     pairs = np.ndarray((cell_index.shape[0],), dtype=np.int64, buffer=cell_index,
                        strides=(cell_index.strides[0],))
@@ -1076,7 +1132,7 @@ class _RowPath:
         out.positions[:] = columns[:, kept].T
         # The row's (n0, n1, site) is shared by its points: repeat it per kept point.
         per_row = np.add.reduceat(mask, np.cumsum(counts) - counts)
-        row_keys = rows.keys[group]
+        row_keys = np.asarray(rows.keys[group])
         out.cell_index[:, 0] = np.repeat(row_keys[:, 0], per_row)
         out.cell_index[:, 1] = np.repeat(row_keys[:, 1], per_row)
         out.cell_index[:, 2] = steps[kept]
@@ -1217,6 +1273,9 @@ class _RowPath:
         count = np.zeros(k, dtype=np.int64)
         single = np.ones(k, dtype=bool)
         settled = self._settled(rows)
+        if settled.all():
+            return _RowRanges(rows.core_first, rows.core_last,
+                              rows.core_last - rows.core_first + 1, single)
         first_in[settled], last_in[settled] = rows.core_first[settled], rows.core_last[settled]
         count[settled] = rows.core_last[settled] - rows.core_first[settled] + 1
         windowed = np.zeros(k, dtype=bool)
@@ -1336,7 +1395,7 @@ class _RowPath:
         ranges = self.inside_ranges()
         if not ranges.single.all():
             return None
-        keys = self.rows.keys
+        keys = np.asarray(self.rows.keys)
         if keys.size and np.unique(keys, axis=0).shape[0] != keys.shape[0]:
             return None  # several stretches of one row: not one range per row
         shape = (int(self.stop[0] - self.start[0] + 1), int(self.stop[1] - self.start[1] + 1),
