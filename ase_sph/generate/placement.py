@@ -1251,37 +1251,39 @@ class _RowPath:
         """Per stretch, the first and last n2 the fill keeps, and how many.
 
         Where the domain is a shipped convex shape (Box, Sphere, Cylinder:
-        exact signed distance, so that inside a row is one stretch), only
-        the ``_WINDOW`` candidates at each end of a long row are tested;
-        the rest of the row is inside when the innermost tested points are
-        inside by more than the rounding of the signed distance. Every other
-        row (short, grazing, or of another domain) is tested candidate by
-        candidate, with the fill's own formula and rule.
+        exact signed distance, so that inside a row is one stretch), a
+        settled stretch (:meth:`_settled`) keeps its core untested; of the
+        other long rows only the ``_WINDOW`` candidates at each end are
+        tested, the rest of the row being inside when the innermost tested
+        points are inside by more than the rounding of the signed distance.
+        Every other row (short, grazing, or of another domain) is tested
+        candidate by candidate, with the fill's own formula and rule.
         """
-        parts = [self._ranges_of(group)
-                 for group in _row_groups(self.rows.lengths, 8 * _SLAB_POINTS)]
-        if not parts:
-            empty = np.empty(0, dtype=np.int64)
-            return _RowRanges(empty, empty, empty, np.empty(0, dtype=bool))
-        return _RowRanges(*(np.concatenate([p[k] for p in parts]) for k in range(4)))
+        rows = self.rows
+        settled = self._settled(rows)
+        # Settled stretches keep their cores; the others are tested in groups.
+        ranges = _RowRanges(np.where(settled, rows.core_first, 1),
+                            np.where(settled, rows.core_last, 0),
+                            np.where(settled, rows.core_last - rows.core_first + 1, 0),
+                            np.ones(settled.size, dtype=bool))
+        busy = np.flatnonzero(~settled)
+        for group in _row_groups(rows.lengths[busy], 8 * _SLAB_POINTS):
+            which = busy[group]
+            for whole, part in zip(ranges, self._ranges_of(rows.part(which))):
+                whole[which] = part
+        return ranges
 
-    def _ranges_of(self, group: slice) -> "_RowRanges":
-        rows = self.rows.part(group)
+    def _ranges_of(self, rows: _Rows) -> "_RowRanges":
+        """:meth:`inside_ranges` of some stretches, none of them settled."""
         k = rows.lengths.size
         first_in = np.ones(k, dtype=np.int64)
         last_in = np.zeros(k, dtype=np.int64)
         count = np.zeros(k, dtype=np.int64)
         single = np.ones(k, dtype=bool)
-        settled = self._settled(rows)
-        if settled.all():
-            return _RowRanges(rows.core_first, rows.core_last,
-                              rows.core_last - rows.core_first + 1, single)
-        first_in[settled], last_in[settled] = rows.core_first[settled], rows.core_last[settled]
-        count[settled] = rows.core_last[settled] - rows.core_first[settled] + 1
         windowed = np.zeros(k, dtype=bool)
         if _is_exact_convex(self.domain):
-            windowed = (rows.lengths > 2 * _WINDOW + 2) & ~settled
-        todo = np.flatnonzero(~windowed & ~settled)
+            windowed = rows.lengths > 2 * _WINDOW + 2
+        todo = np.flatnonzero(~windowed)
         if windowed.any():
             done, lo_in, hi_in = self._windows(rows, np.flatnonzero(windowed))
             which = np.flatnonzero(windowed)
