@@ -669,57 +669,15 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float,
     stretch's core is the candidates of its chord at that pad: all of them
     kept by the fill's rule.
     """
-    cored = _has_cores(domain)
-    parts = []
     chunks = _RowChunks.of(cell, fractions, origin, domain, start, stop, 2.0 * eps)
-    for bases, offset in chunks:
-        # Twice the boundary rule's reach: a row grazing the boundary is kept.
-        if cored:
-            result, cores, sure = domain.intervals_and_cores(bases, cell[2], 2.0 * eps)
-            row, t_lo, t_hi = _checked_triple(domain, bases, result)
-            core_row, core_lo, core_hi = _checked_triple(domain, bases, cores)
-            sure = _checked_sure(domain, sure, row.size)
-        elif inner_pad is not None:
-            (t_lo, t_hi), (i_lo, i_hi) = domain._chords(bases, cell[2], (2.0 * eps, inner_pad))
-            row = np.flatnonzero(t_lo <= t_hi)
-            t_lo, t_hi, i_lo, i_hi = t_lo[row], t_hi[row], i_lo[row], i_hi[row]
-            sure = np.zeros(row.size, dtype=bool)
-        else:
-            row, t_lo, t_hi = _checked_intervals(domain, bases, cell[2], 2.0 * eps)
-            sure = np.zeros(row.size, dtype=bool)
-        # A sure stretch holds every point the rule keeps: no slack to test.
-        slack = np.where(sure, 0, _SLACK)
-        lo_t, hi_t = start[2] - _SLACK, stop[2] + _SLACK
-        with np.errstate(invalid="ignore"):
-            first = np.ceil(np.clip(t_lo, lo_t, hi_t)).astype(np.int64) - slack
-            last = np.floor(np.clip(t_hi, lo_t, hi_t)).astype(np.int64) + slack
-        edge_end = np.ones(row.size, dtype=bool)
-        if row.size > 1 and not bool((row[1:] > row[:-1]).all()):
-            # Some row has several stretches (or they come unsorted): merge them.
-            row, first, last, edge_start, sure = _merge_row_intervals(row, first, last, sure,
-                                                                      stop[2] - start[2])
-            edge_end = np.concatenate((row[1:] != row[:-1], [True])) | (
-                np.concatenate((first[1:], [0])) > last + 1)
-        else:
-            edge_start = np.ones(row.size, dtype=bool)
-        edge_start &= ~sure
-        edge_end &= ~sure
-        lengths = np.maximum(last - first + 1, 0)
-        core_first = np.ones(row.size, dtype=np.int64)
-        core_last = np.zeros(row.size, dtype=np.int64)
-        if cored and core_row.size and row.size:
-            _place_cores(row, first, last, sure, core_row, core_lo, core_hi, lo_t, hi_t,
-                         core_first, core_last)
-        elif inner_pad is not None:
-            with np.errstate(invalid="ignore"):
-                core_first = np.ceil(np.clip(i_lo, lo_t, hi_t)).astype(np.int64)
-                core_last = np.floor(np.clip(i_hi, lo_t, hi_t)).astype(np.int64)
-        fields: tuple[np.ndarray, ...] = (offset + row, first, lengths, edge_start, edge_end,
-                                          core_first, core_last)
-        if not bool(lengths.all()):
-            keep = np.flatnonzero(lengths)
-            fields = tuple(a[keep] for a in fields)
-        parts.append(fields)
+    # Steps are clipped to the bounding box's, widened by the slack.
+    steps = (start[2] - _SLACK, stop[2] + _SLACK)
+    if inner_pad is not None:
+        parts = [_convex_stretches(domain, bases, offset, cell[2], eps, inner_pad, steps)
+                 for bases, offset in chunks]
+    else:
+        parts = [_domain_stretches(domain, bases, offset, cell[2], eps, steps)
+                 for bases, offset in chunks]
     if not parts:
         empty, flags = np.empty(0, dtype=np.int64), np.empty(0, dtype=bool)
         return _Rows(np.empty((0, 3)), np.empty((0, 3), dtype=np.int64), empty, empty, flags,
@@ -730,6 +688,77 @@ def _row_stretches(cell, fractions, origin, domain, start, stop, eps: float,
         joined = [np.concatenate([p[k] for p in parts]) for k in range(7)]
     # The kept rows' bases and keys, gathered once from the rows made.
     return _Rows(*chunks.take(joined[0]), *joined[1:])
+
+
+def _steps(t: np.ndarray, steps: tuple[int, int], rounding: np.ufunc) -> np.ndarray:
+    """``rounding(t)`` as int64 steps, ``t`` (a copy, overwritten) clipped to ``steps`` first."""
+    with np.errstate(invalid="ignore"):
+        np.clip(t, steps[0], steps[1], out=t)
+        return rounding(t, out=t).astype(np.int64)
+
+
+def _convex_stretches(domain, bases, offset: int, direction, eps: float, inner_pad: float,
+                      steps: tuple[int, int]) -> tuple[np.ndarray, ...]:
+    """The stretch of each row that meets a shipped convex shape, and its core.
+
+    The fields of :class:`_Rows` but the bases and keys, row numbers first.
+    A row's stretch is its chord at twice the rule's reach and ``_SLACK``
+    steps each side (so it is never empty); its core, the candidates of its
+    chord at ``inner_pad``. No end is sure: each may be tested.
+    """
+    (t_lo, t_hi), (i_lo, i_hi) = domain._chords(bases, direction, (2.0 * eps, inner_pad))
+    row = np.flatnonzero(t_lo <= t_hi)
+    first = _steps(t_lo[row], steps, np.ceil) - _SLACK
+    last = _steps(t_hi[row], steps, np.floor) + _SLACK
+    edges = np.ones(row.size, dtype=bool)
+    return (offset + row, first, last - first + 1, edges, edges.copy(),
+            _steps(i_lo[row], steps, np.ceil), _steps(i_hi[row], steps, np.floor))
+
+
+def _domain_stretches(domain, bases, offset: int, direction, eps: float,
+                      steps: tuple[int, int]) -> tuple[np.ndarray, ...]:
+    """The stretches of each row, from any row domain's intervals (and cores, if it has them).
+
+    The fields of :class:`_Rows` but the bases and keys, row numbers first,
+    rows with no candidate left out.
+    """
+    cored = _has_cores(domain)
+    # Twice the boundary rule's reach: a row grazing the boundary is kept.
+    if cored:
+        result, cores, sure = domain.intervals_and_cores(bases, direction, 2.0 * eps)
+        row, t_lo, t_hi = _checked_triple(domain, bases, result)
+        core_row, core_lo, core_hi = _checked_triple(domain, bases, cores)
+        sure = _checked_sure(domain, sure, row.size)
+    else:
+        row, t_lo, t_hi = _checked_intervals(domain, bases, direction, 2.0 * eps)
+        sure = np.zeros(row.size, dtype=bool)
+    # A sure stretch holds every point the rule keeps: no slack to test.
+    slack = np.where(sure, 0, _SLACK)
+    first = _steps(np.array(t_lo, dtype=np.float64), steps, np.ceil) - slack
+    last = _steps(np.array(t_hi, dtype=np.float64), steps, np.floor) + slack
+    edge_end = np.ones(row.size, dtype=bool)
+    if row.size > 1 and not bool((row[1:] > row[:-1]).all()):
+        # Some row has several stretches (or they come unsorted): merge them.
+        row, first, last, edge_start, sure = _merge_row_intervals(
+            row, first, last, sure, steps[1] - steps[0] - 2 * _SLACK)
+        edge_end = np.concatenate((row[1:] != row[:-1], [True])) | (
+            np.concatenate((first[1:], [0])) > last + 1)
+    else:
+        edge_start = np.ones(row.size, dtype=bool)
+    edge_start &= ~sure
+    edge_end &= ~sure
+    lengths = np.maximum(last - first + 1, 0)
+    core_first = np.ones(row.size, dtype=np.int64)
+    core_last = np.zeros(row.size, dtype=np.int64)
+    if cored and core_row.size and row.size:
+        _place_cores(row, first, last, sure, core_row, core_lo, core_hi, *steps,
+                     core_first, core_last)
+    fields: tuple[np.ndarray, ...] = (offset + row, first, lengths, edge_start, edge_end,
+                                      core_first, core_last)
+    if not bool(lengths.all()):
+        keep = np.flatnonzero(lengths)
+        fields = tuple(a[keep] for a in fields)
+    return fields
 
 
 class _RowChunks:
@@ -849,11 +878,14 @@ def _ragged_rows(cell, fractions, origin, n0, n1_first, width):
     n1_r = np.repeat(n1_first - (np.cumsum(width) - width), width) + np.arange(pairs)
     sites = fractions @ cell
     bases = np.empty((pairs, n_sites, 3))
+    # Indices as floats once; each sum made in a contiguous temporary, then
+    # written once into the strided column.
+    f0, f1 = n0_r.astype(np.float64), n1_r.astype(np.float64)
     for k in range(3):
-        plane = n0_r * cell[0, k] + n1_r * cell[1, k]
+        plane = f0 * cell[0, k]
+        plane += f1 * cell[1, k]
         for b in range(n_sites):
-            np.add(plane, sites[b, k], out=bases[:, b, k])
-            bases[:, b, k] += origin[k]
+            np.add(np.add(plane, sites[b, k]), origin[k], out=bases[:, b, k])
     return bases.reshape(-1, 3), n0_r, n1_r
 
 
