@@ -449,3 +449,38 @@ def test_row_keys_are_made_only_when_read(monkeypatch):
     cell_index = np.asarray(ps.columns["cell_index"])
     assert made and cell_index.shape == (len(ps), 3)
     _assert_matches_brute_force(ps, domain, atoms, plan.setup.origin)
+
+
+@pytest.mark.parametrize("net_name", ["fcc", "cubic", "hcp"])
+@pytest.mark.parametrize("domain_name", ["sphere", "cylinder-tilted"])
+def test_rows_along_an_axis_are_written_with_the_general_bits(domain_name, net_name,
+                                                               monkeypatch):
+    # A named net's rows run along z: only z gets its steps. The general writer
+    # (every coordinate from the table) gives the same bits.
+    atoms = NETS[net_name]()
+    domain = _domains(ORIGINS["generic"])[domain_name]
+    path = plan_fill(domain, atoms, origin=ORIGINS["generic"]).path
+    assert placement._axis_of_rows(path.cell, path.rows.bases) == 2
+    ps = fill(domain, atoms, density=1.0, origin=ORIGINS["generic"])
+    monkeypatch.setattr(placement, "_axis_of_rows", lambda cell, bases: None)
+    general = fill(domain, atoms, density=1.0, origin=ORIGINS["generic"])
+    assert np.asarray(ps.positions).tobytes() == np.asarray(general.positions).tobytes()
+
+
+def test_a_base_of_negative_zero_gets_the_formula_bits():
+    # -0.0 + 0.0 is +0.0: a row whose base has a -0.0 across the rows must not be
+    # written as its base alone. Rows along z with bases at x = -0.0 and y = +-0.0.
+    cell = np.diag([1.0, 1.0, 0.5])
+    bases = np.array([[-0.0, 0.0, 0.25], [-0.0, -0.0, -0.25], [1.5, -0.0, 0.0]])
+    runs = placement._Runs(bases, np.zeros((3, 3), dtype=np.int64),
+                           np.array([-3, 0, 2]), np.array([4, 3, 5]))
+    assert placement._axis_of_rows(cell, bases) is None
+    assert placement._axis_of_rows(cell, np.abs(bases)) == 2
+    out = np.empty((runs.total, 3))
+    placement._write_positions(cell, runs, out, task=None)
+    steps = np.concatenate([np.arange(f, f + c) for f, c in zip(runs.first, runs.counts)])
+    expected = placement._row_points_at(cell, bases, steps, runs.counts).T
+    assert out.tobytes() == expected.tobytes()
+    # x of the first two rows: -0.0 where n2 < 0 (n2 * 0.0 is -0.0), +0.0 elsewhere.
+    assert (out[:, 0] == 0.0).sum() == 7 and np.signbit(out[:7, 0]).tolist() == [
+        True, True, True, False, False, False, False]

@@ -1029,6 +1029,25 @@ class _Runs(NamedTuple):
             yield row, stop, begin, end, index
 
 
+def _axis_of_rows(cell: np.ndarray, bases: np.ndarray) -> int | None:
+    """The one coordinate that changes along the rows, where adding ``n2 * cell[2]`` to a
+    base changes no other coordinate's bits; None elsewhere.
+
+    ``cell[2]`` must be zero but in one component. ``n2 * 0.0`` is a zero,
+    and a base coordinate plus a zero is that coordinate, but for a base of
+    -0.0 (to which +0.0 adds +0.0): a net's rows along a coordinate axis
+    (every named net as built) then need only that coordinate written.
+    """
+    moving = np.flatnonzero(cell[2] != 0.0)
+    if moving.size != 1:
+        return None
+    axis = int(moving[0])
+    for k in range(3):
+        if k != axis and bool((np.signbit(bases[:, k]) & (bases[:, k] == 0.0)).any()):
+            return None
+    return axis
+
+
 def _write_positions(cell: np.ndarray, runs: _Runs, positions: np.ndarray,
                      task: str | None = "filling") -> None:
     """The runs' points, rows in order, into ``positions`` (exactly ``runs.total`` rows).
@@ -1037,21 +1056,30 @@ def _write_positions(cell: np.ndarray, runs: _Runs, positions: np.ndarray,
     ``bases[r, k] + float(n2) * cell[2, k]``, the product read from a table
     of the n2 the runs span. The points are written a few thousand at a
     time straight into ``positions``, so that the output is touched once,
-    front to back, and the temporaries stay in the cache.
+    front to back, and the temporaries stay in the cache. Where the rows
+    run along a coordinate axis (:func:`_axis_of_rows`), the other two
+    coordinates are the bases' as they are: each row's base is repeated
+    and only that coordinate gets its steps (a tenth less time).
     """
     if runs.total == 0:
         return
     low, high = runs.span
-    steps = np.arange(low, high, dtype=np.int64)
-    table = steps.astype(np.float64)[:, None] * cell[2]
+    steps = np.arange(low, high, dtype=np.int64).astype(np.float64)
+    axis = _axis_of_rows(cell, runs.bases)
+    table = steps[:, None] * cell[2] if axis is None else steps * cell[2, axis]
     total = runs.total
     # Progress is told about 16 times.
     every = max(1, total // 16)
     told = 0
     for row, stop, begin, end, index in runs.blocks():
         out = positions[begin:end]
-        np.take(table, index, axis=0, out=out, mode="clip")
-        out += np.repeat(runs.bases[row:stop], runs.counts[row:stop], axis=0)
+        repeated = np.repeat(runs.bases[row:stop], runs.counts[row:stop], axis=0)
+        if axis is None:
+            np.take(table, index, axis=0, out=out, mode="clip")
+            out += repeated
+        else:
+            out[...] = repeated
+            np.add(out[:, axis], np.take(table, index, mode="clip"), out=out[:, axis])
         if task is not None and (end - told >= every or end == total):
             report(task, end, total)
             told = end
