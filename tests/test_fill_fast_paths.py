@@ -209,6 +209,15 @@ def test_rows_the_windows_do_not_settle_are_tested_whole(monkeypatch):
                                            np.asarray(ps.columns["site"])))
 
 
+def _every_candidate_tested(path) -> placement._RowRanges:
+    """The ranges of every stretch of ``path`` with each of its candidates tested by the rule."""
+    k = path.rows.lengths.size
+    full = placement._RowRanges(np.ones(k, np.int64), np.zeros(k, np.int64),
+                                np.zeros(k, np.int64), np.ones(k, bool))
+    path._full(path.rows, np.arange(k), *full)
+    return full
+
+
 @pytest.mark.parametrize("net_name", ["fcc-turned", "hcp", "bcc-110"])
 @pytest.mark.parametrize("domain_name", list(_domains(None)))
 def test_window_ranges_equal_every_candidate_tested(domain_name, net_name):
@@ -216,10 +225,7 @@ def test_window_ranges_equal_every_candidate_tested(domain_name, net_name):
     atoms = NETS[net_name]()
     path = plan_fill(_domains(None)[domain_name], atoms).path
     ranges = path.inside_ranges()
-    k = path.rows.lengths.size
-    full = placement._RowRanges(np.ones(k, np.int64), np.zeros(k, np.int64),
-                                np.zeros(k, np.int64), np.ones(k, bool))
-    path._full(path.rows, np.arange(k), *full)
+    full = _every_candidate_tested(path)
     for ours, theirs in zip(ranges, full):
         assert np.array_equal(ours, theirs)
 
@@ -393,10 +399,7 @@ def test_most_rows_of_a_convex_fill_are_settled_untested():
         assert settled.mean() > 0.8, domain
         # And what they settle is what the rule keeps (their cores are the kept runs).
         ranges = path.inside_ranges()
-        k = path.rows.lengths.size
-        full = placement._RowRanges(np.ones(k, np.int64), np.zeros(k, np.int64),
-                                    np.zeros(k, np.int64), np.ones(k, bool))
-        path._full(path.rows, np.arange(k), *full)
+        full = _every_candidate_tested(path)
         assert np.array_equal(ranges.first_in[settled], full.first_in[settled])
         assert np.array_equal(ranges.last_in[settled], full.last_in[settled])
 
