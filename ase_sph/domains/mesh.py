@@ -945,7 +945,9 @@ class Mesh(CSGOperators):
             # One stretch a row and nothing else (a convex part): merged as they are.
             merged = parts[0]
         else:
-            merged = merge_intervals(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
+            rows_all = np.concatenate([p[0] for p in parts]).astype(np.int64, copy=False)
+            merged = merge_intervals(rows_all, np.concatenate([p[1] for p in parts]),
+                                     np.concatenate([p[2] for p in parts]))
         sure = ~doubtful[merged[0]]
         if not cores:
             return merged, (np.empty(0, np.int64), np.empty(0), np.empty(0)), sure
