@@ -31,7 +31,7 @@ if TYPE_CHECKING:
         ShellError,
         SymmetryError,
     )
-    from .nets import (
+    from .lattice.nets import (
         bcc_net,
         cubic_net,
         fcc_net,
@@ -42,11 +42,11 @@ if TYPE_CHECKING:
         read_net,
         volume_per_particle,
     )
-    from .shells import (
+    from .lattice.shells import (
         ShellTable,
         neighbour_shells,
     )
-    from .spacegroup import (
+    from .lattice.symmetry import (
         SymmetryReport,
         check_symmetry,
         symmetry,
@@ -101,13 +101,15 @@ if TYPE_CHECKING:
         open_store,
         write_h5part,
     )
-    from .orientation import (
-        PeriodicBox,
+    from .lattice.orientation import (
         orient,
         orientation_matrix,
+    )
+    from .generate.periodic import (
+        PeriodicBox,
         periodic_box,
     )
-    from .pointgroup import (
+    from .sph.pointgroup import (
         PointGroupReport,
         expected_point_group,
         point_group,
@@ -120,17 +122,17 @@ if TYPE_CHECKING:
         hydrostatic,
         with_fields,
     )
-    from .neighbours import (
+    from .sph.neighbours import (
         NeighbourStatistics,
         neighbour_counts,
         neighbour_statistics,
     )
-    from .kernels import (
+    from .sph.kernels import (
         Kernel,
         get_kernel,
         kernel_names,
     )
-    from .sums import (
+    from .sph.sums import (
         ConsistencyReport,
         HScan,
         consistency,
@@ -251,20 +253,20 @@ _EXPORTS = {
     "NetError": "errors",
     "ShellError": "errors",
     "SymmetryError": "errors",
-    "bcc_net": "nets",
-    "cubic_net": "nets",
-    "fcc_net": "nets",
-    "hcp_net": "nets",
-    "nearest_neighbour_distance": "nets",
-    "net": "nets",
-    "net_names": "nets",
-    "read_net": "nets",
-    "volume_per_particle": "nets",
-    "ShellTable": "shells",
-    "neighbour_shells": "shells",
-    "SymmetryReport": "spacegroup",
-    "check_symmetry": "spacegroup",
-    "symmetry": "spacegroup",
+    "bcc_net": "lattice.nets",
+    "cubic_net": "lattice.nets",
+    "fcc_net": "lattice.nets",
+    "hcp_net": "lattice.nets",
+    "nearest_neighbour_distance": "lattice.nets",
+    "net": "lattice.nets",
+    "net_names": "lattice.nets",
+    "read_net": "lattice.nets",
+    "volume_per_particle": "lattice.nets",
+    "ShellTable": "lattice.shells",
+    "neighbour_shells": "lattice.shells",
+    "SymmetryReport": "lattice.symmetry",
+    "check_symmetry": "lattice.symmetry",
+    "symmetry": "lattice.symmetry",
     "AxisBoxDomain": "domains",
     "Box": "domains",
     "CentredDomain": "domains",
@@ -296,33 +298,33 @@ _EXPORTS = {
     "difference": "domains",
     "intersection": "domains",
     "union": "domains",
-    "PeriodicBox": "orientation",
-    "orient": "orientation",
-    "orientation_matrix": "orientation",
-    "periodic_box": "orientation",
+    "PeriodicBox": "generate.periodic",
+    "orient": "lattice.orientation",
+    "orientation_matrix": "lattice.orientation",
+    "periodic_box": "generate.periodic",
     "count": "generate.chunks",
     "iter_chunks": "generate.chunks",
     "StoredSet": "store",
     "fill_to_store": "store",
     "open_store": "store",
     "write_h5part": "store",
-    "PointGroupReport": "pointgroup",
-    "expected_point_group": "pointgroup",
-    "point_group": "pointgroup",
+    "PointGroupReport": "sph.pointgroup",
+    "expected_point_group": "sph.pointgroup",
+    "point_group": "sph.pointgroup",
     "bodies": "generate.bodies",
     "hydrostatic": "generate.bodies",
     "with_fields": "generate.bodies",
-    "NeighbourStatistics": "neighbours",
-    "neighbour_counts": "neighbours",
-    "neighbour_statistics": "neighbours",
-    "Kernel": "kernels",
-    "get_kernel": "kernels",
-    "kernel_names": "kernels",
-    "ConsistencyReport": "sums",
-    "HScan": "sums",
-    "consistency": "sums",
-    "scan_h": "sums",
-    "summation_density": "sums",
+    "NeighbourStatistics": "sph.neighbours",
+    "neighbour_counts": "sph.neighbours",
+    "neighbour_statistics": "sph.neighbours",
+    "Kernel": "sph.kernels",
+    "get_kernel": "sph.kernels",
+    "kernel_names": "sph.kernels",
+    "ConsistencyReport": "sph.sums",
+    "HScan": "sph.sums",
+    "consistency": "sph.sums",
+    "scan_h": "sph.sums",
+    "summation_density": "sph.sums",
     "read": "io.registry",
     "write": "io.registry",
     "write_extxyz": "io.extxyz",

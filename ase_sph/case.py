@@ -280,7 +280,7 @@ class Case:
 
     def net(self) -> Atoms:
         """Build the net the case names, turned as ``[net] orient`` or ``rotation`` say."""
-        from .nets import net, read_net
+        from .lattice.nets import net, read_net
 
         structure = self.get("net", "structure")
         if structure is not None:
@@ -297,7 +297,7 @@ class Case:
         return self._turned(atoms)
 
     def _turned(self, atoms: Atoms) -> Atoms:
-        from .orientation import orient
+        from .lattice.orientation import orient
 
         direction, rotation = self.get("net", "orient"), self.get("net", "rotation")
         try:

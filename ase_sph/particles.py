@@ -25,7 +25,7 @@ from .provenance import Body, Net, Provenance, decode_json, encode_json
 from .schema import COLUMNS, REQUIRED, as_dtype, dtypes, ordered, validate_column
 
 if TYPE_CHECKING:
-    from .kernels import Kernel
+    from .sph.kernels import Kernel
 
 __all__ = ["ParticleSet", "Summary", "concat", "is_uniform", "uniform"]
 
@@ -333,7 +333,7 @@ class ParticleSet:
 
     def support_radius(self, kernel: "str | Kernel" = "cubic_spline") -> np.ndarray:
         """Kernel support radius of each particle, ``kernel.support * h``, (n,) float64."""
-        from .kernels import get_kernel
+        from .sph.kernels import get_kernel
 
         return get_kernel(kernel).support * self.h
 
@@ -400,8 +400,8 @@ class ParticleSet:
 
     def summary(self, *, kernel: "str | Kernel" = "cubic_spline") -> Summary:
         """Headline numbers, with the net's neighbour counts within ``kernel.support * h``."""
-        from .kernels import get_kernel
-        from .shells import neighbour_shells
+        from .sph.kernels import get_kernel
+        from .lattice.shells import neighbour_shells
 
         kern = get_kernel(kernel)
         net = self.net()

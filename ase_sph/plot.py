@@ -85,13 +85,13 @@ def plot_neighbour_histogram(counts, *, expected: int | None = None, ax=None):
 
 
 def _neighbours(ps):
-    from .neighbours import neighbour_counts
+    from .sph.neighbours import neighbour_counts
 
     return neighbour_counts(ps)
 
 
 def _summation_density(ps):
-    from .sums import summation_density
+    from .sph.sums import summation_density
 
     return summation_density(ps)
 

@@ -87,7 +87,7 @@ class Net:
         NetError
             If ``atoms`` is not a valid periodic net.
         """
-        from .nets import NET_KEY, NOTE_KEY, SPACING_KEY, nearest_neighbour_distance, net_dim, net_name
+        from .lattice.nets import NET_KEY, NOTE_KEY, SPACING_KEY, nearest_neighbour_distance, net_dim, net_name
         from .generate.placement import basis_fractions
 
         # Naming a net compares it with every named net (a few ms): a value
@@ -116,7 +116,7 @@ class Net:
 
     def to_atoms(self) -> Atoms:
         """The net as a periodic ``Atoms`` (labelled with its name when named)."""
-        from .nets import NET_KEY, NOTE_KEY, PLANE_PBC, SPACING_KEY
+        from .lattice.nets import NET_KEY, NOTE_KEY, PLANE_PBC, SPACING_KEY
 
         atoms = Atoms(
             symbols=["X"] * len(self.basis),
@@ -139,7 +139,7 @@ class Net:
     @property
     def volume_per_particle(self) -> float:
         """Cell volume over basis count (length unit cubed); an area for ``dim = 2``."""
-        from .nets import cell_measure
+        from .lattice.nets import cell_measure
 
         return cell_measure(self.cell, self.dim) / len(self.basis)
 

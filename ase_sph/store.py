@@ -5,8 +5,8 @@ chunk (:mod:`ase_sph.generate.chunks`) on a dask.distributed cluster (a
 local one of two workers when no client is given) and writes them into a
 Zarr v3 store; :func:`open_store` reads it back as a :class:`StoredSet`,
 whose columns are dask arrays. The lattice-aware statistics
-(:func:`~ase_sph.neighbours.neighbour_counts`,
-:func:`~ase_sph.sums.summation_density`, :func:`~ase_sph.sums.consistency`)
+(:func:`~ase_sph.sph.neighbours.neighbour_counts`,
+:func:`~ase_sph.sph.sums.summation_density`, :func:`~ase_sph.sph.sums.consistency`)
 run on a stored set chunk by chunk, and :func:`write_h5part` converts one
 to ``sph-h5part`` without loading it whole.
 
@@ -55,11 +55,11 @@ from .errors import validate_positive, validate_positive_int
 from .generate.chunks import DEFAULT_CHUNK_PARTICLES, ChunkTask, plan_from_setup, prepare
 from .generate.fill import (_masses, _smoothing_length, _validate_mass_rule, default_h_factor,
                             varying_species)
-from .neighbours import lattice_neighbourhood
+from .sph.neighbours import lattice_neighbourhood
 from .particles import ParticleSet, uniform
 from .provenance import Body, Provenance, decode_json
 from .schema import flat_names
-from .shells import DEFAULT_TOL
+from .lattice.shells import DEFAULT_TOL
 
 __all__ = ["STORE_FORMAT", "StoredSet", "fill_to_store", "open_store", "write_h5part"]
 
@@ -310,7 +310,7 @@ def fill_to_store(
         If ``path`` exists and ``force`` is False.
     """
     zarr = _require("zarr", "fill_to_store")
-    from .nets import as_atoms
+    from .lattice.nets import as_atoms
     from .provenance import Net
 
     target = Path(os.fspath(path))

@@ -29,9 +29,9 @@ if TYPE_CHECKING:
     from ase import Atoms
 
     from .particles import ParticleSet
-    from .pointgroup import PointGroupReport
-    from .shells import ShellTable
-    from .spacegroup import SymmetryReport
+    from .sph.pointgroup import PointGroupReport
+    from .lattice.shells import ShellTable
+    from .lattice.symmetry import SymmetryReport
 
 __all__ = [
     "assert_mass_consistent",
@@ -55,7 +55,7 @@ POINT_GROUP_SYMBOLS = (
 def _net_of(value: object, what: str) -> "Atoms":
     """A net given as ``Atoms``, a ``Net`` value or a particle set made from one."""
     from .errors import InputError
-    from .nets import as_atoms
+    from .lattice.nets import as_atoms
     from .particles import ParticleSet
 
     if isinstance(value, ParticleSet):
@@ -96,7 +96,7 @@ def assert_space_group(atoms: object, expected: int | str, *,
         If ``expected`` is neither a number in 1..230 nor a known symbol.
     """
     from .errors import InputError
-    from .spacegroup import _known_symbols, _normalise, symmetry
+    from .lattice.symmetry import _known_symbols, _normalise, symmetry
 
     report = symmetry(_net_of(atoms, "assert_space_group"), symprec=symprec)
     if isinstance(expected, int) and not isinstance(expected, bool):
@@ -137,7 +137,7 @@ def assert_neighbour_shells(
     counts : (k,) or (e, k) array_like of int
         Particles at each shell distance: one row that every particle of the
         net must have, or one row per environment (see
-        :class:`~ase_sph.shells.ShellTable`).
+        :class:`~ase_sph.lattice.shells.ShellTable`).
     n_shells : int, optional
         Shells to compare; default ``k``, the length of ``counts``.
     r_max : float, optional
@@ -160,7 +160,7 @@ def assert_neighbour_shells(
     import numpy as np
 
     from .errors import InputError
-    from .shells import neighbour_shells
+    from .lattice.shells import neighbour_shells
 
     wanted = np.asarray(counts)
     if wanted.ndim not in (1, 2) or wanted.size == 0 or wanted.dtype.kind not in "iu":
@@ -201,7 +201,7 @@ def assert_point_group(
 ) -> "PointGroupReport":
     """Assert the point group a finite particle set keeps.
 
-    See :func:`ase_sph.pointgroup.point_group` for how it is found.
+    See :func:`ase_sph.sph.pointgroup.point_group` for how it is found.
 
     Parameters
     ----------
@@ -211,7 +211,7 @@ def assert_point_group(
         The group's order (``48``), its Hermann-Mauguin symbol (``'m-3m'``;
         ``-42m``/``-4m2`` and ``-62m``/``-6m2`` are told apart, as the report
         spells them), or a report whose symbol and order must both agree
-        (such as :func:`ase_sph.pointgroup.expected_point_group`'s).
+        (such as :func:`ase_sph.sph.pointgroup.expected_point_group`'s).
     center : (3,) float, optional
         Centre of the operations; default as in ``point_group``.
     tol : float
@@ -231,7 +231,7 @@ def assert_point_group(
         If ``expected`` is not an order, a point-group symbol or a report.
     """
     from .errors import InputError
-    from .pointgroup import PointGroupReport, point_group
+    from .sph.pointgroup import PointGroupReport, point_group
 
     report = point_group(ps, center=center, tol=tol)
     if isinstance(expected, PointGroupReport):
@@ -326,7 +326,7 @@ def assert_mass_consistent(ps: "ParticleSet", *, rtol: float = 1e-12) -> None:
 
 
 def _named(name: str) -> "Atoms":
-    from .nets import net
+    from .lattice.nets import net
 
     return net(name, spacing=1.0)
 

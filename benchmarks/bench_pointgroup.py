@@ -25,7 +25,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ase_sph import fill, net
-from ase_sph import pointgroup
+from ase_sph.sph import pointgroup
 from ase_sph.domains import Sphere
 from timing import best_of
 

@@ -16,7 +16,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ase_sph import Box, fill, net
-from ase_sph.sums import consistency, summation_density
+from ase_sph.sph.sums import consistency, summation_density
 from timing import best_of
 
 

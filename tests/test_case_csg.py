@@ -14,7 +14,7 @@ from ase_sph.case import CaseError, load_case
 from ase_sph.cli import main
 from ase_sph.domains import Box, Cylinder, Difference, Sphere, Union, describe, from_spec
 from ase_sph.generate.placement import default_origin
-from ase_sph.orientation import orient
+from ase_sph.lattice.orientation import orient
 from ase_sph.particles import ParticleSet
 
 ROOT = Path(__file__).parent.parent
@@ -58,7 +58,7 @@ def turned_fcc_points(anchor: np.ndarray, reach: int) -> np.ndarray:
     """fcc lattice points through ``anchor``, [111] along z and [1-10] along x.
 
     Built from the Miller directions alone (a cubic cell's directions are its
-    Cartesian ones), not from ase_sph.orientation.
+    Cartesian ones), not from ase_sph.lattice.orientation.
     """
     z = np.array([1.0, 1.0, 1.0]) / math.sqrt(3.0)
     x = np.array([1.0, -1.0, 0.0]) / math.sqrt(2.0)

@@ -135,7 +135,7 @@ def test_support_on_a_net_whose_sites_differ_counts_per_site(capsys, tmp_path):
 
 def test_a_question_with_no_single_answer_is_worded_for_people(tmp_path):
     from ase_sph.errors import ShellError
-    from ase_sph.shells import neighbour_shells
+    from ase_sph.lattice.shells import neighbour_shells
 
     table = neighbour_shells(_perovskite(tmp_path / "srtio3.cif"), n_shells=3)
     for ask in (lambda: table.count_at, lambda: table.count_within_radius(3.0)):

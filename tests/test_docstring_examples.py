@@ -5,7 +5,7 @@ import importlib
 
 import pytest
 
-MODULES = ["ase_sph.nets", "ase_sph.shells", "ase_sph.generate.fill", "ase_sph.spacegroup"]
+MODULES = ["ase_sph.lattice.nets", "ase_sph.lattice.shells", "ase_sph.generate.fill", "ase_sph.lattice.symmetry"]
 
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")  # spglib's, inside its calls

@@ -26,7 +26,7 @@ from ase_sph import Cylinder, Sphere, fill, orient
 from ase_sph.generate import placement
 from ase_sph.generate.chunks import count, iter_chunks, plan_fill
 from ase_sph.generate.placement import LatticePoints, collect, default_origin
-from ase_sph.shells import DEFAULT_TOL
+from ase_sph.lattice.shells import DEFAULT_TOL
 
 
 def _turned(name: str, angle: float, axis) -> object:

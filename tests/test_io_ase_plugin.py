@@ -69,7 +69,7 @@ def test_entry_point_definition_as_ase_does_it():
 def test_entry_point_module_is_import_light():
     code = (
         "import sys, ase.io; "
-        "heavy = [m for m in ('ase_sph.particles', 'ase_sph.nets', 'spglib', 'meshio', 'h5py', 'lammps') if m in sys.modules]; "
+        "heavy = [m for m in ('ase_sph.particles', 'ase_sph.lattice.nets', 'spglib', 'meshio', 'h5py', 'lammps') if m in sys.modules]; "
         "print(','.join(heavy)); "
         "assert 'sph-csv' in ase.io.formats.ioformats"
     )

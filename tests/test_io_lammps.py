@@ -8,7 +8,7 @@ from ase_sph import Box, FormatError, InputError, LammpsExportError, Sphere, fil
 from ase_sph.io import registry
 from ase_sph.io.lammps import MAX_TYPES, UNIT_STYLES, input_path, run_lammps
 from ase_sph.particles import ParticleSet
-from ase_sph.sums import summation_density
+from ase_sph.sph.sums import summation_density
 
 
 def test_data_file_layout(tmp_path):

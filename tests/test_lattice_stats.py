@@ -12,8 +12,8 @@ from brute import named_nets, rotated_net
 import ase_sph
 from ase_sph import InputError, fill, particles_from_atoms
 from ase_sph.domains import Box, Cylinder, Sphere
-from ase_sph.neighbours import lattice_for_set, neighbour_counts, neighbour_statistics, site_offsets
-from ase_sph.sums import consistency, summation_density
+from ase_sph.sph.neighbours import lattice_for_set, neighbour_counts, neighbour_statistics, site_offsets
+from ase_sph.sph.sums import consistency, summation_density
 
 
 NETS = named_nets()
@@ -236,7 +236,7 @@ def test_sites_a_rounding_error_off_a_cell_face(seed):
     # by hypothesis: 24 of 200 such rotations once broke the lattice keys).
     from scipy.spatial.transform import Rotation
 
-    from ase_sph.orientation import orient
+    from ase_sph.lattice.orientation import orient
 
     atoms = orient(ase_sph.net("fcc", spacing=88.76385180072107),
                    rotation=Rotation.random(random_state=seed).as_matrix())

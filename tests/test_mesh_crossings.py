@@ -164,7 +164,7 @@ def test_grazing_rows_near_a_vertex_are_kept_by_the_fill():
     # rows along z through it and next to it graze the sphere there.
     side = mesh.vertices[np.argmax(mesh.vertices[:, 0])]
     ps = ase_sph.fill(mesh, atoms, density=1.0, origin=side)
-    reach = ase_sph.shells.DEFAULT_TOL * 0.05
+    reach = ase_sph.lattice.shells.DEFAULT_TOL * 0.05
     keys, _ = kept_lattice_points(mesh, atoms, side, reach)
     got = np.column_stack([np.asarray(ps.columns["cell_index"]), np.asarray(ps.columns["site"])])
     assert len(ps) == len(keys)

@@ -37,7 +37,7 @@ from ase_sph.domains import Mesh  # noqa: E402
 from ase_sph.generate import placement  # noqa: E402
 from ase_sph.generate.chunks import count, plan_fill  # noqa: E402
 from ase_sph.generate.placement import LatticePoints  # noqa: E402
-from ase_sph.shells import DEFAULT_TOL  # noqa: E402
+from ase_sph.lattice.shells import DEFAULT_TOL  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
 

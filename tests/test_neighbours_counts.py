@@ -6,7 +6,7 @@ from scipy.spatial.distance import cdist
 
 from ase_sph import InputError, net, neighbour_shells
 from ase_sph.domains import Box, Cylinder, Sphere
-from ase_sph.neighbours import neighbour_counts, neighbour_statistics
+from ase_sph.sph.neighbours import neighbour_counts, neighbour_statistics
 from ase_sph import fill
 
 
@@ -92,6 +92,6 @@ def test_periodic_set_anywhere_in_space():
     lo = np.array([5.0, -7.0, 11.0])
     ps = fill(Box(lo, lo + 3 * a), net("fcc", spacing=1.0), density=1.0, periodic=True)
     assert (neighbour_counts(ps) == 54).all()
-    from ase_sph.sums import consistency
+    from ase_sph.sph.sums import consistency
 
     np.testing.assert_allclose(consistency(ps).zeroth, consistency(net("fcc", spacing=1.0)).zeroth[0])

@@ -17,7 +17,7 @@ from ase_sph import (
     net,
     volume_per_particle,
 )
-from ase_sph.nets import net_name, validate_net
+from ase_sph.lattice.nets import net_name, validate_net
 
 SPACINGS = [1.0, 2.5e-3, 17.0]
 
@@ -150,5 +150,5 @@ def test_a_net_value_follows_every_change_of_its_atoms():
     stretched.set_cell(stretched.cell[:] * 1.5, scale_atoms=True)
     assert Net.from_atoms(stretched).spacing == pytest.approx(1.5, rel=1e-12)
     noted = atoms.copy()
-    noted.info[ase_sph.nets.NOTE_KEY] = "a note"
+    noted.info[ase_sph.lattice.nets.NOTE_KEY] = "a note"
     assert Net.from_atoms(noted).note == "a note" and Net.from_atoms(atoms).note == ""

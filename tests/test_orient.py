@@ -6,7 +6,8 @@ import pytest
 import ase_sph
 from ase_sph.domains import Box
 from ase_sph.errors import InputError
-from ase_sph.orientation import orient, orientation_matrix, periodic_box
+from ase_sph.generate.periodic import periodic_box
+from ase_sph.lattice.orientation import orient, orientation_matrix
 
 H0 = 1.0
 

@@ -21,7 +21,7 @@ from ase_sph import (
     neighbour_statistics,
     scan_h,
 )
-from ase_sph.nets import net_name
+from ase_sph.lattice.nets import net_name
 
 
 def _columns(n=4):

@@ -9,7 +9,7 @@ from scipy.spatial import cKDTree
 
 from ase_sph import net
 from ase_sph.domains import Box, Cylinder, Sphere
-from ase_sph.neighbours import neighbour_statistics
+from ase_sph.sph.neighbours import neighbour_statistics
 from ase_sph import fill
 from ase_sph.generate.placement import default_origin
 from brute import lattice_candidates

@@ -18,8 +18,8 @@ from ase import Atoms
 from ase_sph import InputError, concat, fill, net, particles_from_atoms
 from ase_sph.cli import main
 from ase_sph.domains import Box, Cylinder, Sphere
-from ase_sph import pointgroup as pg
-from ase_sph.pointgroup import PointGroupReport, expected_point_group, point_group
+from ase_sph.sph import pointgroup as pg
+from ase_sph.sph.pointgroup import PointGroupReport, expected_point_group, point_group
 
 A = math.sqrt(2.0)  # side of the fcc cube at spacing 1
 
@@ -502,7 +502,7 @@ def test_cli_bad_input_is_one_line_and_exit_2(capsys, tmp_path, argv, fragment):
 def test_fcc_oriented_111_in_a_cylinder_along_z_keeps_minus_3m():
     """fcc turned so that [111] is along z, in a cylinder along z: -3m (12), counted by hand."""
     from ase_sph import Cylinder
-    from ase_sph.orientation import orient
+    from ase_sph.lattice.orientation import orient
 
     turned = orient(net("fcc", spacing=1.0), z=(1, 1, 1))
     ps = fill(Cylinder([0, 0, 0], [0, 0, 1], 3.0, 4.0), turned, density=1.0)

@@ -7,8 +7,8 @@ from ase.build import bulk
 
 from ase_sph import InputError, fill, net, particles_from_atoms
 from ase_sph.domains import Box, Sphere
-from ase_sph.kernels import get_kernel, kernel_names
-from ase_sph.sums import consistency, scan_h, summation_density
+from ase_sph.sph.kernels import get_kernel, kernel_names
+from ase_sph.sph.sums import consistency, scan_h, summation_density
 
 
 def _brute_lattice_moments(atoms, kernel, h, site=0):

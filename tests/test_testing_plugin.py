@@ -99,7 +99,7 @@ def test_assert_point_group(pytester):
     result = run(pytester, """
         from ase_sph import fill
         from ase_sph.domains import Sphere
-        from ase_sph.pointgroup import expected_point_group
+        from ase_sph.sph.pointgroup import expected_point_group
         from ase_sph.testing import assert_point_group
 
         def test_pass(fcc, hcp):

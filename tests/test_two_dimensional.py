@@ -15,7 +15,7 @@ from scipy.spatial import cKDTree
 
 from conftest import optional
 import ase_sph
-from ase_sph import nets
+from ase_sph.lattice import nets
 from ase_sph import Box, DomainError, InputError, NetError, fill, net
 from ase_sph.particles import ParticleSet, concat
 

@@ -22,12 +22,12 @@ from ..generate.fill import DEFAULT_MAX_PARTICLES, fill
 from ..io.atomic import atomic_write
 from ..io.registry import read as read_set
 from ..io.registry import writer_for
-from ..nets import net, net_names, read_net
-from ..neighbours import neighbour_statistics
+from ..lattice.nets import net, net_names, read_net
+from ..sph.neighbours import neighbour_statistics
 from ..particles import ParticleSet
 from ..progress import progress_bar
-from ..shells import neighbour_shells
-from ..spacegroup import symmetry
+from ..lattice.shells import neighbour_shells
+from ..lattice.symmetry import symmetry
 
 
 def add_net_arguments(parser: argparse.ArgumentParser, *, spacing_default: float | None = 1.0) -> None:
@@ -73,7 +73,7 @@ def _oriented(atoms: Atoms, args: argparse.Namespace) -> Atoms:
         if across is not None:
             raise UsageError("--orient-x goes with --orient (the direction turned to z)")
         return atoms
-    from ..orientation import orient
+    from ..lattice.orientation import orient
 
     return orient(atoms, z=tuple(direction), x=None if across is None else tuple(across))
 
@@ -152,7 +152,7 @@ def run_symmetry(args: argparse.Namespace) -> int:
 
 def _run_point_group(args: argparse.Namespace) -> int:
     """``ase-sph symmetry SET_FILE``: the point group of a set, and what its domain allows."""
-    from ..pointgroup import DEFAULT_TOL, expected_point_group, point_group
+    from ..sph.pointgroup import DEFAULT_TOL, expected_point_group, point_group
 
     net_flags = [flag for flag, value in (("--lattice", args.lattice),
                                           ("--structure", args.structure),
@@ -368,7 +368,7 @@ def run_plot(args: argparse.Namespace) -> int:
         table = neighbour_shells(_net_from_args(args), r_max=args.r_max, n_shells=args.n_shells)
         fig, _ = plot.plot_shells(table)
     elif args.plot == "h-scan":
-        from ..sums import scan_h
+        from ..sph.sums import scan_h
 
         validate_positive("--h-min", args.h_min)
         validate_positive("--h-max", args.h_max)

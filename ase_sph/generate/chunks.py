@@ -30,9 +30,9 @@ from ase import Atoms
 from ..domains import AxisBoxDomain, domain_dim, validate_domain
 from ..domains.shapes import _vector
 from ..errors import DomainError, InputError, validate_positive, validate_positive_int
-from ..nets import as_atoms
+from ..lattice.nets import as_atoms
 from ..provenance import Net
-from ..shells import DEFAULT_TOL
+from ..lattice.shells import DEFAULT_TOL
 from .placement import (
     BoxMembership,
     LatticePoints,

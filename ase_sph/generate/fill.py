@@ -16,11 +16,11 @@ from ase import Atoms
 from ..domains import describe, validate_domain
 from ..errors import EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
-from ..nets import CUSTOM_H_FACTOR, PLANE_PBC, as_atoms, nearest_neighbour_distance, net_spec
+from ..lattice.nets import CUSTOM_H_FACTOR, PLANE_PBC, as_atoms, nearest_neighbour_distance, net_spec
 from ..deferred import DeferredColumn, shared
 from ..particles import ParticleSet, uniform
 from ..provenance import Body, Net, Provenance
-from ..shells import DEFAULT_TOL
+from ..lattice.shells import DEFAULT_TOL
 from .chunks import check_precision, plan_from_setup, prepare, validate_tol
 from .placement import KeyMaker, collect_positions
 

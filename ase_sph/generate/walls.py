@@ -24,11 +24,11 @@ from ..domains import validate_domain
 from ..domains.shapes import _vector
 from ..errors import DomainError, EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
-from ..kernels import Kernel, get_kernel
-from ..nets import as_atoms
+from ..sph.kernels import Kernel, get_kernel
+from ..lattice.nets import as_atoms
 from ..particles import ParticleSet, uniform
 from ..provenance import Body, Net, Provenance
-from ..shells import DEFAULT_TOL
+from ..lattice.shells import DEFAULT_TOL
 from .chunks import check_same_dim
 from .fill import DEFAULT_MAX_PARTICLES, default_h_factor, species_column
 from .placement import check_count, default_origin, lattice_points

@@ -44,7 +44,7 @@ from ase.data import chemical_symbols
 
 from ..domains.protocol import AxisBoxDomain
 from ..errors import FormatError, InputError, LammpsExportError
-from ..kernels import get_kernel
+from ..sph.kernels import get_kernel
 from ..particles import ParticleSet
 from ..progress import report
 from ..provenance import decode_json

@@ -14,12 +14,12 @@ from typing import Any, Iterator
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._lattice import MAX_TRANSLATIONS, periodic_images, repeats
-from .domains import AxisBoxDomain, DistanceDomain
-from .errors import AseSphError, InputError, MemoryLimitError, validate_bool, validate_positive
+from ..lattice.translations import MAX_TRANSLATIONS, periodic_images, repeats
+from ..domains import AxisBoxDomain, DistanceDomain
+from ..errors import AseSphError, InputError, MemoryLimitError, validate_bool, validate_positive
 from .kernels import Kernel, get_kernel
-from .particles import ParticleSet, is_uniform
-from .shells import DEFAULT_TOL, neighbour_shells
+from ..particles import ParticleSet, is_uniform
+from ..lattice.shells import DEFAULT_TOL, neighbour_shells
 
 __all__ = ["LatticeNeighbourhood", "NeighbourStatistics", "SiteOffsets", "lattice_neighbourhood",
            "neighbour_counts", "neighbour_statistics", "site_offsets"]
@@ -332,7 +332,7 @@ def _signed_distance_is_exact(domain: object) -> bool:
     The shipped Box, Sphere and Cylinder; a user's domain says so with a
     ``signed_distance_is_exact = True`` attribute.
     """
-    from .generate.placement import _is_exact_convex
+    from ..generate.placement import _is_exact_convex
 
     return _is_exact_convex(domain) or (
         isinstance(domain, DistanceDomain) and getattr(domain, "signed_distance_is_exact", False) is True
@@ -360,8 +360,8 @@ def lattice_neighbourhood(source: Any, radius: float, *,
         The neighbourhood (the particles themselves still to be checked with
         :meth:`LatticeNeighbourhood.check`), or None and the reason.
     """
-    from .generate.chunks import plan_fill
-    from .generate.placement import _rounding_margin
+    from ..generate.chunks import plan_fill
+    from ..generate.placement import _rounding_margin
 
     body = source.provenance.single
     if body is None:

@@ -1,6 +1,6 @@
 """Symmetry of nets, found by spglib.
 
-This module and :mod:`ase_sph.pointgroup` (the point group a filled set
+This module and :mod:`ase_sph.sph.pointgroup` (the point group a filled set
 keeps, from the net's space-group operations) are the ones that import
 spglib.
 """
@@ -17,7 +17,7 @@ import numpy as np
 import spglib
 from ase import Atoms
 
-from .errors import SymmetryError, validate_positive
+from ..errors import SymmetryError, validate_positive
 from .nets import nearest_neighbour_distance, net_dim, validate_net
 
 if TYPE_CHECKING:

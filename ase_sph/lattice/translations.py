@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import MemoryLimitError, NetError
+from ..errors import MemoryLimitError, NetError
 
 #: Lattice translations a sum may enumerate: about 1 GiB of temporaries for
 #: a small basis. A larger request is refused before anything is allocated.

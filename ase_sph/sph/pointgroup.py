@@ -11,7 +11,7 @@ vectors about a centre ``c``: ``x' = c + R (x - c)``. Lengths are in the
 set's unit. Symbols are Hermann-Mauguin point-group symbols (``'m-3m'``,
 ``'4/mmm'``, ``'-6m2'``), identified by spglib from the operations kept.
 
-Besides :mod:`ase_sph.spacegroup` (whose dataset it reuses), this is the one
+Besides :mod:`ase_sph.lattice.symmetry` (whose dataset it reuses), this is the one
 module that calls spglib: for the table of a space group's rotations and to
 name a point group.
 """
@@ -30,13 +30,13 @@ import spglib
 from ase import Atoms
 from scipy.spatial import cKDTree
 
-from .domains import AxisBoxDomain, CentredDomain, DescribedDomain, validate_domain
-from .errors import InputError, SymmetryError, validate_positive, validate_positive_int
-from .nets import as_atoms
-from .particles import ParticleSet, is_uniform
-from .provenance import Net
-from .spacegroup import _dataset
-from .spacegroup import spglib_errors as _spglib_errors
+from ..domains import AxisBoxDomain, CentredDomain, DescribedDomain, validate_domain
+from ..errors import InputError, SymmetryError, validate_positive, validate_positive_int
+from ..lattice.nets import as_atoms
+from ..particles import ParticleSet, is_uniform
+from ..provenance import Net
+from ..lattice.symmetry import _dataset
+from ..lattice.symmetry import spglib_errors as _spglib_errors
 
 __all__ = ["PointGroupReport", "expected_point_group", "point_group"]
 
@@ -226,7 +226,7 @@ def _solid(net: Atoms) -> Atoms:
     """
     if net.pbc.all():
         return net
-    from .nets import nearest_neighbour_distance
+    from ..lattice.nets import nearest_neighbour_distance
 
     stack = net.copy()
     cell = np.array(stack.cell[:], dtype=np.float64)

@@ -23,16 +23,16 @@ import numpy as np
 from ase import Atoms
 from scipy.spatial import cKDTree
 
-from ._lattice import periodic_images, site_separations
-from .errors import InputError, validate_positive
+from ..lattice.translations import periodic_images, site_separations
+from ..errors import InputError, validate_positive
 from .kernels import Kernel, get_kernel
-from .nets import nearest_neighbour_distance, net_dim, net_name, validate_net
-from .nets import volume_per_particle
-from .generate.fill import default_h_factor
+from ..lattice.nets import nearest_neighbour_distance, net_dim, net_name, validate_net
+from ..lattice.nets import volume_per_particle
+from ..generate.fill import default_h_factor
 from .neighbours import LatticeNeighbourhood, _is_stored, lattice_for_set, validate_method
-from .particles import ParticleSet, is_uniform
-from .provenance import Net
-from .shells import neighbour_shells
+from ..particles import ParticleSet, is_uniform
+from ..provenance import Net
+from ..lattice.shells import neighbour_shells
 
 __all__ = ["ConsistencyReport", "HScan", "consistency", "scan_h", "summation_density"]
 
@@ -111,7 +111,7 @@ def _resolve_periodic(ps: ParticleSet, periodic: bool | None) -> bool:
 # A set that is exactly the fill of a known net, domain and origin sums its
 # interior particles' kernels over the net's neighbour offsets once per site
 # (the lattice sum), and its frontier particles' over the offsets whose keys
-# the fill holds (:class:`~ase_sph.neighbours.LatticeNeighbourhood`).
+# the fill holds (:class:`~ase_sph.sph.neighbours.LatticeNeighbourhood`).
 
 
 def _one_value(array: Any) -> float | None:
@@ -216,7 +216,7 @@ def summation_density(
     ps : ParticleSet
         The set; its ``h`` is the kernel's h (support ``kernel.support * h``).
     kernel : str or Kernel
-        Kernel name (see :func:`ase_sph.kernels.kernel_names`).
+        Kernel name (see :func:`ase_sph.sph.kernels.kernel_names`).
     periodic : bool, optional
         Sum over periodic images (all within the support; the minimum image
         when the cell is wider than twice the support). Default: whether
@@ -225,7 +225,7 @@ def summation_density(
         ``'lattice'``: from the integer keys of a set that is exactly the
         fill of its net, domain and origin, with one mass and one h: the
         lattice sum for interior particles, the neighbours the fill holds
-        for frontier ones (see :func:`ase_sph.neighbours.neighbour_counts`).
+        for frontier ones (see :func:`ase_sph.sph.neighbours.neighbour_counts`).
         ``'tree'``: pairs from a k-d tree. ``'auto'``: the lattice where it
         serves, else the tree.
 

@@ -15,8 +15,8 @@ from fractions import Fraction
 import numpy as np
 from ase import Atoms
 
-from ._lattice import site_distances
-from .errors import InputError, ShellError, validate_bool, validate_positive, validate_positive_int
+from .translations import site_distances
+from ..errors import InputError, ShellError, validate_bool, validate_positive, validate_positive_int
 from .nets import nearest_neighbour_distance, net_name, spacing_symbol, validate_net
 
 __all__ = ["ShellTable", "neighbour_shells", "DEFAULT_TOL"]

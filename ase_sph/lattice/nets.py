@@ -18,8 +18,8 @@ import numpy as np
 from ase import Atoms
 from ase.build import bulk
 
-from ._lattice import site_distances
-from .errors import InputError, NetError, validate_positive
+from .translations import site_distances
+from ..errors import InputError, NetError, validate_positive
 
 __all__ = [
     "NetSpec",
@@ -356,10 +356,10 @@ def net(name: str | Atoms, *, spacing: float | None = None) -> Atoms:
     >>> fcc = ase_sph.net("fcc", spacing=1e-3)      # the conventional cube, h0 = 1 mm
     >>> len(fcc), fcc.pbc.tolist()
     (4, [True, True, True])
-    >>> round(ase_sph.nets.volume_per_particle(fcc) / 1e-9, 6)   # h0^3 / sqrt(2), in mm^3
+    >>> round(ase_sph.lattice.nets.volume_per_particle(fcc) / 1e-9, 6)   # h0^3 / sqrt(2), in mm^3
     0.707107
     >>> from ase.build import bulk
-    >>> ase_sph.nets.net_name(ase_sph.net(bulk("Cu", "fcc", a=3.6), spacing=1e-3))
+    >>> ase_sph.lattice.nets.net_name(ase_sph.net(bulk("Cu", "fcc", a=3.6), spacing=1e-3))
     'fcc'
     """
     if isinstance(name, Atoms):
