@@ -91,7 +91,7 @@ if TYPE_CHECKING:
         fill,
         particles_from_atoms,
     )
-    from .generate.chunks import (
+    from .generate.plan import (
         count,
         iter_chunks,
     )
@@ -302,8 +302,8 @@ _EXPORTS = {
     "orient": "lattice.orientation",
     "orientation_matrix": "lattice.orientation",
     "periodic_box": "generate.periodic",
-    "count": "generate.chunks",
-    "iter_chunks": "generate.chunks",
+    "count": "generate.plan",
+    "iter_chunks": "generate.plan",
     "StoredSet": "store",
     "fill_to_store": "store",
     "open_store": "store",

@@ -352,7 +352,7 @@ class Case:
         return self._shape(f"[bodies.{name}]", table)
 
     def _shared_origin(self, net: Atoms):
-        from .generate.placement import default_origin
+        from .generate.origin import default_origin
 
         given = self.get("particles", "origin")
         if given is not None:

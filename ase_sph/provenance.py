@@ -88,7 +88,7 @@ class Net:
             If ``atoms`` is not a valid periodic net.
         """
         from .lattice.nets import NET_KEY, NOTE_KEY, SPACING_KEY, nearest_neighbour_distance, net_dim, net_name
-        from .generate.placement import basis_fractions
+        from .generate.origin import basis_fractions
 
         # Naming a net compares it with every named net (a few ms): a value
         # is kept for the geometry and labels it was made from.

@@ -1,7 +1,7 @@
 """Particle sets larger than memory: a Zarr v3 store written chunk by chunk on Dask.
 
 :func:`fill_to_store` makes the particles of :func:`ase_sph.fill` chunk by
-chunk (:mod:`ase_sph.generate.chunks`) on a dask.distributed cluster (a
+chunk (:mod:`ase_sph.generate.plan`) on a dask.distributed cluster (a
 local one of two workers when no client is given) and writes them into a
 Zarr v3 store; :func:`open_store` reads it back as a :class:`StoredSet`,
 whose columns are dask arrays. The lattice-aware statistics
@@ -52,7 +52,7 @@ import numpy as np
 from .domains import describe
 from .errors import EmptyDomainError, FileExistsInputError, FormatError, InputError
 from .errors import validate_positive, validate_positive_int
-from .generate.chunks import DEFAULT_CHUNK_PARTICLES, ChunkTask, plan_from_setup, prepare
+from .generate.plan import DEFAULT_CHUNK_PARTICLES, ChunkTask, plan_from_setup, prepare
 from .generate.fill import (_masses, _smoothing_length, _validate_mass_rule, default_h_factor,
                             varying_species)
 from .sph.neighbours import lattice_neighbourhood

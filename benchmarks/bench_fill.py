@@ -35,7 +35,7 @@ from scipy.spatial import cKDTree
 
 from ase_sph import net
 from ase_sph.domains import Box, Cylinder, Mesh, Sphere
-from ase_sph.generate.placement import BYTES_PER_PARTICLE
+from ase_sph.generate.budget import BYTES_PER_PARTICLE
 from ase_sph.sph.neighbours import neighbour_counts
 from ase_sph import fill
 

@@ -35,7 +35,7 @@ from scipy.spatial import cKDTree
 
 import ase_sph
 from ase_sph.domains import Sphere
-from ase_sph.generate.chunks import plan_fill
+from ase_sph.generate.plan import plan_fill
 from ase_sph.sph.neighbours import neighbour_counts
 from ase_sph.sph.sums import consistency, summation_density
 from timing import best_of

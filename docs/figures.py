@@ -18,7 +18,7 @@ def dambreak(folder: Path, *, spacing: float = 0.002) -> Path:
     import matplotlib.pyplot as plt
 
     from ase_sph import Box, bodies, fill, hydrostatic, net, walls
-    from ase_sph.generate.placement import default_origin
+    from ase_sph.generate.origin import default_origin
 
     fcc = net("fcc", spacing=spacing)
     tank, water = Box([0, 0, 0], [0.10, 0.02, 0.06]), Box([0, 0, 0], [0.04, 0.02, 0.03])

@@ -13,7 +13,7 @@ from ase_sph import fill, net
 from ase_sph.case import CaseError, load_case
 from ase_sph.cli import main
 from ase_sph.domains import Box, Cylinder, Difference, Sphere, Union, describe, from_spec
-from ase_sph.generate.placement import default_origin
+from ase_sph.generate.origin import default_origin
 from ase_sph.lattice.orientation import orient
 from ase_sph.particles import ParticleSet
 

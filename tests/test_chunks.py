@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 import ase_sph
 from ase_sph import InputError, fill
 from ase_sph.domains import Box, Cylinder, Sphere
-from ase_sph.generate.chunks import count, iter_chunks, plan_fill
+from ase_sph.generate.plan import count, iter_chunks, plan_fill
 from brute import UserBall, named_nets, rotated_net
 
 

@@ -23,9 +23,13 @@ from brute import kept_lattice_points, lattice_candidates, rotated_net
 
 import ase_sph
 from ase_sph import Cylinder, Sphere, fill, orient
-from ase_sph.generate import placement
-from ase_sph.generate.chunks import count, iter_chunks, plan_fill
-from ase_sph.generate.placement import LatticePoints, collect, default_origin
+from ase_sph.generate import points
+from ase_sph.generate.paths import row_path, rows, writer
+from ase_sph.generate.plan import count, iter_chunks, plan_fill
+from ase_sph.generate.collect import collect
+from ase_sph.generate.origin import default_origin
+from ase_sph.generate.points import LatticePoints
+from ase_sph.sph.membership import fill_membership
 from ase_sph.lattice.shells import DEFAULT_TOL
 
 
@@ -98,7 +102,7 @@ def test_fast_fill_is_brute_force_and_the_row_path(domain_name, net_name, origin
     atoms = NETS[net_name]()
     domain = _domains(ORIGINS[origin])[domain_name]
     plan = plan_fill(domain, atoms, origin=ORIGINS[origin])
-    assert isinstance(plan.path, placement._RowPath)
+    assert isinstance(plan.path, row_path.RowPath)
     assert plan.path.runs() is not None  # the fast path is taken
     ps = fill(domain, atoms, density=1.0, origin=ORIGINS[origin])
     _assert_same_bits(ps, _slow_path(plan))
@@ -174,7 +178,7 @@ def test_membership_order_keys_follow_the_fast_fill():
     atoms = NETS["hcp-turned"]()
     domain = Sphere([0.1, 0.2, 0.3], 5.0)
     ps = fill(domain, atoms, density=1.0)
-    membership = plan_fill(domain, atoms).membership()
+    membership = fill_membership(plan_fill(domain, atoms))
     held, keys = membership.held_keys(np.asarray(ps.columns["cell_index"]),
                                       np.asarray(ps.columns["site"]))
     assert held and keys is not None and bool((np.diff(keys) > 0).all())
@@ -202,17 +206,17 @@ def test_rows_the_windows_do_not_settle_are_tested_whole(monkeypatch):
     atoms = NETS["fcc-turned"]()
     domain = Sphere([0.03, -0.02, 0.05], 4.3)
     ps = fill(domain, atoms, density=1.0)
-    monkeypatch.setattr(placement, "_rounding_margin", lambda *args: 1e300)
+    monkeypatch.setattr(row_path, "rounding_margin", lambda *args: 1e300)
     again = fill(domain, atoms, density=1.0)
     _assert_same_bits(again, LatticePoints(np.asarray(ps.positions),
                                            np.asarray(ps.columns["cell_index"]),
                                            np.asarray(ps.columns["site"])))
 
 
-def _every_candidate_tested(path) -> placement._RowRanges:
+def _every_candidate_tested(path) -> row_path.StretchRanges:
     """The ranges of every stretch of ``path`` with each of its candidates tested by the rule."""
     k = path.rows.lengths.size
-    full = placement._RowRanges(np.ones(k, np.int64), np.zeros(k, np.int64),
+    full = row_path.StretchRanges(np.ones(k, np.int64), np.zeros(k, np.int64),
                                 np.zeros(k, np.int64), np.ones(k, bool))
     path._full(path.rows, np.arange(k), *full)
     return full
@@ -323,27 +327,27 @@ def test_pruned_rows_are_every_row_that_meets_the_shape(domain_name, net_name):
     setup = plan_fill(domain, atoms).setup
     cell = np.asarray(atoms.cell[:])
     fractions = atoms.get_scaled_positions(wrap=False)
-    start, stop = placement._index_ranges(cell, setup.origin, *domain.bounds)
+    start, stop = points.index_ranges(cell, setup.origin, *domain.bounds)
     n0 = np.arange(start[0], stop[0] + 1)
     n1 = np.arange(start[1], stop[1] + 1)
     pad = 2.0 * setup.eps
-    bases = placement._row_bases(cell, fractions, setup.origin, n0, n1)
+    bases = rows.row_bases(cell, fractions, setup.origin, n0, n1)
     # The box's rows, bit for bit ((n0 c0 + n1 c1) + f_b @ cell) + origin, by broadcasting.
     sites = fractions @ cell
     expected = ((n0[:, None, None, None] * cell[0] + n1[None, :, None, None] * cell[1])
                 + sites[None, None, :, :]) + setup.origin
     assert bases.tobytes() == expected.reshape(-1, 3).tobytes()
     row, _, _ = domain.intervals(bases, cell[2], pad)
-    keys = placement._row_keys(n0, n1, len(fractions), row)
-    lo, hi = placement._n1_ranges(cell, fractions, setup.origin, domain, n0, n1, pad)
+    keys = rows.row_keys(n0, n1, len(fractions), row)
+    lo, hi = rows.n1_ranges(cell, fractions, setup.origin, domain, n0, n1, pad)
     at = keys[:, 0] - n0[0]
     assert ((keys[:, 1] >= lo[at]) & (keys[:, 1] <= hi[at])).all()
     # The ranges prune: they hold fewer rows than the bounding box.
     assert np.maximum(hi - lo + 1, 0).sum() < n1.size * n0.size
     # And the ragged rows are the box's rows, bit for bit.
     width = np.maximum(hi - lo + 1, 0)
-    chunks = placement._RowChunks(cell, fractions, setup.origin, n0, n1,
-                                  placement._ragged_rows(cell, fractions, setup.origin, n0, lo,
+    chunks = rows.RowBlocks(cell, fractions, setup.origin, n0, n1,
+                                  rows.ragged_rows(cell, fractions, setup.origin, n0, lo,
                                                          width))
     ragged, ragged_keys = chunks.take(np.arange(len(chunks.ragged[0])))
     ragged_keys = np.asarray(ragged_keys)  # made when read
@@ -351,12 +355,12 @@ def test_pruned_rows_are_every_row_that_meets_the_shape(domain_name, net_name):
         fractions) + ragged_keys[:, 2]
     assert ragged.tobytes() == bases[index].tobytes()
     # Rows of the box, numbered as _row_bases numbers them and taken from its chunks.
-    box = placement._RowChunks(cell, fractions, setup.origin, n0, n1)
+    box = rows.RowBlocks(cell, fractions, setup.origin, n0, n1)
     assert sum(len(chunk) for chunk, _ in box) == len(bases)
     some = np.arange(0, len(bases), 7)
     again, again_keys = box.take(some)
     assert again.tobytes() == bases[some].tobytes()
-    assert np.array_equal(again_keys, placement._row_keys(n0, n1, len(fractions), some))
+    assert np.array_equal(again_keys, rows.row_keys(n0, n1, len(fractions), some))
 
 
 @pytest.mark.parametrize("shape", [
@@ -434,7 +438,7 @@ def test_row_keys_are_made_only_when_read(monkeypatch):
     domain = _domains(None)["cylinder-tilted"]
     plan = plan_fill(domain, atoms)
     keys = plan.path.rows.keys
-    assert isinstance(keys, placement._RowKeys)
+    assert isinstance(keys, rows.RowKeys)
     every = np.asarray(keys)
     assert every.shape == keys.shape and every.dtype == np.int64
     mask = np.arange(len(keys)) % 3 == 1
@@ -444,8 +448,8 @@ def test_row_keys_are_made_only_when_read(monkeypatch):
     assert np.array_equal(np.asarray(keys[mask][1:9]), every[mask][1:9])
     # A fill whose keys are not read makes none; reading them makes them.
     made = []
-    real = placement._RaggedKeys.__call__
-    monkeypatch.setattr(placement._RaggedKeys, "__call__",
+    real = rows.RaggedKeys.__call__
+    monkeypatch.setattr(rows.RaggedKeys, "__call__",
                         lambda self, rows: made.append(rows.size) or real(self, rows))
     ps = fill(domain, atoms, density=1.0)
     assert made == []
@@ -463,9 +467,9 @@ def test_rows_along_an_axis_are_written_with_the_general_bits(domain_name, net_n
     atoms = NETS[net_name]()
     domain = _domains(ORIGINS["generic"])[domain_name]
     path = plan_fill(domain, atoms, origin=ORIGINS["generic"]).path
-    assert placement._axis_of_rows(path.cell, path.rows.bases) == 2
+    assert writer.axis_of_rows(path.cell, path.rows.bases) == 2
     ps = fill(domain, atoms, density=1.0, origin=ORIGINS["generic"])
-    monkeypatch.setattr(placement, "_axis_of_rows", lambda cell, bases: None)
+    monkeypatch.setattr(writer, "axis_of_rows", lambda cell, bases: None)
     general = fill(domain, atoms, density=1.0, origin=ORIGINS["generic"])
     assert np.asarray(ps.positions).tobytes() == np.asarray(general.positions).tobytes()
 
@@ -475,14 +479,14 @@ def test_a_base_of_negative_zero_gets_the_formula_bits():
     # written as its base alone. Rows along z with bases at x = -0.0 and y = +-0.0.
     cell = np.diag([1.0, 1.0, 0.5])
     bases = np.array([[-0.0, 0.0, 0.25], [-0.0, -0.0, -0.25], [1.5, -0.0, 0.0]])
-    runs = placement._Runs(bases, np.zeros((3, 3), dtype=np.int64),
+    runs = writer.Runs(bases, np.zeros((3, 3), dtype=np.int64),
                            np.array([-3, 0, 2]), np.array([4, 3, 5]))
-    assert placement._axis_of_rows(cell, bases) is None
-    assert placement._axis_of_rows(cell, np.abs(bases)) == 2
+    assert writer.axis_of_rows(cell, bases) is None
+    assert writer.axis_of_rows(cell, np.abs(bases)) == 2
     out = np.empty((runs.total, 3))
-    placement._write_positions(cell, runs, out, task=None)
+    writer.write_positions(cell, runs, out, task=None)
     steps = np.concatenate([np.arange(f, f + c) for f, c in zip(runs.first, runs.counts)])
-    expected = placement._row_points_at(cell, bases, steps, runs.counts).T
+    expected = rows.row_points_at(cell, bases, steps, runs.counts).T
     assert out.tobytes() == expected.tobytes()
     # x of the first two rows: -0.0 where n2 < 0 (n2 * 0.0 is -0.0), +0.0 elsewhere.
     assert (out[:, 0] == 0.0).sum() == 7 and np.signbit(out[:7, 0]).tolist() == [

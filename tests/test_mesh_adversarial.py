@@ -27,8 +27,8 @@ optional("igl")
 import ase_sph  # noqa: E402
 from brute import kept_lattice_points, rotated_net  # noqa: E402
 from ase_sph.domains import Mesh  # noqa: E402
-from ase_sph.generate.chunks import plan_fill  # noqa: E402
-from ase_sph.generate.placement import LatticePoints  # noqa: E402
+from ase_sph.generate.plan import plan_fill  # noqa: E402
+from ase_sph.generate.points import LatticePoints  # noqa: E402
 
 
 def _keys(ps):

@@ -34,9 +34,9 @@ optional("igl")
 
 import ase_sph  # noqa: E402
 from ase_sph.domains import Mesh  # noqa: E402
-from ase_sph.generate import placement  # noqa: E402
-from ase_sph.generate.chunks import count, plan_fill  # noqa: E402
-from ase_sph.generate.placement import LatticePoints  # noqa: E402
+from ase_sph.generate import paths  # noqa: E402
+from ase_sph.generate.plan import count, plan_fill  # noqa: E402
+from ase_sph.generate.points import LatticePoints  # noqa: E402
 from ase_sph.lattice.shells import DEFAULT_TOL  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
@@ -131,7 +131,7 @@ def test_fast_mesh_fill_is_the_row_path_and_brute_force(meshes, mesh_name, net_n
     where = _origin(origin, mesh)
     plan = plan_fill(mesh, atoms, origin=where)
     path = plan.path
-    assert isinstance(path, placement._RowPath)
+    assert isinstance(path, paths.RowPath)
     runs = path.runs()
     if mesh.watertight:
         # The fast path is taken, and its cores hold most of the points.
@@ -229,7 +229,7 @@ def test_the_comparison_sees_wrong_cores(meshes):
     atoms = _net("fcc", mesh)
     wide = _WideCores(mesh)
     origin = np.asarray(plan_fill(mesh, atoms).setup.origin)
-    path = placement.make_path(atoms, wide, origin, *mesh.bounds, eps=DEFAULT_TOL)
+    path = paths.make_path(atoms, wide, origin, *mesh.bounds, eps=DEFAULT_TOL)
     wrong = path.runs()
     assert wrong is not None
     right = plan_fill(mesh, atoms).path.runs()
@@ -282,4 +282,4 @@ def test_a_bad_sure_is_named(meshes, spoil):
     atoms = _net("fcc", mesh)
     origin = np.asarray(plan_fill(mesh, atoms).setup.origin)
     with pytest.raises(DomainError, match=r"_BadSure.intervals_and_cores\(\) returned sure as"):
-        placement.make_path(atoms, _BadSure(mesh, spoil), origin, *mesh.bounds, eps=DEFAULT_TOL)
+        paths.make_path(atoms, _BadSure(mesh, spoil), origin, *mesh.bounds, eps=DEFAULT_TOL)

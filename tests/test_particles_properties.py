@@ -11,7 +11,7 @@ from ase_sph import net
 from ase_sph.domains import Box, Cylinder, Sphere
 from ase_sph.sph.neighbours import neighbour_statistics
 from ase_sph import fill
-from ase_sph.generate.placement import default_origin
+from ase_sph.generate.origin import default_origin
 from brute import lattice_candidates
 
 NAMES = st.sampled_from(["fcc", "hcp", "cubic", "bcc"])

@@ -17,7 +17,7 @@ from conftest import optional
 import ase_sph
 from ase_sph import FileExistsInputError, FormatError, InputError, fill, net
 from ase_sph.domains import Box, Cylinder, Sphere
-from ase_sph.generate.chunks import FillPlan
+from ase_sph.generate.plan import FillPlan
 from ase_sph.sph.neighbours import neighbour_counts, neighbour_statistics
 from ase_sph.sph.sums import consistency, summation_density
 

@@ -9,7 +9,7 @@ from scipy.spatial import cKDTree
 import ase_sph
 from ase_sph import Box, Cylinder, InputError, Sphere, fill, net, neighbour_counts, neighbour_shells
 from ase_sph.generate.bodies import bodies, hydrostatic, with_fields
-from ase_sph.generate.placement import default_origin
+from ase_sph.generate.origin import default_origin
 from ase_sph.generate.walls import walls
 
 SPACING = 0.002

@@ -220,3 +220,24 @@ def validate_domain(domain: object) -> tuple[float, FloatArray, FloatArray]:
     if not (hi >= lo).all():
         raise DomainError(f"domain bounds need hi >= lo, got lo={lo.tolist()}, hi={hi.tolist()}")
     return volume, lo, hi
+
+
+# --- capabilities the fill engine's fast paths ask for ----------------------
+#
+# Added for the engine (ase_sph.generate): a domain that offers one of these
+# gets the matching fast path, whatever its class.
+
+
+@runtime_checkable
+class CoredRowDomain(Protocol):
+    """A row domain that also names stretches of rows whose every point is inside (Mesh)."""
+
+    @property
+    def exact_intervals(self) -> bool:
+        """Whether the cores and sure flags are to be trusted (a watertight mesh)."""
+        ...
+
+    def intervals_and_cores(self, origins: np.ndarray, direction: np.ndarray,
+                            pad: float = 0.0) -> tuple:
+        """(intervals, cores, sure): sure (one bool an interval) holds every point within pad."""
+        ...

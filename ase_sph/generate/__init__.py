@@ -1,7 +1,9 @@
 """Making particle sets: lattice points of a net in a domain, masses, h, provenance."""
 
 from .fill import DEFAULT_MAX_PARTICLES, default_h_factor, fill, particles_from_atoms
-from .placement import LatticePoints, default_origin, lattice_points
+from .collect import lattice_points
+from .origin import default_origin
+from .points import LatticePoints
 
 __all__ = [
     "DEFAULT_MAX_PARTICLES",

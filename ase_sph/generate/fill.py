@@ -21,8 +21,8 @@ from ..deferred import DeferredColumn, shared
 from ..particles import ParticleSet, uniform
 from ..provenance import Body, Net, Provenance
 from ..lattice.shells import DEFAULT_TOL
-from .chunks import check_precision, plan_from_setup, prepare, validate_tol
-from .placement import KeyMaker, collect_positions
+from .plan import check_precision, plan_from_setup, prepare, validate_tol
+from .collect import KeyMaker, collect_positions
 
 __all__ = ["DEFAULT_MAX_PARTICLES", "fill", "particles_from_atoms"]
 
@@ -183,7 +183,7 @@ def fill(
         (h = 1.5 c), 1.2 for bcc and any other net.
     origin : (3,) float, optional
         Where the net's cell origin goes (length unit). Default: see
-        :func:`ase_sph.generate.placement.default_origin`; for a box whose
+        :func:`ase_sph.generate.origin.default_origin`; for a box whose
         sides are whole multiples of an axis-aligned cell, the particles'
         cells tile the box exactly and nominal and consistent masses agree.
     periodic : bool

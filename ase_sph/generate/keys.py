@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..particles import ParticleSet
-from .placement import lattice_keys
+from .points import LatticePoints
 
-__all__ = ["with_lattice_keys"]
+__all__ = ["lattice_keys", "with_lattice_keys"]
 
 
 def with_lattice_keys(ps: ParticleSet) -> ParticleSet:
@@ -39,3 +39,24 @@ def with_lattice_keys(ps: ParticleSet) -> ParticleSet:
             return ps
         site[mask], cell_index[mask] = keys.site, keys.cell_index
     return ps.with_columns(site=site, cell_index=cell_index)
+
+
+def lattice_keys(positions: np.ndarray, cell: np.ndarray, fractions: np.ndarray,
+                 origin: np.ndarray) -> LatticePoints | None:
+    """The integer keys (cell index, site) of points of a net, found from positions.
+
+    Returns None when a point is not a lattice point of the net (to 1e-6 of
+    a cell), for instance after the set was moved.
+    """
+    relative = np.linalg.solve(cell.T, (np.asarray(positions) - origin).T).T
+    best = np.full(len(relative), np.inf)
+    site = np.zeros(len(relative), dtype=np.int8)
+    index = np.zeros((len(relative), 3), dtype=np.int64)
+    for b, f in enumerate(fractions):
+        n = np.round(relative - f)
+        miss = np.abs(relative - f - n).max(axis=1)
+        better = miss < best
+        best[better], site[better], index[better] = miss[better], b, n[better]
+    if len(best) and best.max() > 1e-6:
+        return None
+    return LatticePoints(np.asarray(positions), index.astype(np.int32), site)

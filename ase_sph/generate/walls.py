@@ -29,9 +29,11 @@ from ..lattice.nets import as_atoms
 from ..particles import ParticleSet, uniform
 from ..provenance import Body, Net, Provenance
 from ..lattice.shells import DEFAULT_TOL
-from .chunks import check_same_dim
+from .plan import check_same_dim
 from .fill import DEFAULT_MAX_PARTICLES, default_h_factor, species_column
-from .placement import check_count, default_origin, lattice_points
+from .budget import check_count
+from .collect import lattice_points
+from .origin import default_origin
 
 __all__ = ["WallRegion", "walls"]
 

@@ -17,7 +17,10 @@ from scipy.spatial import cKDTree
 from ..lattice.translations import MAX_TRANSLATIONS, periodic_images, repeats
 from ..domains import AxisBoxDomain, DistanceDomain
 from ..errors import AseSphError, InputError, MemoryLimitError, validate_bool, validate_positive
+from ..generate.bounds import is_exact_convex, rounding_margin
+from ..generate.plan import plan_fill
 from .kernels import Kernel, get_kernel
+from .membership import fill_membership
 from ..particles import ParticleSet, is_uniform
 from ..lattice.shells import DEFAULT_TOL, neighbour_shells
 
@@ -332,9 +335,7 @@ def _signed_distance_is_exact(domain: object) -> bool:
     The shipped Box, Sphere and Cylinder; a user's domain says so with a
     ``signed_distance_is_exact = True`` attribute.
     """
-    from ..generate.placement import _is_exact_convex
-
-    return _is_exact_convex(domain) or (
+    return is_exact_convex(domain) or (
         isinstance(domain, DistanceDomain) and getattr(domain, "signed_distance_is_exact", False) is True
     )
 
@@ -360,9 +361,6 @@ def lattice_neighbourhood(source: Any, radius: float, *,
         The neighbourhood (the particles themselves still to be checked with
         :meth:`LatticeNeighbourhood.check`), or None and the reason.
     """
-    from ..generate.chunks import plan_fill
-    from ..generate.placement import _rounding_margin
-
     body = source.provenance.single
     if body is None:
         return None, "the set has no single body"
@@ -386,7 +384,7 @@ def lattice_neighbourhood(source: Any, radius: float, *,
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             plan = plan_fill(domain, body.net.to_atoms(), origin=body.origin, periodic=periodic)
-            membership = plan.membership()
+            membership = fill_membership(plan)
             offsets = site_offsets(np.asarray(body.net.cell), np.asarray(body.net.basis), radius,
                                    body.net.periodic)
     except AseSphError as exc:
@@ -398,7 +396,7 @@ def lattice_neighbourhood(source: Any, radius: float, *,
                       "(a selection or an edited set)")
     setup = plan.setup
     cell = np.asarray(body.net.cell, dtype=np.float64)
-    margin = _rounding_margin(domain, cell, setup.origin, setup.lo, setup.hi)
+    margin = rounding_margin(domain, cell, setup.origin, setup.lo, setup.hi)
     extent = float(np.abs(np.concatenate([setup.lo, setup.hi, setup.origin])).max()
                    + (setup.hi - setup.lo).max() + np.linalg.norm(cell, axis=1).sum())
     return LatticeNeighbourhood(

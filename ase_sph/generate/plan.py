@@ -1,6 +1,6 @@
 """A fill in chunks: the same points as :func:`ase_sph.fill`, a bounded part at a time.
 
-A fill walks a *path* (:mod:`ase_sph.generate.placement`): an ordered list
+A fill walks a *path* (:mod:`ase_sph.generate.paths`): an ordered list
 of segments (an i0 plane of one site, a lattice row, a block of columns),
 each of which makes its points from its own integer keys alone. Chunk ``k``
 is the particles ``k * chunk_particles`` .. ``(k + 1) * chunk_particles - 1``
@@ -33,20 +33,10 @@ from ..errors import DomainError, InputError, validate_positive, validate_positi
 from ..lattice.nets import as_atoms
 from ..provenance import Net
 from ..lattice.shells import DEFAULT_TOL
-from .placement import (
-    BoxMembership,
-    LatticePoints,
-    Path,
-    RowMembership,
-    _AlignedPath,
-    _RowPath,
-    check_commensurate,
-    check_count,
-    default_origin,
-    estimate_count,
-    make_path,
-    rebatch,
-)
+from .budget import check_count, estimate_count
+from .origin import check_commensurate, default_origin
+from .paths import Path, make_path
+from .points import LatticePoints, rebatch
 
 __all__ = ["Chunk", "FillPlan", "FillSetup", "count", "iter_chunks", "plan_fill", "prepare"]
 
@@ -246,7 +236,7 @@ class FillPlan:
     ----------
     setup : FillSetup
         The checked request.
-    path : placement path
+    path : Path
         The segments and how to make their points.
     """
 
@@ -305,18 +295,6 @@ class FillPlan:
         """Chunk ``k`` made on its own (the same as the k-th of :meth:`chunks`)."""
         return self.task(k, chunk_particles).run()
 
-    def membership(self) -> "BoxMembership | RowMembership | None":
-        """Exact membership of lattice keys in this fill, where the path has one.
-
-        An aligned box keeps a range of each index per site; a row fill of a
-        shipped convex shape keeps one stretch of each row. None otherwise.
-        """
-        if isinstance(self.path, _AlignedPath):
-            return BoxMembership(self.path.ranges())
-        if isinstance(self.path, _RowPath):
-            return self.path.oracle()
-        return None
-
 
 @dataclass(frozen=True, eq=False)
 class ChunkTask:
@@ -324,7 +302,7 @@ class ChunkTask:
 
     Attributes
     ----------
-    path : placement path
+    path : Path
         The segments the chunk spans, alone.
     skip : int
         Points of the first segment that belong to the chunk before.
