@@ -67,13 +67,13 @@ def _collect(path: Path, bound: Callable[[float], None] | None) -> tuple[np.ndar
             return positions, _run_keys(runs)
     upper = path.upper
     if upper is None:
-        parts, found = [], 0
-        for part in path.pieces():
-            parts.append(part)
-            found += len(part.site)
+        pieces, found = [], 0
+        for piece in path.pieces():
+            pieces.append(piece)
+            found += len(piece.site)
             if bound is not None:
                 bound(found)
-        return _made(LatticePoints.join(parts))
+        return _made(LatticePoints.join(pieces))
     if bound is not None:
         try:
             bound(upper)
@@ -86,9 +86,9 @@ def _collect(path: Path, bound: Callable[[float], None] | None) -> tuple[np.ndar
         return positions, _aligned_keys(path, upper)
     out = LatticePoints(np.empty((upper, 3)), *empty_keys(upper))
     filled = 0
-    for part in rebatch(path.pieces(), _COLLECT_POINTS):
-        size = len(part.site)
-        for target, source in zip(out, part):
+    for piece in rebatch(path.pieces(), _COLLECT_POINTS):
+        size = len(piece.site)
+        for target, source in zip(out, piece):
             target[filled : filled + size] = source
         filled += size
     for array in out:

@@ -197,7 +197,7 @@ def prepare(domain: object, net: object, *, origin: object = None, periodic: boo
 
 @dataclass(frozen=True, eq=False)
 class Chunk:
-    """A part of a fill, in the fill's order.
+    """A chunk of a fill: consecutive particles, in the fill's order.
 
     Attributes
     ----------
@@ -263,9 +263,9 @@ class FillPlan:
     def chunks(self, chunk_particles: int = DEFAULT_CHUNK_PARTICLES) -> Iterator[Chunk]:
         """Every chunk in order, made one after the other (no count needed first)."""
         start = 0
-        for part in rebatch(self.path.pieces(), chunk_particles):
-            yield Chunk(part.positions, part.cell_index, part.site, start=start)
-            start += len(part.site)
+        for piece in rebatch(self.path.pieces(), chunk_particles):
+            yield Chunk(piece.positions, piece.cell_index, piece.site, start=start)
+            start += len(piece.site)
 
     def task(self, k: int, chunk_particles: int) -> "ChunkTask":
         """What a worker needs to make chunk ``k`` alone: the segments it spans."""
@@ -318,13 +318,13 @@ class ChunkTask:
     start: int
 
     def run(self) -> Chunk:
-        parts, held = [], 0
+        pieces, held = [], 0
         for piece in self.path.pieces():
-            parts.append(piece)
+            pieces.append(piece)
             held += len(piece.site)
             if held >= self.skip + self.size:
                 break
-        points = LatticePoints.join(parts).select(slice(self.skip, self.skip + self.size))
+        points = LatticePoints.join(pieces).select(slice(self.skip, self.skip + self.size))
         if len(points.site) != self.size:
             raise RuntimeError(f"chunk at {self.start} made {len(points.site)} points, "
                                f"its plan counted {self.size}")

@@ -62,7 +62,7 @@ def index_ranges(cell: np.ndarray, origin: np.ndarray, lo: np.ndarray, hi: np.nd
 
 
 def rebatch(pieces: Iterable[LatticePoints], size: int) -> Iterator[LatticePoints]:
-    """The points of ``pieces`` in the same order, cut into parts of exactly ``size`` (the last less)."""
+    """The points of ``pieces`` in the same order, cut again into pieces of exactly ``size`` (the last less)."""
     held: list[LatticePoints] = []
     count = 0
     for piece in pieces:

@@ -124,9 +124,9 @@ class AlignedPath:
             for first in range(plane, plane + count, per_piece):
                 stop = min(first + per_piece, plane + count)
                 size = int((stop - first) * sizes[b])
-                part = LatticePoints(*(None if a is None else a[filled : filled + size]
-                                       for a in out))
-                self._write_block(b, first, stop, part, what)
+                block = LatticePoints(*(None if a is None else a[filled : filled + size]
+                                        for a in out))
+                self._write_block(b, first, stop, block, what)
                 filled += size
         return filled
 

@@ -171,19 +171,19 @@ class RowPath:
         # A core that is its whole stretch (a sure one) is a run as it is.
         whole = has & (tested == 0)
         busy = np.flatnonzero(~whole)
-        parts = []
+        group_runs = []
         for group in stretch_groups(tested[busy], 4 * SLAB_POINTS):
             which = busy[group]
-            parts.append(self._cored_group(which, has[which], head_len[which], tail_len[which]))
+            group_runs.append(self._cored_group(which, has[which], head_len[which], tail_len[which]))
         if whole.any():
             kept = np.flatnonzero(whole)
-            parts.append(KeptRuns(kept, rows.core_first[kept],
+            group_runs.append(KeptRuns(kept, rows.core_first[kept],
                                    rows.core_last[kept] - rows.core_first[kept] + 1))
-        if not parts:
+        if not group_runs:
             empty = np.empty(0, dtype=np.int64)
             return KeptRuns(empty, empty, empty)
-        runs = KeptRuns(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
-        if len(parts) > 1:
+        runs = KeptRuns(*(np.concatenate([p[k] for p in group_runs]) for k in range(3)))
+        if len(group_runs) > 1:
             # Rows are busy or whole, never both: their runs in stretch order.
             order = np.argsort(runs.owner, kind="stable")
             runs = KeptRuns(*(a[order] for a in runs))
@@ -192,24 +192,24 @@ class RowPath:
     def _cored_group(self, which: np.ndarray, has: np.ndarray, head_len: np.ndarray,
                      tail_len: np.ndarray) -> "KeptRuns":
         rows = self.rows
-        # Segments head_0, tail_0, head_1, ...: the tested candidates in the fill's order.
-        seg_owner = np.repeat(which, 2)
-        seg_first = np.column_stack([rows.first[which], rows.core_last[which] + 1]).reshape(-1)
-        seg_len = np.column_stack([head_len, tail_len]).reshape(-1)
-        total = int(seg_len.sum())
+        # Head 0, tail 0, head 1, ...: the tested candidates in the fill's order.
+        tested_owner = np.repeat(which, 2)
+        tested_first = np.column_stack([rows.first[which], rows.core_last[which] + 1]).reshape(-1)
+        tested_len = np.column_stack([head_len, tail_len]).reshape(-1)
+        total = int(tested_len.sum())
         steps = np.arange(total, dtype=np.int64) + np.repeat(
-            seg_first - (np.cumsum(seg_len) - seg_len), seg_len)
-        columns = row_points_at(self.cell, rows.bases[seg_owner], steps, seg_len)
+            tested_first - (np.cumsum(tested_len) - tested_len), tested_len)
+        columns = row_points_at(self.cell, rows.bases[tested_owner], steps, tested_len)
         inside, mask = self._mask(columns)
         # The stretch's first and last candidate are tested (a core leaves them out).
-        seg_start = np.cumsum(seg_len) - seg_len
+        tested_start = np.cumsum(tested_len) - tested_len
         # (A sure stretch may have none tested: its ends are not checked.)
-        first_at = seg_start[0::2]
-        last_at = np.where(has, seg_start[1::2] + tail_len, seg_start[0::2] + head_len) - 1
+        first_at = tested_start[0::2]
+        last_at = np.where(has, tested_start[1::2] + tail_len, tested_start[0::2] + head_len) - 1
         start_checked, end_checked = rows.edge_start[which], rows.edge_end[which]
         if (inside[first_at[start_checked]]).any() or (inside[last_at[end_checked]]).any():
             raise missed_points(self.domain)
-        owner = np.repeat(seg_owner, seg_len)
+        owner = np.repeat(tested_owner, tested_len)
         kept = np.flatnonzero(mask)
         core = which[has]
         # Elements in order: kept candidates (one point each) and cores.

@@ -136,31 +136,31 @@ _STRETCH_ROWS = 1 << 14
 
 def row_stretches(cell, fractions, origin, domain, start, stop, eps: float,
                    inner_pad: float | None = None) -> Stretches:
-    """Intervals of every row, chunk by chunk of n0, so memory follows the rows that meet it.
+    """Intervals of every row, block by block of n0, so memory follows the rows that meet it.
 
     With ``inner_pad`` (a shipped convex shape, see :func:`inner_pad`), each
     stretch's core is the candidates of its chord at that pad: all of them
     kept by the fill's rule.
     """
-    chunks = RowBlocks.of(cell, fractions, origin, domain, start, stop, 2.0 * eps)
+    blocks = RowBlocks.of(cell, fractions, origin, domain, start, stop, 2.0 * eps)
     # Steps are clipped to the bounding box's, widened by the slack.
     steps = (start[2] - SLACK, stop[2] + SLACK)
     if inner_pad is not None:
-        parts = [_convex_stretches(domain, bases, offset, cell[2], eps, inner_pad, steps)
-                 for bases, offset in chunks]
+        fields = [_convex_stretches(domain, bases, offset, cell[2], eps, inner_pad, steps)
+                 for bases, offset in blocks]
     else:
-        parts = [_domain_stretches(domain, bases, offset, cell[2], eps, steps)
-                 for bases, offset in chunks]
-    if not parts:
+        fields = [_domain_stretches(domain, bases, offset, cell[2], eps, steps)
+                 for bases, offset in blocks]
+    if not fields:
         empty, flags = np.empty(0, dtype=np.int64), np.empty(0, dtype=bool)
         return Stretches(np.empty((0, 3)), np.empty((0, 3), dtype=np.int64), empty, empty, flags,
                      flags, empty, empty)
-    if len(parts) == 1:
-        joined = list(parts[0])
+    if len(fields) == 1:
+        joined = list(fields[0])
     else:
-        joined = [np.concatenate([p[k] for p in parts]) for k in range(7)]
+        joined = [np.concatenate([p[k] for p in fields]) for k in range(7)]
     # The kept rows' bases and keys, gathered once from the rows made.
-    return Stretches(*chunks.take(joined[0]), *joined[1:])
+    return Stretches(*blocks.take(joined[0]), *joined[1:])
 
 
 def _steps(t: np.ndarray, steps: tuple[int, int], rounding: np.ufunc) -> np.ndarray:
@@ -235,23 +235,23 @@ def _domain_stretches(domain, bases, offset: int, direction, eps: float,
 
 
 class RowBlocks:
-    """The rows to cut, in (n0, n1, site) order, a few thousand at a time.
+    """The rows to cut, in (n0, n1, site) order, a block of a few thousand at a time.
 
     Iterating gives ``(bases, offset)``: the bases of a chunk of rows
     numbered from ``offset``; :meth:`take` gives the bases and keys of rows
     by number. A shipped convex shape tells how far it reaches across the
     rows (``support``): of each n0's rows, only the n1 whose rows can come
     within ``pad`` of it are made (:func:`n1_ranges`), all at once, and
-    cut in chunks of about ``_STRETCH_ROWS`` (a shape's temporaries stay in
+    cut in blocks of about ``_STRETCH_ROWS`` (a shape's temporaries stay in
     the cache). Other domains get every row of the bounding box, made
-    chunk by chunk of ``SLAB_POINTS`` rows (a mesh cuts its rows per call).
+    block by block of ``SLAB_POINTS`` rows (a mesh cuts its rows per call).
     """
 
     def __init__(self, cell, fractions, origin, n0, n1, ragged=None):
         self.cell, self.fractions, self.origin = cell, fractions, origin
         self.n0, self.n1, self.n_sites = n0, n1, len(fractions)
         self.ragged = ragged  # (bases, n0 per pair, n1 per pair) of the ragged rows, or None
-        self._made: list[tuple[int, np.ndarray]] = []  # (offset, bases) of the box's chunks
+        self._made: list[tuple[int, np.ndarray]] = []  # (offset, bases) of the box's blocks
 
     @classmethod
     def of(cls, cell, fractions, origin, domain, start, stop, pad: float) -> "RowBlocks":
