@@ -241,3 +241,58 @@ class CoredRowDomain(Protocol):
                             pad: float = 0.0) -> tuple:
         """(intervals, cores, sure): sure (one bool an interval) holds every point within pad."""
         ...
+
+
+@runtime_checkable
+class ExactDistanceDomain(Protocol):
+    """A domain whose ``signed_distance`` is the true distance to its boundary.
+
+    It says so with ``signed_distance_is_exact = True``. Lattice statistics
+    (:func:`ase_sph.neighbour_counts` with ``method="lattice"``) then trust
+    the distance of each neighbour to the boundary.
+    """
+
+    signed_distance_is_exact: bool
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """(n,) float64 distance to the boundary, negative inside (length unit)."""
+        ...
+
+
+@runtime_checkable
+class ChordDomain(ExactDistanceDomain, Protocol):
+    """A convex shape that cuts lattice rows itself (Box, Sphere, Cylinder, or a user's).
+
+    With ``signed_distance_is_exact`` True, a fill by rows takes its fast
+    path: the rows are cut by :meth:`chords`, bounded across by
+    :meth:`support`, and only a few candidates at each row's ends are
+    tested, the error bounds made with the shape's own part of them.
+    """
+
+    def chords(self, origins: np.ndarray, direction: np.ndarray,
+               pads: tuple[float, ...]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per pad, (t_lo, t_hi) (n,) float64: ``origins + t * direction`` in the shape grown by pad.
+
+        ``t_lo > t_hi`` where a line misses; each pad's chord is bit for bit
+        the one a single pad gives.
+        """
+        ...
+
+    def support(self, normal: np.ndarray) -> float:
+        """The largest ``dot(x, normal)`` over the shape, ``normal`` a unit vector (length unit)."""
+        ...
+
+    def distance_rounding(self, reach: float) -> float:
+        """The shape formula's own part of the rounding of a signed distance (length unit).
+
+        ``reach`` is how far one lattice cell reaches; 0.0 where the
+        formula adds nothing to rounding of the coordinates (flat faces, a ball).
+        """
+        ...
+
+    def chord_rounding(self, extent: float) -> float:
+        """The curved surface's part of the error of a computed chord end (length unit).
+
+        ``extent`` bounds every coordinate of the fill; 0.0 for flat faces.
+        """
+        ...

@@ -144,6 +144,23 @@ class _Shape(CSGOperators):
         return _intervals_from_chord(*self.chord(np.asarray(origins, float),
                                                  np.asarray(direction, float), pad))
 
+    # --- the ChordDomain capability (domains.protocol): the fill's fast rows ---
+
+    #: The signed distance is the exact distance to the boundary.
+    signed_distance_is_exact = True
+
+    def chords(self, origins: np.ndarray, direction: np.ndarray, pads: tuple[float, ...]):
+        """:meth:`chord` for several pads at once: per pad, (t_lo, t_hi), (n,) float64 each."""
+        return self._chords(origins, direction, pads)
+
+    def distance_rounding(self, reach: float) -> float:
+        """The formula's own rounding of the signed distance: none beyond the coordinates'."""
+        return 0.0
+
+    def chord_rounding(self, extent: float) -> float:
+        """Error of a computed chord end beyond ``1e-13 * extent``: none for flat faces."""
+        return 0.0
+
 
 # Dot products of offsets are summed component by component, in a fixed
 # order: einsum and matmul may sum in another order for another memory
@@ -288,6 +305,10 @@ class Sphere(_Shape):
         distance -= self.radius
         return distance
 
+    def chord_rounding(self, extent: float) -> float:
+        """Error of a computed chord end from the ball's quadratic: ``1e-13 extent**2 / radius``."""
+        return 1e-13 * extent**2 / float(self.radius)
+
     def spec(self) -> dict[str, Any]:
         return {"kind": "sphere", "center": self.center.tolist(), "radius": self.radius}
 
@@ -402,6 +423,14 @@ class Cylinder(_Shape):
         np.abs(along, out=along)
         along -= 0.5 * self.length
         return _capped_distance([radial, along])
+
+    def distance_rounding(self, reach: float) -> float:
+        """Rounding of the radial distance, a difference of squares of lengths up to the half length."""
+        return 1e-12 * (0.5 * float(self.length) + float(self.radius) + reach) ** 2 / float(self.radius)
+
+    def chord_rounding(self, extent: float) -> float:
+        """Error of a computed chord end from the side's quadratic: ``1e-13 extent**2 / radius``."""
+        return 1e-13 * extent**2 / float(self.radius)
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "cylinder", "center": self.center.tolist(), "axis": self.axis.tolist(),

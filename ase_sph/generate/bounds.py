@@ -15,15 +15,20 @@ import math
 
 import numpy as np
 
-from ..domains import Box, Cylinder, Sphere
+from ..domains.protocol import ChordDomain
 
 __all__ = ["cell_reach", "chord_error", "coordinate_extent", "inner_pad", "is_exact_convex",
            "outer_candidates_out", "rounding_margin"]
 
 
 def is_exact_convex(domain: object) -> bool:
-    """A shipped convex shape, whose signed distance is the exact distance."""
-    return type(domain) in (Box, Sphere, Cylinder)
+    """A convex shape that cuts rows itself and whose signed distance is the exact distance.
+
+    The :class:`~ase_sph.domains.protocol.ChordDomain` capability, declared
+    exact: the shipped Box, Sphere and Cylinder, or a user's shape that
+    offers the same.
+    """
+    return isinstance(domain, ChordDomain) and domain.signed_distance_is_exact is True
 
 
 def cell_reach(cell: np.ndarray) -> float:
@@ -41,19 +46,18 @@ def rounding_margin(domain, cell, origin, lo, hi) -> float:
     """A bound, many times over, on how far rounding moves a point's signed distance.
 
     Covers the rounding of ``base + n2 * cell[2]`` and of the shape's own
-    formula; the Cylinder's radial distance comes from a difference of
-    squares of lengths up to its half length.
+    formula, which a :class:`~ase_sph.domains.protocol.ChordDomain` gives
+    (``distance_rounding``: a Cylinder's radial distance comes from a
+    difference of squares of lengths up to its half length).
     """
-    reach = cell_reach(cell)
     margin = 1e-12 * coordinate_extent(cell, origin, lo, hi)
-    radius, length = getattr(domain, "radius", None), getattr(domain, "length", None)
-    if radius is not None and length is not None:
-        margin += 1e-12 * (0.5 * float(length) + float(radius) + reach) ** 2 / float(radius)
+    if isinstance(domain, ChordDomain):
+        margin += domain.distance_rounding(cell_reach(cell))
     return 2.0 * margin
 
 
-def chord_error(domain, cell, origin, lo, hi) -> float:
-    """A bound on how far a shipped shape's computed chord ends lie from its grown surface.
+def chord_error(domain: ChordDomain, cell, origin, lo, hi) -> float:
+    """A bound on how far an exact convex shape's computed chord ends lie from its grown surface.
 
     The computed roots of the chord's quadratic (or slab) are exact roots
     of one whose terms differ by a few units in the last place, so the
@@ -64,14 +68,12 @@ def chord_error(domain, cell, origin, lo, hi) -> float:
     """
     extent = coordinate_extent(cell, origin, lo, hi)
     error = 1e-13 * extent
-    radius = getattr(domain, "radius", None)
-    if radius is not None:
-        error += 1e-13 * extent**2 / float(radius)
+    error += domain.chord_rounding(extent)
     return error
 
 
 def outer_candidates_out(domain, cell, origin, lo, hi, eps: float, margin: float) -> bool:
-    """Whether the candidate just outside each chord of a shipped convex shape is not kept.
+    """Whether the candidate just outside each chord of an exact convex shape is not kept.
 
     A row's stretch starts at the step before ``ceil(t_lo)``, where
     ``t_lo`` is the computed entry of the shape grown by ``2 eps``. The
@@ -88,7 +90,7 @@ def outer_candidates_out(domain, cell, origin, lo, hi, eps: float, margin: float
 
 
 def inner_pad(domain, cell, origin, lo, hi, eps: float, margin: float) -> float:
-    """The pad of a shipped convex shape's chord whose every candidate the fill keeps.
+    """The pad of an exact convex shape's chord whose every candidate the fill keeps.
 
     Within the computed chord of the shape grown by ``pad``, a point lies
     beyond no face pair (nor the side of a ball or cylinder) by more than

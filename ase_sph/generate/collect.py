@@ -168,7 +168,7 @@ def collect_positions(path: Path, max_particles: int | None = None,
     The count is refused above ``max_particles`` before anything is
     allocated, keys included (:data:`BYTES_PER_PARTICLE`). The keys
     ``(cell_index, site)`` are those :func:`collect` returns, bit for bit;
-    where the path can (an aligned box, rows of a shipped convex shape or of
+    where the path can (an aligned box, rows of an exact convex shape or of
     a watertight mesh), it makes them only when the function is called;
     elsewhere they are made with the positions and the function's ``made``
     attribute holds them.

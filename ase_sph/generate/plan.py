@@ -9,8 +9,8 @@ of that walk, so that the chunks joined are the in-memory fill bit for bit
 whatever order they are made.
 
 :func:`count` gives the exact number of particles without making them:
-per-axis products for an axis-aligned box; for a shipped convex shape
-(Box, Sphere, Cylinder) the fill's own rule on a few candidates at each end
+per-axis products for an axis-aligned box; for an exact convex shape
+(a ChordDomain: Box, Sphere, Cylinder) the fill's own rule on a few candidates at each end
 of every lattice row; for any other domain the rule on every candidate, in
 bounded slabs.
 

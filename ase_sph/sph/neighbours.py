@@ -17,7 +17,8 @@ from scipy.spatial import cKDTree
 from ..lattice.translations import MAX_TRANSLATIONS, periodic_images, repeats
 from ..domains import AxisBoxDomain, DistanceDomain
 from ..errors import AseSphError, InputError, MemoryLimitError, validate_bool, validate_positive
-from ..generate.bounds import is_exact_convex, rounding_margin
+from ..domains.protocol import ExactDistanceDomain
+from ..generate.bounds import rounding_margin
 from ..generate.plan import plan_fill
 from .kernels import Kernel, get_kernel
 from .membership import fill_membership
@@ -332,12 +333,11 @@ class LatticeNeighbourhood:
 def _signed_distance_is_exact(domain: object) -> bool:
     """A domain whose signed distance is the true distance to its boundary.
 
-    The shipped Box, Sphere and Cylinder; a user's domain says so with a
-    ``signed_distance_is_exact = True`` attribute.
+    The :class:`~ase_sph.domains.protocol.ExactDistanceDomain` capability:
+    the shipped Box, Sphere and Cylinder, and a user's domain that says so
+    with a ``signed_distance_is_exact = True`` attribute.
     """
-    return is_exact_convex(domain) or (
-        isinstance(domain, DistanceDomain) and getattr(domain, "signed_distance_is_exact", False) is True
-    )
+    return isinstance(domain, ExactDistanceDomain) and domain.signed_distance_is_exact is True
 
 
 def lattice_neighbourhood(source: Any, radius: float, *,

@@ -22,7 +22,7 @@ from .writer import Runs, write_keys, write_positions
 __all__ = ["KeptRuns", "RowPath", "StretchRanges"]
 
 # Candidates tested at each end of a long row to find where it enters and
-# leaves a convex shipped shape; the rest of the row is then inside. The
+# leaves an exact convex shape; the rest of the row is then inside. The
 # slack's candidates, the chord's first, and one whole step inside it: a row
 # the window does not settle (one grazing the boundary) is tested whole.
 _WINDOW = SLACK + 2
@@ -70,7 +70,7 @@ class RowPath:
         """The points, a group of rows at a time: counted runs where the domain allows.
 
         Bit for bit the points of :meth:`tested_pieces`, in the same order:
-        a shipped convex shape or a watertight mesh has each group's runs
+        an exact convex shape or a watertight mesh has each group's runs
         counted exactly and written; other groups are tested candidate by
         candidate.
         """
@@ -129,7 +129,7 @@ class RowPath:
     def runs(self) -> "KeptRuns | None":
         """The kept runs of the fill, counted exactly before any point is made.
 
-        A shipped convex shape keeps one run a stretch. A domain with cores
+        An exact convex shape keeps one run a stretch. A domain with cores
         (a watertight Mesh) keeps its cores whole and has the candidates
         outside them tested. None for other domains: their rows are tested
         candidate by candidate as they are made (:meth:`pieces`), which
@@ -235,7 +235,7 @@ class RowPath:
     def inside_ranges(self) -> "StretchRanges":
         """Per stretch, the first and last n2 the fill keeps, and how many.
 
-        Where the domain is a shipped convex shape (Box, Sphere, Cylinder:
+        Where the domain is an exact convex shape (a ChordDomain such as a Sphere:
         exact signed distance, so that inside a row is one stretch), a
         settled stretch (:meth:`_settled`) keeps its core untested; of the
         other long rows only the ``_WINDOW`` candidates at each end are
@@ -280,7 +280,7 @@ class RowPath:
         return StretchRanges(first_in, last_in, count, single)
 
     def _settled(self, rows: Stretches) -> np.ndarray:
-        """Stretches of a shipped convex shape whose core is their chord's candidates, (k,) bool.
+        """Stretches of an exact convex shape whose core is their chord's candidates, (k,) bool.
 
         The candidates of the chord at twice the rule's reach are a
         stretch's candidates but its ``SLACK`` at each end; the core's are

@@ -128,7 +128,7 @@ class Stretches(NamedTuple):
         return Stretches(*(a[selection] for a in self))  # type: ignore[arg-type]
 
 
-# Rows whose intervals a shipped shape finds at once: its temporaries stay in
+# Rows whose chords an exact convex shape finds at once: its temporaries stay in
 # the cache (a Cylinder's chords of 1.2e5 rows twice as fast as in one pass).
 # Other domains take SLAB_POINTS rows a call (a mesh casts its rays per call).
 _STRETCH_ROWS = 1 << 14
@@ -138,7 +138,7 @@ def row_stretches(cell, fractions, origin, domain, start, stop, eps: float,
                    inner_pad: float | None = None) -> Stretches:
     """Intervals of every row, block by block of n0, so memory follows the rows that meet it.
 
-    With ``inner_pad`` (a shipped convex shape, see :func:`inner_pad`), each
+    With ``inner_pad`` (an exact convex shape, see :func:`inner_pad`), each
     stretch's core is the candidates of its chord at that pad: all of them
     kept by the fill's rule.
     """
@@ -172,14 +172,14 @@ def _steps(t: np.ndarray, steps: tuple[int, int], rounding: np.ufunc) -> np.ndar
 
 def _convex_stretches(domain, bases, offset: int, direction, eps: float, inner_pad: float,
                       steps: tuple[int, int]) -> tuple[np.ndarray, ...]:
-    """The stretch of each row that meets a shipped convex shape, and its core.
+    """The stretch of each row that meets an exact convex shape, and its core.
 
     The fields of :class:`Stretches` but the bases and keys, row numbers first.
     A row's stretch is its chord at twice the rule's reach and ``SLACK``
     steps each side (so it is never empty); its core, the candidates of its
     chord at ``inner_pad``. No end is sure: each may be tested.
     """
-    (t_lo, t_hi), (i_lo, i_hi) = domain._chords(bases, direction, (2.0 * eps, inner_pad))
+    (t_lo, t_hi), (i_lo, i_hi) = domain.chords(bases, direction, (2.0 * eps, inner_pad))
     row = np.flatnonzero(t_lo <= t_hi)
     first = _steps(t_lo[row], steps, np.ceil) - SLACK
     last = _steps(t_hi[row], steps, np.floor) + SLACK
@@ -239,7 +239,7 @@ class RowBlocks:
 
     Iterating gives ``(bases, offset)``: the bases of a chunk of rows
     numbered from ``offset``; :meth:`take` gives the bases and keys of rows
-    by number. A shipped convex shape tells how far it reaches across the
+    by number. An exact convex shape tells how far it reaches across the
     rows (``support``): of each n0's rows, only the n1 whose rows can come
     within ``pad`` of it are made (:func:`n1_ranges`), all at once, and
     cut in blocks of about ``_STRETCH_ROWS`` (a shape's temporaries stay in
