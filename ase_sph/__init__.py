@@ -73,10 +73,10 @@ if TYPE_CHECKING:
         intersection,
         union,
     )
-    from .schema import (
+    from .particles.schema import (
         Column,
     )
-    from .provenance import (
+    from .particles.provenance import (
         Body,
         Net,
         Provenance,
@@ -276,10 +276,10 @@ _EXPORTS = {
     "Domain": "domains",
     "RowDomain": "domains",
     "Sphere": "domains",
-    "Column": "schema",
-    "Body": "provenance",
-    "Net": "provenance",
-    "Provenance": "provenance",
+    "Column": "particles.schema",
+    "Body": "particles.provenance",
+    "Net": "particles.provenance",
+    "Provenance": "particles.provenance",
     "ParticleSet": "particles",
     "Summary": "particles",
     "concat": "particles",

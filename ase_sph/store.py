@@ -57,8 +57,8 @@ from .generate.fill import (_masses, _smoothing_length, _validate_mass_rule, def
                             varying_species)
 from .sph.neighbours import lattice_neighbourhood
 from .particles import ParticleSet, uniform
-from .provenance import Body, Provenance, decode_json
-from .schema import flat_names
+from .particles.provenance import Body, Provenance, decode_json
+from .particles.schema import flat_names
 from .lattice.shells import DEFAULT_TOL
 
 __all__ = ["STORE_FORMAT", "StoredSet", "fill_to_store", "open_store", "write_h5part"]
@@ -311,7 +311,7 @@ def fill_to_store(
     """
     zarr = _require("zarr", "fill_to_store")
     from .lattice.nets import as_atoms
-    from .provenance import Net
+    from .particles.provenance import Net
 
     target = Path(os.fspath(path))
     if os.path.lexists(target) and not force:

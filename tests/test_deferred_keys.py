@@ -16,7 +16,7 @@ from ase.spacegroup import crystal
 
 import ase_sph
 from ase_sph import Box, Cylinder, Sphere, fill
-from ase_sph.deferred import ColumnMap, DeferredColumn
+from ase_sph.particles.deferred import ColumnMap, DeferredColumn
 from ase_sph.errors import ColumnError
 from brute import kept_lattice_points, rotated_net
 

@@ -138,7 +138,7 @@ def test_public_api_is_exported():
 
 def test_a_net_value_follows_every_change_of_its_atoms():
     # Net.from_atoms keeps values by geometry: a changed cell, site or label is a new value.
-    from ase_sph.provenance import Net
+    from ase_sph.particles.provenance import Net
 
     atoms = ase_sph.net("fcc", spacing=1.0)
     assert Net.from_atoms(atoms).name == "fcc"

@@ -427,7 +427,7 @@ def test_orientation_of_a_plane_stays_in_the_plane():
 
 def test_bad_dimensions_in_files_and_values_are_refused(tmp_path):
     from ase_sph import FormatError
-    from ase_sph.provenance import Net
+    from ase_sph.particles.provenance import Net
 
     ps = _disc_set()
     metadata = {**ps.metadata(), "sph_dim": 4}

@@ -31,7 +31,7 @@ from ..domains import AxisBoxDomain, domain_dim, validate_domain
 from ..domains.shapes import _vector
 from ..errors import DomainError, InputError, validate_positive, validate_positive_int
 from ..lattice.nets import as_atoms
-from ..provenance import Net
+from ..particles.provenance import Net
 from ..lattice.shells import DEFAULT_TOL
 from .placement import (
     BoxMembership,

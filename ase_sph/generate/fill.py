@@ -17,9 +17,9 @@ from ..domains import describe, validate_domain
 from ..errors import EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
 from ..lattice.nets import CUSTOM_H_FACTOR, PLANE_PBC, as_atoms, nearest_neighbour_distance, net_spec
-from ..deferred import DeferredColumn, shared
+from ..particles.deferred import DeferredColumn, shared
 from ..particles import ParticleSet, uniform
-from ..provenance import Body, Net, Provenance
+from ..particles.provenance import Body, Net, Provenance
 from ..lattice.shells import DEFAULT_TOL
 from .chunks import check_precision, plan_from_setup, prepare, validate_tol
 from .placement import KeyMaker, collect_positions
@@ -101,7 +101,7 @@ def species_column(numbers: np.ndarray, site: np.ndarray | None, n: int) -> np.n
 def _key_columns(make_keys: KeyMaker, numbers: np.ndarray, n: int) -> dict[str, object]:
     """``cell_index``, ``site`` and, for a net with species, ``numbers``: made on first read.
 
-    The keys follow from the rows the fill wrote (:mod:`ase_sph.deferred`);
+    The keys follow from the rows the fill wrote (:mod:`ase_sph.particles.deferred`);
     a net whose sites differ in species reads ``numbers`` from ``site``. A
     path that made its keys with its positions (``make_keys.made``) hands
     them over as they are.

@@ -27,7 +27,7 @@ from ..errors import validate_positive, validate_positive_int
 from ..sph.kernels import Kernel, get_kernel
 from ..lattice.nets import as_atoms
 from ..particles import ParticleSet, uniform
-from ..provenance import Body, Net, Provenance
+from ..particles.provenance import Body, Net, Provenance
 from ..lattice.shells import DEFAULT_TOL
 from .chunks import check_same_dim
 from .fill import DEFAULT_MAX_PARTICLES, default_h_factor, species_column

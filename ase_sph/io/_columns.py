@@ -20,8 +20,8 @@ import numpy as np
 
 from ..errors import FormatError
 from ..particles import ParticleSet
-from ..provenance import decode_json
-from ..schema import REQUIRED, flat_names
+from ..particles.provenance import decode_json
+from ..particles.schema import REQUIRED, flat_names
 
 __all__ = [
     "COUNT_KEY",
@@ -38,7 +38,7 @@ __all__ = [
 #: Metadata key holding the number of particles a file was written with.
 COUNT_KEY = "sph_count"
 
-# Keys whose value is JSON text (see ase_sph.provenance.encode_json).
+# Keys whose value is JSON text (see ase_sph.particles.provenance.encode_json).
 _JSON_KEYS = ("sph_provenance", "sph_columns", "sph_uniform")
 _INTEGER_KEYS = {"sph_format": 1, COUNT_KEY: 0}  # key: smallest allowed value
 

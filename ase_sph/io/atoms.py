@@ -18,7 +18,7 @@ from ase import Atoms
 
 from ..errors import InputError
 from ..particles import ParticleSet, uniform
-from ..provenance import decode_json
+from ..particles.provenance import decode_json
 
 __all__ = ["ASE_FLOAT_FORMAT", "array_key", "atoms_key", "from_atoms", "restore_uniform",
            "to_atoms"]

@@ -7,7 +7,7 @@ Layout::
 
 The first line is the header row (no comment lines, which ``pandas.read_csv``
 with its default arguments would take for rows); every column of the set is
-written under the flat names of :mod:`ase_sph.schema` (``x``, ``y``, ``z``
+written under the flat names of :mod:`ase_sph.particles.schema` (``x``, ``y``, ``z``
 for positions, ``vx`` ... for velocity, ``name_0`` ... for a user's vector
 column), which are also the names sarracen looks for (``x``, ``y``, ``z``,
 ``h``, ``mass``, ``rho``). The last header field names one more column,
@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import FormatError
 from ..particles import ParticleSet
-from ..schema import column_spec, flat_names
+from ..particles.schema import column_spec, flat_names
 from ._columns import (COUNT_KEY, build_set, check_count, checked_metadata, column_layout,
                        file_metadata, flatten, unflatten)
 from ._text import FLOAT, ends_with_newline, metadata_from_json, metadata_to_json, write_rows

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import FormatError
 from ..particles import ParticleSet
-from ..provenance import decode_json
+from ..particles.provenance import decode_json
 from ._columns import check_count, checked_metadata, column_layout
 from ._text import FLOAT, ends_with_newline, write_rows
 from .atoms import ASE_FLOAT_FORMAT, array_key, atoms_key, from_atoms
@@ -30,7 +30,7 @@ __all__ = ["DIGITS_KEY", "files", "read", "read_with_ase", "write_extxyz", "writ
 DIGITS_KEY = "sph_digits"
 
 _INT = "%d"
-# The prefix ase_sph.provenance.decode_json reads.
+# The prefix ase_sph.particles.provenance.decode_json reads.
 _BASE64 = "base64:"
 
 
@@ -70,13 +70,13 @@ def header_value(key: str, value: Any) -> Any:
     """A metadata value as the header carries it, so that ASE reads it back unchanged.
 
     Every string of :meth:`ParticleSet.metadata` is JSON text (see
-    :func:`ase_sph.provenance.encode_json`). ASE's writer leaves
+    :func:`ase_sph.particles.provenance.encode_json`). ASE's writer leaves
     backslashes, newlines and non-ASCII letters as they are; its reader
     drops backslashes, makes ``T`` a boolean and lets a value that ends
     with ``=`` swallow the next key. A text ASE would not give back travels
     as ``base64:`` of its UTF-8, padded with JSON's insignificant trailing
     spaces to a multiple of three bytes so that the base64 needs no ``=``:
-    :func:`~ase_sph.provenance.decode_json` reads it as it is, also where
+    :func:`~ase_sph.particles.provenance.decode_json` reads it as it is, also where
     ``ase.io.read`` and ``ParticleSet.from_atoms`` read the file.
 
     Raises

@@ -47,7 +47,7 @@ from ..errors import FormatError, InputError, LammpsExportError
 from ..sph.kernels import get_kernel
 from ..particles import ParticleSet
 from ..progress import report
-from ..provenance import decode_json
+from ..particles.provenance import decode_json
 from ._text import FLOAT, metadata_from_json, metadata_to_json, write_rows
 
 __all__ = ["MAX_TYPES", "UNIT_STYLES", "LammpsExportError", "LammpsResult", "files",

@@ -47,7 +47,7 @@ import numpy as np
 
 from ..errors import FormatError, InputError
 from ..particles import ParticleSet
-from ..schema import REQUIRED, flat_names
+from ..particles.schema import REQUIRED, flat_names
 from ._columns import build_set, check_count, checked_metadata, column_layout, file_metadata
 from ._optional import require
 from ._text import metadata_from_json, metadata_to_json

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..errors import FormatError, InputError
 from ..particles import ParticleSet
-from ..schema import REQUIRED
+from ..particles.schema import REQUIRED
 from ._columns import build_set, check_count, checked_metadata, column_layout, file_metadata
 from ._optional import require
 from .swift import _text

@@ -85,7 +85,7 @@ import numpy as np
 from ..domains.protocol import AxisBoxDomain
 from ..errors import FormatError, InputError, validate_positive
 from ..particles import ParticleSet
-from ..schema import COLUMNS, REQUIRED
+from ..particles.schema import COLUMNS, REQUIRED
 from ._columns import build_set, check_count, checked_metadata, column_layout, file_metadata
 from ._optional import require
 

@@ -395,7 +395,7 @@ def _sized_structure(atoms: Atoms, spacing: float | None) -> Atoms:
 
 
 def as_atoms(value: object) -> Atoms:
-    """A net given as ``Atoms`` or as a :class:`~ase_sph.provenance.Net` value, as ``Atoms``."""
+    """A net given as ``Atoms`` or as a :class:`~ase_sph.particles.provenance.Net` value, as ``Atoms``."""
     to_atoms = getattr(value, "to_atoms", None)
     if not isinstance(value, Atoms) and callable(to_atoms) and hasattr(value, "basis"):
         value = to_atoms()

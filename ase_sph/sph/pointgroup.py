@@ -34,7 +34,7 @@ from ..domains import AxisBoxDomain, CentredDomain, DescribedDomain, validate_do
 from ..errors import InputError, SymmetryError, validate_positive, validate_positive_int
 from ..lattice.nets import as_atoms
 from ..particles import ParticleSet, is_uniform
-from ..provenance import Net
+from ..particles.provenance import Net
 from ..lattice.symmetry import _dataset
 from ..lattice.symmetry import spglib_errors as _spglib_errors
 

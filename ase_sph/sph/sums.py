@@ -31,7 +31,7 @@ from ..lattice.nets import volume_per_particle
 from ..generate.fill import default_h_factor
 from .neighbours import LatticeNeighbourhood, _is_stored, lattice_for_set, validate_method
 from ..particles import ParticleSet, is_uniform
-from ..provenance import Net
+from ..particles.provenance import Net
 from ..lattice.shells import neighbour_shells
 
 __all__ = ["ConsistencyReport", "HScan", "consistency", "scan_h", "summation_density"]

@@ -18,7 +18,7 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
-from .errors import ColumnError
+from ..errors import ColumnError
 
 __all__ = [
     "COLUMNS",

@@ -21,7 +21,7 @@ from typing import Any, Mapping
 import numpy as np
 from ase import Atoms
 
-from .errors import FormatError, NetError
+from ..errors import FormatError, NetError
 
 __all__ = ["Body", "Net", "Provenance", "decode_json", "encode_json"]
 
@@ -87,8 +87,8 @@ class Net:
         NetError
             If ``atoms`` is not a valid periodic net.
         """
-        from .lattice.nets import NET_KEY, NOTE_KEY, SPACING_KEY, nearest_neighbour_distance, net_dim, net_name
-        from .generate.placement import basis_fractions
+        from ..lattice.nets import NET_KEY, NOTE_KEY, SPACING_KEY, nearest_neighbour_distance, net_dim, net_name
+        from ..generate.placement import basis_fractions
 
         # Naming a net compares it with every named net (a few ms): a value
         # is kept for the geometry and labels it was made from.
@@ -116,7 +116,7 @@ class Net:
 
     def to_atoms(self) -> Atoms:
         """The net as a periodic ``Atoms`` (labelled with its name when named)."""
-        from .lattice.nets import NET_KEY, NOTE_KEY, PLANE_PBC, SPACING_KEY
+        from ..lattice.nets import NET_KEY, NOTE_KEY, PLANE_PBC, SPACING_KEY
 
         atoms = Atoms(
             symbols=["X"] * len(self.basis),
@@ -139,7 +139,7 @@ class Net:
     @property
     def volume_per_particle(self) -> float:
         """Cell volume over basis count (length unit cubed); an area for ``dim = 2``."""
-        from .lattice.nets import cell_measure
+        from ..lattice.nets import cell_measure
 
         return cell_measure(self.cell, self.dim) / len(self.basis)
 
@@ -237,7 +237,7 @@ class Body:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Body":
-        from .domains.spec import from_spec
+        from ..domains.spec import from_spec
 
         spec = data.get("domain")
         net = data.get("net")

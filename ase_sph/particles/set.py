@@ -20,14 +20,15 @@ import numpy as np
 from ase import Atoms
 
 from .deferred import ColumnMap, DeferredColumn
-from .errors import ColumnError, InputError, MemoryLimitError
+from ..errors import ColumnError, InputError, MemoryLimitError
 from .provenance import Body, Net, Provenance, decode_json, encode_json
 from .schema import COLUMNS, REQUIRED, as_dtype, dtypes, ordered, validate_column
+from .summary import Summary
 
 if TYPE_CHECKING:
-    from .sph.kernels import Kernel
+    from ..sph.kernels import Kernel
 
-__all__ = ["ParticleSet", "Summary", "concat", "is_uniform", "uniform"]
+__all__ = ["ParticleSet", "is_uniform", "uniform"]
 
 #: Version of the metadata layout that files carry (``sph_format``).
 METADATA_VERSION = 2
@@ -46,78 +47,6 @@ def is_uniform(array: np.ndarray) -> bool:
     if array.ndim and array.strides[0] == 0:
         return True
     return bool((array == array.flat[0]).all())
-
-
-@dataclass(frozen=True)
-class Summary:
-    """Headline numbers of a particle set; ``str()`` reads as text, ``as_dict()`` as JSON."""
-
-    n: int
-    lattice: str
-    spacing: float
-    domain: str
-    domain_volume: float | None
-    density: float | None
-    mass_rule: str
-    nominal_mass: float | None
-    consistent_mass: float | None
-    relative_mass_difference: float | None
-    total_mass: float
-    h_min: float
-    h_max: float
-    kernel: str
-    kernel_support: float
-    support_radius: float | None
-    net_neighbours_inclusive: int | None
-    net_neighbours_strict: int | None
-    net_note: str = ""
-    neighbour_note: str = ""
-    bodies: tuple[tuple[str, int, int, str, float], ...] = ()
-    dim: int = 3
-
-    def as_dict(self) -> dict:
-        """Return the summary as plain Python types."""
-        data = dict(self.__dict__)
-        data["bodies"] = [{"name": b, "type": t, "count": c, "mass_rule": r, "total_mass": m}
-                          for b, t, c, r, m in self.bodies]
-        return data
-
-    def __str__(self) -> str:
-        def num(value, fmt=".6g"):
-            return "n/a" if value is None else format(value, fmt)
-
-        h = num(self.h_min) if self.h_min == self.h_max else f"{self.h_min:.6g} .. {self.h_max:.6g}"
-        lines = [
-            f"particles            {self.n}",
-            f"net                  {self.lattice}, spacing {self.spacing:.6g}",
-        ]
-        if self.net_note:
-            lines.append(f"                     {self.net_note}")
-        lines += [
-            f"domain               {self.domain}, "
-            f"{'area' if self.dim == 2 else 'volume'} {num(self.domain_volume)}",
-            f"density              {num(self.density)}",
-            f"nominal mass         {num(self.nominal_mass)}  (rho * V_p)",
-            f"consistent mass      {num(self.consistent_mass)}  (rho * V / n)",
-            f"relative difference  {num(self.relative_mass_difference, '.3e')}  "
-            "(consistent / nominal - 1)",
-            f"mass used            {self.mass_rule}, total {self.total_mass:.6g}"
-            + ("  (two-dimensional: masses per unit thickness)" if self.dim == 2 else ""),
-            f"smoothing length h   {h}",
-        ]
-        if self.support_radius is not None:
-            lines.append(
-                f"net neighbours       {num(self.net_neighbours_inclusive, 'd')} within "
-                f"{self.kernel_support:g}h = {self.support_radius:.6g} ({self.kernel}) inclusive, "
-                f"{num(self.net_neighbours_strict, 'd')} strictly inside"
-            )
-        if self.neighbour_note:
-            lines.append(f"                     {self.neighbour_note}")
-        if len(self.bodies) > 1:
-            lines.append("bodies               name, type, particles, mass rule, total mass")
-            lines += [f"                     {name}, {t}, {count}, {rule}, {total:.6g}"
-                      for name, t, count, rule, total in self.bodies]
-        return "\n".join(lines)
 
 
 def _columns_mapping(columns: Mapping[str, object], copy: bool, check_values: bool) -> ColumnMap:
@@ -162,7 +91,7 @@ class ParticleSet:
     Parameters
     ----------
     columns : mapping of str to array_like
-        Per-particle arrays (see :mod:`ase_sph.schema`). Required:
+        Per-particle arrays (see :mod:`ase_sph.particles.schema`). Required:
         ``positions`` (n, 3) float64 (length), ``masses`` (n,) (mass), ``h``
         (n,) (length), ``rho`` (n,) material density (mass / length**3) and
         ``volume`` (n,) (length**3; default ``masses / rho``). Optional:
@@ -186,7 +115,7 @@ class ParticleSet:
     columns : mapping of str to ndarray
         Read-only view of the read-only columns. A fill's ``cell_index`` and
         ``site`` are made from the lattice rows it filled when first read
-        (:mod:`ase_sph.deferred`), bit for bit what an eager fill writes.
+        (:mod:`ase_sph.particles.deferred`), bit for bit what an eager fill writes.
     """
 
     # array_like in, read-only ndarrays once settled.
@@ -333,7 +262,7 @@ class ParticleSet:
 
     def support_radius(self, kernel: "str | Kernel" = "cubic_spline") -> np.ndarray:
         """Kernel support radius of each particle, ``kernel.support * h``, (n,) float64."""
-        from .sph.kernels import get_kernel
+        from ..sph.kernels import get_kernel
 
         return get_kernel(kernel).support * self.h
 
@@ -400,8 +329,8 @@ class ParticleSet:
 
     def summary(self, *, kernel: "str | Kernel" = "cubic_spline") -> Summary:
         """Headline numbers, with the net's neighbour counts within ``kernel.support * h``."""
-        from .sph.kernels import get_kernel
-        from .lattice.shells import neighbour_shells
+        from ..sph.kernels import get_kernel
+        from ..lattice.shells import neighbour_shells
 
         kern = get_kernel(kernel)
         net = self.net()
@@ -524,7 +453,7 @@ class ParticleSet:
         info = dict(metadata)
         kinds = decode_json(info["sph_columns"], path) if "sph_columns" in info else {}
         if not isinstance(kinds, dict):
-            from .errors import FormatError
+            from ..errors import FormatError
 
             raise FormatError(f"{path!r}: sph_columns must be a JSON object, got {kinds!r:.60}")
         typed = {}
@@ -544,28 +473,28 @@ class ParticleSet:
 
     def to_atoms(self) -> Atoms:
         """Return an ``ase.Atoms`` holding the set; see :mod:`ase_sph.io.atoms`."""
-        from .io.atoms import to_atoms
+        from ..io.atoms import to_atoms
 
         return to_atoms(self)
 
     @classmethod
     def from_atoms(cls, atoms: Atoms) -> "ParticleSet":
         """Read a set from an ``Atoms`` made by :meth:`to_atoms`; see :mod:`ase_sph.io.atoms`."""
-        from .io.atoms import from_atoms
+        from ..io.atoms import from_atoms
 
         return from_atoms(atoms)
 
     def write(self, path: str | os.PathLike, *, format: str | None = None,
               force: bool = False, **options) -> list:
         """Write the set atomically; see :func:`ase_sph.io.write`."""
-        from .io.registry import write
+        from ..io.registry import write
 
         return write(path, self, format=format, force=force, **options)
 
     @classmethod
     def read(cls, path: str | os.PathLike, *, format: str | None = None) -> "ParticleSet":
         """Read a set; see :func:`ase_sph.io.read`."""
-        from .io.registry import read
+        from ..io.registry import read
 
         return read(path, format=format)
 
@@ -616,7 +545,7 @@ def _provenance_from_metadata(info: Mapping[str, Any], path: str) -> Provenance:
         try:
             return Provenance.from_dict(decode_json(str(info["sph_provenance"]), path))
         except (AttributeError, KeyError, TypeError, ValueError) as exc:
-            from .errors import FormatError
+            from ..errors import FormatError
 
             raise FormatError(f"{path!r}: bad sph_provenance ({exc})") from None
     if "sph_lattice" in info:
@@ -639,11 +568,6 @@ def _format1_body(info: Mapping[str, Any]) -> Body:
                 mass_rule=str(info.get("sph_mass_rule", "given")),
                 nominal_mass=number("sph_nominal_mass"),
                 consistent_mass=number("sph_consistent_mass"))
-
-
-#: Columns a part of a concat may lack: it gets zeros (at rest, no normal, no
-#: species: ASE's placeholder X).
-_ZERO_BY_DEFAULT = ("velocity", "internal_energy", "pressure", "normal", "numbers")
 
 
 def _resolve_dim(dim: object, provenance: Provenance) -> int:
@@ -679,78 +603,7 @@ def _metadata_dim(info: Mapping[str, Any], path: str) -> int | None:
     except (TypeError, ValueError, IndexError):
         dim = -1
     if dim not in (2, 3):
-        from .errors import FormatError
+        from ..errors import FormatError
 
         raise FormatError(f"{path!r}: sph_dim must be 2 or 3, got {value!r}")
     return dim
-
-
-def concat(*sets: ParticleSet) -> ParticleSet:
-    """Join particle sets into one.
-
-    Every part keeps its ``type`` column (a part without one takes its
-    body's type, 0 by default) and its bodies; ``ids``, where any part has
-    them, are renumbered part by part so that they stay unique (a part
-    without ids gets 1..n first). A part without ``velocity``,
-    ``internal_energy``, ``pressure``, ``normal`` or ``numbers`` gets zeros
-    (``numbers`` 0: ASE's placeholder ``X``, a part made from a named net);
-    other optional columns must be in every part.
-
-    Raises
-    ------
-    InputError
-        For no sets, or periodic parts with different cells.
-    ColumnError
-        If an optional column is in some parts only.
-    """
-    if not sets:
-        raise InputError("concat needs at least one particle set")
-    for ps in sets:
-        if not isinstance(ps, ParticleSet):
-            raise InputError(f"concat joins ParticleSets, got {type(ps).__name__}")
-    cell = _common_cell(sets)
-    names = ordered(dict.fromkeys(name for ps in sets for name in ps.columns))
-    columns: dict[str, np.ndarray] = {}
-    for name in names:
-        columns[name] = np.concatenate([_part_column(ps, name) for ps in sets])
-    if "ids" in names:
-        columns["ids"] = _renumbered_ids(sets)
-    dims = sorted({ps.dim for ps in sets})
-    if len(dims) > 1:
-        raise InputError(f"concat cannot join sets of different dimensions, got dim {dims}")
-    bodies = tuple(body for ps in sets for body in ps.provenance.bodies)
-    return ParticleSet._adopt(columns, cell=cell, provenance=Provenance(bodies), dim=dims[0])
-
-
-def _part_column(ps: ParticleSet, name: str) -> np.ndarray:
-    if name in ps.columns:
-        return np.asarray(ps.columns[name])
-    if name == "type":
-        body = ps.provenance.single
-        return np.full(len(ps), 0 if body is None else body.type, dtype=COLUMNS["type"].dtype)
-    if name == "ids":
-        return np.arange(1, len(ps) + 1, dtype=np.int64)
-    if name in _ZERO_BY_DEFAULT:
-        # A fluid at rest with no normals beside a wall that has them.
-        spec = COLUMNS[name]
-        return np.zeros((len(ps), *spec.shape), dtype=spec.dtype)
-    raise ColumnError(f"column {name!r} is in some of the sets only; add it to every set "
-                      "with with_columns() first")
-
-
-def _renumbered_ids(sets: tuple[ParticleSet, ...]) -> np.ndarray:
-    parts, offset = [], 0
-    for ps in sets:
-        ids = _part_column(ps, "ids")
-        parts.append(ids + offset)
-        offset += int(ids.max()) if ids.size else 0
-    return np.concatenate(parts)
-
-
-def _common_cell(sets: tuple[ParticleSet, ...]) -> np.ndarray | None:
-    cells = [ps.cell for ps in sets if ps.cell is not None]
-    if not cells:
-        return None
-    if len(cells) < len(sets) or any(not np.array_equal(c, cells[0]) for c in cells):
-        raise InputError("concat joins periodic sets only when they share one cell")
-    return cells[0]
