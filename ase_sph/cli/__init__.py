@@ -21,16 +21,13 @@ import warnings
 from typing import Sequence
 
 from ..errors import AseSphError
+from .usage import UsageError
 
 __all__ = ["EXIT_INTERNAL", "EXIT_USAGE", "UsageError", "main"]
 
 EXIT_USAGE = 2
 EXIT_INTERNAL = 1
 EXIT_INTERRUPTED = 130
-
-
-class UsageError(Exception):
-    """Raised instead of argparse's own exit, so that main() decides."""
 
 
 #: What bad input or a bad environment raises: one line, exit 2.
@@ -43,6 +40,9 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _run(argv: list[str]) -> int:
+    # The parser names the command; the commands' table runs it. Neither
+    # imports the other, and both load only here (see the module's note).
+    from .commands import COMMANDS
     from .parser import build_parser
 
     parser = build_parser()
@@ -51,7 +51,7 @@ def _run(argv: list[str]) -> int:
         parser.print_help()
         return 0
     args = parser.parse_args(argv)
-    return int(args.run(args))
+    return int(COMMANDS[args.command](args))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -15,45 +15,19 @@ from typing import Any
 from ase import Atoms
 
 from ..case import Case, load_case
-from . import UsageError
+from .usage import UsageError
 from ..domains import from_flat
 from ..errors import InputError, validate_positive
 from ..generate.fill import DEFAULT_MAX_PARTICLES, fill
 from ..io.atomic import atomic_write
 from ..io.registry import read as read_set
 from ..io.registry import writer_for
-from ..lattice.nets import net, net_names, read_net
+from ..lattice.nets import net, read_net
 from ..sph.neighbours import neighbour_statistics
 from ..particles import ParticleSet
 from ..progress import progress_bar
 from ..lattice.shells import neighbour_shells
 from ..lattice.symmetry import symmetry
-
-
-def add_net_arguments(parser: argparse.ArgumentParser, *, spacing_default: float | None = 1.0) -> None:
-    group = parser.add_argument_group("net")
-    source = group.add_mutually_exclusive_group()
-    source.add_argument(
-        "--lattice",
-        default=None,
-        metavar="NAME",
-        help=f"named net: {', '.join(net_names())} (default: fcc)",
-    )
-    source.add_argument(
-        "--structure",
-        metavar="FILE",
-        help="any periodic structure file ASE can read, used as the net",
-    )
-    group.add_argument(
-        "--spacing",
-        type=float,
-        default=None,
-        help="nearest-neighbour distance, length unit"
-        + (f" (named net default: {spacing_default:g})" if spacing_default is not None
-           else " (required for a named net)")
-        + "; a --structure is scaled to it, or keeps its own size without it",
-    )
-    parser.set_defaults(named_spacing=spacing_default)
 
 
 def _net_from_args(args: argparse.Namespace) -> Atoms:
@@ -400,3 +374,16 @@ def run_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+
+
+#: What each subcommand runs: the parser names the command (``command=``),
+#: this table turns the name into the function, so that the parser needs
+#: nothing of the commands (and the commands nothing of the parser).
+COMMANDS = {
+    "shells": run_shells,
+    "symmetry": run_symmetry,
+    "fill": run_fill,
+    "case": run_case,
+    "info": run_info,
+    "plot": run_plot,
+}

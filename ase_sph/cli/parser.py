@@ -9,7 +9,7 @@ from ..generate.fill import DEFAULT_MAX_PARTICLES
 from ..io.registry import format_names
 from ..sph.kernels import kernel_names
 from ..lattice.nets import net_names
-from . import commands as cmd
+from .usage import UsageError
 
 __all__ = ["build_parser"]
 
@@ -18,7 +18,33 @@ class Parser(argparse.ArgumentParser):
     """An argument parser that raises instead of exiting, so that main() decides."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        raise cmd.UsageError(message)
+        raise UsageError(message)
+
+
+def add_net_arguments(parser: argparse.ArgumentParser, *, spacing_default: float | None = 1.0) -> None:
+    group = parser.add_argument_group("net")
+    source = group.add_mutually_exclusive_group()
+    source.add_argument(
+        "--lattice",
+        default=None,
+        metavar="NAME",
+        help=f"named net: {', '.join(net_names())} (default: fcc)",
+    )
+    source.add_argument(
+        "--structure",
+        metavar="FILE",
+        help="any periodic structure file ASE can read, used as the net",
+    )
+    group.add_argument(
+        "--spacing",
+        type=float,
+        default=None,
+        help="nearest-neighbour distance, length unit"
+        + (f" (named net default: {spacing_default:g})" if spacing_default is not None
+           else " (required for a named net)")
+        + "; a --structure is scaled to it, or keeps its own size without it",
+    )
+    parser.set_defaults(named_spacing=spacing_default)
 
 
 def _add_plot_parsers(commands) -> None:
@@ -36,19 +62,19 @@ def _add_plot_parsers(commands) -> None:
         sub.add_argument("-o", "--output", required=True, metavar="FILE", help="image file to write")
         sub.add_argument("--dpi", type=float, default=120, help="resolution (default: 120)")
         sub.add_argument("--force", action="store_true", help="replace an existing image")
-        sub.set_defaults(run=cmd.run_plot)
+        sub.set_defaults(command="plot")
         return sub
 
     shells = figure("shells", "bar chart of the neighbour shells of a net",
                     "ase-sph plot shells --lattice cubic --r-max 3 -o cubic_shells.png")
-    cmd.add_net_arguments(shells)
+    add_net_arguments(shells)
     limit = shells.add_mutually_exclusive_group()
     limit.add_argument("--r-max", type=float, metavar="R", help="shells up to distance R")
     limit.add_argument("--n-shells", type=int, metavar="K", help="the first K shells (default: 5)")
 
     scan = figure("h-scan", "consistency errors and neighbour counts against h",
                   "ase-sph plot h-scan --lattice fcc --kernel wendland_c2 -o scan.png")
-    cmd.add_net_arguments(scan)
+    add_net_arguments(scan)
     scan.add_argument("--kernel", default="cubic_spline",
                       help=f"one of {', '.join(kernel_names())} (default: cubic_spline)")
     scan.add_argument("--h-min", type=float, default=1.0, help="smallest h / spacing (default: 1)")
@@ -92,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the neighbour shells of an infinite net.",
         epilog="example: ase-sph shells --lattice fcc --spacing 1 --n-shells 5 --support 2",
     )
-    cmd.add_net_arguments(shells)
+    add_net_arguments(shells)
     limit = shells.add_mutually_exclusive_group()
     limit.add_argument("--r-max", type=float, metavar="R",
                        help="list every shell up to distance R")
@@ -103,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "(R = 2h for the usual kernels)")
     shells.add_argument("--markdown", action="store_true", help="print a markdown table")
     shells.add_argument("--json", action="store_true", help="print JSON")
-    shells.set_defaults(run=cmd.run_shells)
+    shells.set_defaults(command="shells")
 
     sym = commands.add_parser(
         "symmetry",
@@ -117,7 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sym.add_argument("file", nargs="?", metavar="SET_FILE",
                      help="a particle set file: report its point group instead")
-    cmd.add_net_arguments(sym)
+    add_net_arguments(sym)
     sym.add_argument("--symprec", type=float, default=1e-5,
                      help="tolerance relative to the nearest-neighbour distance (default: 1e-5)")
     point = sym.add_argument_group("point group of a SET_FILE")
@@ -131,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="distance within which an image meets a particle, relative to "
                             "the spacing (default: 1e-6)")
     sym.add_argument("--json", action="store_true", help="print JSON")
-    sym.set_defaults(run=cmd.run_symmetry)
+    sym.set_defaults(command="symmetry")
 
     fill_cmd = commands.add_parser(
         "fill",
@@ -147,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--density 1000   (2D: masses per unit thickness)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    cmd.add_net_arguments(fill_cmd, spacing_default=None)
+    add_net_arguments(fill_cmd, spacing_default=None)
     fill_cmd.add_argument("--case", metavar="FILE",
                           help="a TOML case file describing net, domain, density, h and output")
     shape = fill_cmd.add_argument_group("domain (one of)").add_mutually_exclusive_group()
@@ -200,7 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
     scale.add_argument("--chunk-particles", type=int, default=1_000_000, metavar="N",
                        help="particles per chunk (default: 1000000)")
     fill_cmd.add_argument("--json", action="store_true", help="print JSON")
-    fill_cmd.set_defaults(run=cmd.run_fill)
+    fill_cmd.set_defaults(command="fill")
 
     case_cmd = commands.add_parser(
         "case",
@@ -225,7 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
                           help="leave these optional columns out of the output "
                                "(a LAMMPS data file holds no normal or pressure)")
     case_cmd.add_argument("--json", action="store_true", help="print JSON")
-    case_cmd.set_defaults(run=cmd.run_case)
+    case_cmd.set_defaults(command="case")
 
     info = commands.add_parser(
         "info",
@@ -241,7 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="kernel whose support (kernel.support * h) counts neighbours "
                            "(default: cubic_spline, 2h)")
     info.add_argument("--json", action="store_true", help="print JSON")
-    info.set_defaults(run=cmd.run_info)
+    info.set_defaults(command="info")
     _add_plot_parsers(commands)
     return parser
 

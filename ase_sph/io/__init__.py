@@ -2,8 +2,8 @@
 
 ``ase_sph.io.write(path, ps, *, format=None, force=False)`` and
 ``ase_sph.io.read(path, *, format=None)``; ase_sph's own formats are in
-:mod:`ase_sph.io.registry`, the Atoms adapter in :mod:`ase_sph.io.atoms`,
-one module a format beside them.
+:mod:`ase_sph.io.registry`, one module a format beside
+them; the Atoms adapter is a floor below, in :mod:`ase_sph.particles.atoms`.
 
 The names load on first use: ASE imports :mod:`ase_sph.io.ase_formats` on
 every ``import ase.io``, and that must not pull in numpy-heavy modules.

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from ase import Atoms
 
-from .atoms import from_atoms
+from ..particles import ParticleSet
 from .registry import read as _read
 from .registry import write as _write
 
@@ -18,7 +18,7 @@ def _writer(name: str):
     def write(filename, atoms: Atoms, **kwargs) -> None:
         if isinstance(atoms, (list, tuple)):
             atoms = atoms[-1]
-        _write(filename, from_atoms(atoms), format=name, force=True)
+        _write(filename, ParticleSet.from_atoms(atoms), format=name, force=True)
 
     write.__name__ = f"write_{name.replace('-', '_')}"
     return write

@@ -6,7 +6,7 @@ significant digits of its positions and a microgram mass only three. That
 is enough to turn the shells at exactly 2h into coin tosses. This writer
 produces the same format with 17 significant digits, so that
 ``ase.io.read`` gives back every bit. The columns are those of the Atoms
-adapter (:mod:`ase_sph.io.atoms`).
+adapter (:mod:`ase_sph.particles.atoms`).
 """
 
 from __future__ import annotations
@@ -22,9 +22,12 @@ from ..particles import ParticleSet
 from ..particles.provenance import decode_json
 from ._columns import check_count, checked_metadata, column_layout
 from ._text import FLOAT, ends_with_newline, write_rows
-from .atoms import ASE_FLOAT_FORMAT, array_key, atoms_key, from_atoms
+from ..particles.atoms import array_key, atoms_key
 
 __all__ = ["DIGITS_KEY", "files", "read", "read_with_ase", "write_extxyz", "write_extxyz_stream"]
+
+#: How ASE's own extxyz writer prints every float of a per-particle array.
+ASE_FLOAT_FORMAT = "%16.8f"
 
 #: Header key saying the file was written at full precision (by ase_sph).
 DIGITS_KEY = "sph_digits"
@@ -186,7 +189,7 @@ def read_with_ase(path, format: str | None = None) -> ParticleSet:
     # ASE's own extxyz writer rounds; ours (DIGITS_KEY) does not.
     rounded = format == "extxyz" and DIGITS_KEY not in metadata
     try:
-        return from_atoms(atoms, rounded_by=ASE_FLOAT_FORMAT if rounded else None)
+        return ParticleSet.from_atoms(atoms, rounded_by=ASE_FLOAT_FORMAT if rounded else None)
     except ValueError as exc:  # a FormatError names 'Atoms.info', not the file
         raise FormatError(f"{name!r}: {exc}") from exc
     except (TypeError, KeyError) as exc:
@@ -216,9 +219,15 @@ def read(path) -> ParticleSet:
 def write_extxyz(path, ps: ParticleSet, *, force: bool = False) -> None:
     """Deprecated: use ``ase_sph.io.write(path, ps, format="extxyz")``."""
     import warnings
+    from pathlib import Path
 
-    from .registry import write
+    from ..errors import InputError
+    from .atomic import atomic_write_files
 
     warnings.warn("write_extxyz(path, ps) is deprecated; use ase_sph.io.write(path, ps)",
                   DeprecationWarning, stacklevel=2)
-    write(path, ps, format="extxyz", force=force)
+    # What ase_sph.io.write does for this format, without importing the
+    # registry that imports this module.
+    if not isinstance(ps, ParticleSet):
+        raise InputError(f"write needs a ParticleSet, got {type(ps).__name__}")
+    atomic_write_files(files(ps, Path(path)), force=force)

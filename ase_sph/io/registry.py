@@ -14,7 +14,7 @@ pysph-hdf5      .pysph-hdf5    pysph    PySPH HDF5 output, one particle array a 
 =============== ============== ======== =============================================
 
 Any other format ASE reads or writes works too, through the Atoms adapter
-(:mod:`ase_sph.io.atoms`). Every write is atomic (temporary files, then
+(:mod:`ase_sph.particles.atoms`). Every write is atomic (temporary files, then
 renames) and refuses to replace an existing file unless ``force=True``.
 """
 
@@ -31,7 +31,7 @@ from typing import Callable
 from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from .atomic import atomic_write, atomic_write_files
-from .atoms import atoms_key
+from ..particles.atoms import atoms_key
 
 __all__ = ["FORMATS", "Format", "format_names", "read", "resolve_format", "write", "writer_for"]
 
@@ -145,7 +145,7 @@ def writer_for(path: str | os.PathLike, format: str | None = None,
     """The format's name and ``write(ps, force)``, resolved before any work is done.
 
     ase_sph's formats first; any other format ASE writes goes through
-    :func:`ase_sph.io.atoms.to_atoms`.
+    :meth:`ase_sph.ParticleSet.to_atoms`.
 
     Raises
     ------

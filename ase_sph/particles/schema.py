@@ -22,6 +22,8 @@ from ..errors import ColumnError
 
 __all__ = [
     "COLUMNS",
+    "is_uniform",
+    "uniform",
     "Column",
     "MAX_ATOMIC_NUMBER",
     "REQUIRED",
@@ -258,3 +260,21 @@ def dtypes(columns: Mapping[str, np.ndarray]) -> dict[str, list]:
         name: [array.dtype.str, 1 if array.ndim == 1 else int(array.shape[1])]
         for name, array in columns.items()
     }
+
+
+# --- uniform columns ---------------------------------------------------------
+
+
+def uniform(value: float, n: int) -> np.ndarray:
+    """A read-only (n,) array of one value that takes 8 bytes, not 8 n."""
+    return np.broadcast_to(np.float64(value), (n,))
+
+
+def is_uniform(array: np.ndarray) -> bool:
+    """True for a non-empty array whose entries are all equal."""
+    array = np.asarray(array)
+    if array.size == 0:
+        return False
+    if array.ndim and array.strides[0] == 0:
+        return True
+    return bool((array == array.flat[0]).all())

@@ -10,6 +10,7 @@ The kernel owns its support: every count "within the support" takes a
 
 from __future__ import annotations
 
+import importlib
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -22,7 +23,9 @@ from ase import Atoms
 from .deferred import ColumnMap, DeferredColumn
 from ..errors import ColumnError, InputError, MemoryLimitError
 from .provenance import Body, Net, Provenance, decode_json, encode_json
-from .schema import COLUMNS, REQUIRED, as_dtype, dtypes, ordered, validate_column
+from .atoms import atoms_from_columns, columns_from_atoms
+from .schema import (COLUMNS, REQUIRED, as_dtype, dtypes, is_uniform, ordered, uniform,
+                     validate_column)
 from .summary import Summary
 
 if TYPE_CHECKING:
@@ -32,21 +35,6 @@ __all__ = ["ParticleSet", "is_uniform", "uniform"]
 
 #: Version of the metadata layout that files carry (``sph_format``).
 METADATA_VERSION = 2
-
-
-def uniform(value: float, n: int) -> np.ndarray:
-    """A read-only (n,) array of one value that takes 8 bytes, not 8 n."""
-    return np.broadcast_to(np.float64(value), (n,))
-
-
-def is_uniform(array: np.ndarray) -> bool:
-    """True for a non-empty array whose entries are all equal."""
-    array = np.asarray(array)
-    if array.size == 0:
-        return False
-    if array.ndim and array.strides[0] == 0:
-        return True
-    return bool((array == array.flat[0]).all())
 
 
 def _columns_mapping(columns: Mapping[str, object], copy: bool, check_values: bool) -> ColumnMap:
@@ -439,7 +427,7 @@ class ParticleSet:
         """Build a set from a file's columns and the metadata :meth:`metadata` wrote.
 
         The columns are taken as they are: no value is replaced by the
-        metadata (see :func:`ase_sph.io.atoms.restore_uniform` for the one
+        metadata (see :func:`ase_sph.particles.atoms.restore_uniform` for the one
         format that needs it). Column dtypes are restored from
         ``sph_columns``; files written before it (format 1) are read too.
 
@@ -472,31 +460,30 @@ class ParticleSet:
     # --- the ASE adapter and I/O facades ---------------------------------
 
     def to_atoms(self) -> Atoms:
-        """Return an ``ase.Atoms`` holding the set; see :mod:`ase_sph.io.atoms`."""
-        from ..io.atoms import to_atoms
-
-        return to_atoms(self)
+        """Return an ``ase.Atoms`` holding the set; see :mod:`ase_sph.particles.atoms`."""
+        return atoms_from_columns(self.columns, pbc=self.pbc,
+                                  cell=self.cell if self.periodic else None,
+                                  metadata=self.metadata())
 
     @classmethod
-    def from_atoms(cls, atoms: Atoms) -> "ParticleSet":
-        """Read a set from an ``Atoms`` made by :meth:`to_atoms`; see :mod:`ase_sph.io.atoms`."""
-        from ..io.atoms import from_atoms
+    def from_atoms(cls, atoms: Atoms, *, rounded_by: str | None = None) -> "ParticleSet":
+        """Read a set from an ``Atoms`` made by :meth:`to_atoms`; see :mod:`ase_sph.particles.atoms`.
 
-        return from_atoms(atoms)
+        ``rounded_by`` names the ``%`` format a file printed the columns
+        with, for :func:`~ase_sph.particles.atoms.restore_uniform`.
+        """
+        columns, metadata = columns_from_atoms(atoms, rounded_by=rounded_by)
+        return cls.from_metadata(columns, metadata, path="Atoms.info")
 
     def write(self, path: str | os.PathLike, *, format: str | None = None,
               force: bool = False, **options) -> list:
         """Write the set atomically; see :func:`ase_sph.io.write`."""
-        from ..io.registry import write
-
-        return write(path, self, format=format, force=force, **options)
+        return _formats().write(path, self, format=format, force=force, **options)
 
     @classmethod
     def read(cls, path: str | os.PathLike, *, format: str | None = None) -> "ParticleSet":
         """Read a set; see :func:`ase_sph.io.read`."""
-        from ..io.registry import read
-
-        return read(path, format=format)
+        return _formats().read(path, format=format)
 
     @classmethod
     def from_columns(cls, *, positions, masses, h, density, volumes=None,
@@ -511,6 +498,17 @@ class ParticleSet:
         if volumes is not None:
             columns["volume"] = volumes
         return cls.from_metadata(columns, metadata or {})
+
+
+#: The floor that reads and writes files, named by string as ASE's ``ioformats``
+#: table names its format modules: the formats build on the sets, so an import
+#: statement here (even in a method) would be an import cycle.
+_FORMATS_PACKAGE = "ase_sph.io"
+
+
+def _formats() -> Any:
+    """:mod:`ase_sph.io`, loaded on the first ``write`` or ``read`` of a set."""
+    return importlib.import_module(_FORMATS_PACKAGE)
 
 
 def _packed(array: np.ndarray) -> object:

@@ -7,6 +7,10 @@ ASE's placeholder ``X``. Every other column ``name`` is the array
 ``sph_<name>`` (so ``sph_h``, ``sph_rho``, ``sph_volume``, ``sph_type``, ...),
 and :meth:`ParticleSet.metadata` goes to ``Atoms.info``. The periodic cell
 is the Atoms' cell with ``pbc`` set.
+
+The adapter knows columns and metadata only, not the set:
+:meth:`ParticleSet.to_atoms` and :meth:`ParticleSet.from_atoms` call it,
+so that it sits below the set and nothing here imports upwards.
 """
 
 from __future__ import annotations
@@ -17,14 +21,12 @@ import numpy as np
 from ase import Atoms
 
 from ..errors import InputError
-from ..particles import ParticleSet, uniform
-from ..particles.provenance import decode_json
+from .provenance import decode_json
+from .schema import uniform
 
-__all__ = ["ASE_FLOAT_FORMAT", "array_key", "atoms_key", "from_atoms", "restore_uniform",
-           "to_atoms"]
+__all__ = ["array_key", "atoms_key", "atoms_from_columns", "columns_from_atoms",
+           "restore_uniform"]
 
-#: How ASE's own extxyz writer prints every float of a per-particle array.
-ASE_FLOAT_FORMAT = "%16.8f"
 _PREFIX = "sph_"
 #: Columns that are ASE's own arrays rather than ``sph_<name>``.
 _OWN = {"positions": "positions", "masses": "masses", "numbers": "numbers"}
@@ -40,31 +42,50 @@ def atoms_key(name: str) -> str:
     return _OWN.get(name, array_key(name))
 
 
-def to_atoms(ps: ParticleSet) -> Atoms:
-    """Return an ``ase.Atoms`` holding the set (every column, every bit).
+def atoms_from_columns(columns: Mapping[str, np.ndarray], *, pbc: tuple[bool, bool, bool],
+                       cell: np.ndarray | None, metadata: Mapping[str, Any]) -> Atoms:
+    """Return an ``ase.Atoms`` holding the columns (every column, every bit).
 
-    The ``numbers`` column, where the set has one, gives the Atoms' atomic
+    Parameters
+    ----------
+    columns : mapping of str to array
+        A set's columns; ``positions`` (n, 3) float64 in length units and
+        ``masses`` (n,) float64 in mass units are required.
+    pbc : (3,) bool
+        Which cell vectors repeat.
+    cell : (3, 3) float64 or None
+        The periodic cell (length units), or None for a set that does not repeat.
+    metadata : mapping
+        :meth:`ParticleSet.metadata`; it goes to ``Atoms.info`` (but for
+        the cell, which the Atoms' own cell carries).
+
+    The ``numbers`` column, where there is one, gives the Atoms' atomic
     numbers (its species); without it every particle is ``X``.
     """
-    numbers = ps.columns.get("numbers")
+    numbers = columns.get("numbers")
+    n = len(columns["positions"])
     atoms = Atoms(
-        numbers=np.zeros(len(ps), dtype=int) if numbers is None else np.array(numbers, dtype=int),
-        positions=np.array(ps.positions),
-        pbc=ps.pbc,
-        cell=ps.cell if ps.periodic else None,
+        numbers=np.zeros(n, dtype=int) if numbers is None else np.array(numbers, dtype=int),
+        positions=np.array(columns["positions"]),
+        pbc=pbc,
+        cell=cell,
     )
-    atoms.set_masses(np.array(ps.masses))
-    for name, array in ps.columns.items():
+    atoms.set_masses(np.array(columns["masses"]))
+    for name, array in columns.items():
         if name not in _OWN:
             atoms.set_array(array_key(name), np.array(array))
-    info = ps.metadata()
+    info = dict(metadata)
     info.pop("sph_cell", None)  # the Atoms' own cell and pbc carry it
     atoms.info.update(info)
     return atoms
 
 
-def from_atoms(atoms: Atoms, *, rounded_by: str | None = None) -> ParticleSet:
-    """Read a set written by :func:`to_atoms` (directly or through a file).
+def columns_from_atoms(atoms: Atoms, *, rounded_by: str | None = None
+                       ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The columns and metadata of Atoms made by :func:`atoms_from_columns`.
+
+    Returns ``(columns, metadata)`` for :meth:`ParticleSet.from_metadata`
+    (which :meth:`ParticleSet.from_atoms` calls, naming ``'Atoms.info'``).
 
     The columns are taken as they are; nothing in ``info`` replaces them,
     unless ``rounded_by`` names the ``%`` format a file printed them with
@@ -100,7 +121,7 @@ def from_atoms(atoms: Atoms, *, rounded_by: str | None = None) -> ParticleSet:
         info["sph_cell"] = np.array(atoms.cell[:]).reshape(-1)
     if rounded_by is not None:
         columns = restore_uniform(columns, info, rounded_by, "Atoms.info")
-    return ParticleSet.from_metadata(columns, info, path="Atoms.info")
+    return columns, info
 
 
 def _lists_numbers(info: Mapping[str, Any]) -> bool:
