@@ -49,6 +49,7 @@ from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
 
+from .particles.metadata import CELL_KEY, CHUNK_PARTICLES_KEY, COLUMNS_KEY, COMPLETE_KEY, COUNT_KEY, PROVENANCE_KEY, STORE_KEY, UNIFORM_KEY
 from .domains import describe
 from .errors import EmptyDomainError, FileExistsInputError, FormatError, InputError
 from .errors import validate_positive, validate_positive_int
@@ -57,7 +58,8 @@ from .generate.fill import (_masses, _smoothing_length, _validate_mass_rule, def
                             varying_species)
 from .sph.neighbours import lattice_neighbourhood
 from .particles import ParticleSet, uniform
-from .particles.provenance import Body, Provenance, decode_json
+from .particles.metadata import decode_json
+from .particles.provenance import Body, Provenance
 from .particles.schema import flat_names
 from .lattice.shells import DEFAULT_TOL
 
@@ -66,7 +68,7 @@ __all__ = ["STORE_FORMAT", "StoredSet", "fill_to_store", "open_store", "write_h5
 #: Value of the ``sph_store`` attribute: the layout's name and version.
 STORE_FORMAT = "ase_sph-zarr-1"
 
-_COMPLETE = "sph_complete"
+_COMPLETE = COMPLETE_KEY
 _KEY_COLUMNS = ("positions", "cell_index", "site")
 _UNIFORM_COLUMNS = ("masses", "h", "rho", "volume")
 
@@ -346,7 +348,7 @@ def fill_to_store(
     metadata = _metadata_set(first, setup.cell, Provenance((body,))).metadata()
     attributes = {key: (value.tolist() if isinstance(value, np.ndarray) else value)
                   for key, value in metadata.items()}
-    attributes.update(sph_store=STORE_FORMAT, sph_count=n, sph_chunk_particles=chunk)
+    attributes.update({STORE_KEY: STORE_FORMAT, COUNT_KEY: n, CHUNK_PARTICLES_KEY: chunk})
     temporary = _hidden_beside(target, "tmp")
     tasks = list(plan.tasks(chunk))
     # The clean-up runs inside the signal guard: a SIGTERM removes the
@@ -394,16 +396,16 @@ def open_store(path: str | os.PathLike) -> "StoredSet":
         attributes = dict(root.attrs)
     except Exception as exc:  # zarr raises many kinds for a non-store
         raise _bad_store(name, f"not a Zarr v3 group ({type(exc).__name__}: {exc})") from None
-    if attributes.get("sph_store") != STORE_FORMAT:
-        raise _bad_store(name, f"sph_store is {attributes.get('sph_store')!r}, "
+    if attributes.get(STORE_KEY) != STORE_FORMAT:
+        raise _bad_store(name, f"sph_store is {attributes.get(STORE_KEY)!r}, "
                                f"not {STORE_FORMAT!r}")
     if attributes.get(_COMPLETE) is not True:
         raise _bad_store(name, "no completion marker (the write was interrupted or is "
                                "still running)")
-    n = attributes.get("sph_count")
+    n = attributes.get(COUNT_KEY)
     if not isinstance(n, int) or isinstance(n, bool) or n < 0:
         raise _bad_store(name, f"sph_count is {n!r}")
-    kinds = decode_json(str(attributes["sph_columns"]), name)
+    kinds = decode_json(str(attributes[COLUMNS_KEY]), name)
     columns = {}
     for column, (dtype, width) in kinds.items():
         try:
@@ -415,8 +417,8 @@ def open_store(path: str | os.PathLike) -> "StoredSet":
             raise _bad_store(name, f"column {column!r} has shape {tuple(array.shape)} dtype "
                                    f"{array.dtype}, expected {shape} {dtype}")
         columns[column] = da.from_zarr(array)
-    provenance = Provenance.from_dict(decode_json(str(attributes["sph_provenance"]), name))
-    cell = attributes.get("sph_cell")
+    provenance = Provenance.from_dict(decode_json(str(attributes[PROVENANCE_KEY]), name))
+    cell = attributes.get(CELL_KEY)
     return StoredSet(
         path=name, columns=MappingProxyType(columns), provenance=provenance,
         cell=None if cell is None else np.reshape(np.asarray(cell, dtype=np.float64), (3, 3)),
@@ -450,7 +452,7 @@ class StoredSet:
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __len__(self) -> int:
-        return int(self.attributes["sph_count"])
+        return int(self.attributes[COUNT_KEY])
 
     def __repr__(self) -> str:
         return (f"StoredSet({self.path!r}, n={len(self)}, lattice={self.lattice!r}, "
@@ -462,7 +464,7 @@ class StoredSet:
 
     @property
     def chunk_particles(self) -> int:
-        return int(self.attributes["sph_chunk_particles"])
+        return int(self.attributes[CHUNK_PARTICLES_KEY])
 
     @property
     def periodic(self) -> bool:
@@ -496,15 +498,15 @@ class StoredSet:
 
     def metadata(self) -> dict[str, Any]:
         """The set's ``sph_*`` metadata, as :meth:`ParticleSet.metadata` gives it."""
-        skip = {"sph_store", "sph_count", "sph_chunk_particles", _COMPLETE}
+        skip = {STORE_KEY, COUNT_KEY, CHUNK_PARTICLES_KEY, _COMPLETE}
         info = {k: v for k, v in self.attributes.items() if k not in skip}
-        if "sph_cell" in info:
-            info["sph_cell"] = np.asarray(info["sph_cell"], dtype=np.float64)
+        if CELL_KEY in info:
+            info[CELL_KEY] = np.asarray(info[CELL_KEY], dtype=np.float64)
         return info
 
     def uniform_value(self, name: str) -> float | None:
         """The one value of a uniform float column, else None."""
-        values = decode_json(str(self.attributes.get("sph_uniform", "{}")), self.path)
+        values = decode_json(str(self.attributes.get(UNIFORM_KEY, "{}")), self.path)
         value = values.get(name)
         return None if value is None else float(value)
 
@@ -620,7 +622,7 @@ def write_h5part(stored: StoredSet, path: str | os.PathLike, *, force: bool = Fa
         with h5py.File(temporary, "w") as handle:
             for key, value in stored.metadata().items():
                 handle.attrs[key] = value
-            handle.attrs["sph_count"] = n
+            handle.attrs[COUNT_KEY] = n
             step = handle.create_group("Step#0")
             datasets: dict[str, list] = {}
             for name, array in stored.columns.items():

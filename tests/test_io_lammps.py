@@ -257,7 +257,7 @@ def test_an_edited_cut_off_wins_over_the_recorded_h(tmp_path):
 def _edit_header(target, edit, *, columns=None):
     import json
 
-    from ase_sph.particles.provenance import decode_json, encode_json
+    from ase_sph.particles.metadata import decode_json, encode_json
 
     lines = target.read_text().split("\n")
     magic = "ase_sph particle set "

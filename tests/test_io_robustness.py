@@ -310,7 +310,7 @@ def test_an_extxyz_header_value_comes_back_as_written(text, ascii_only):
     from ase.io.extxyz import key_val_dict_to_str, key_val_str_to_dict
 
     from ase_sph.io.extxyz import header_value
-    from ase_sph.particles.provenance import decode_json, encode_json
+    from ase_sph.particles.metadata import decode_json, encode_json
 
     for value in (text, {"domain_text": text, "n": 1}):
         for written in (encode_json(value), json.dumps(value, ensure_ascii=ascii_only)):
@@ -328,7 +328,7 @@ def test_ase_reads_every_extxyz_header_value_ase_sph_writes_as_written(odd, tmp_
     # every one back with its type.
     from ase.io.extxyz import key_val_str_to_dict
 
-    from ase_sph.particles.provenance import decode_json
+    from ase_sph.particles.metadata import decode_json
 
     flagged = odd.with_columns(flag=np.arange(len(odd)) % 2 == 0)
     target = _written(flagged, tmp_path, "extxyz")

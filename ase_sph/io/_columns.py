@@ -18,9 +18,10 @@ from typing import Any, Mapping, cast
 
 import numpy as np
 
+from ..particles.metadata import CELL_KEY, COLUMNS_KEY, COUNT_KEY, FORMAT_KEY, PROVENANCE_KEY, UNIFORM_KEY
 from ..errors import FormatError
 from ..particles import ParticleSet
-from ..particles.provenance import decode_json
+from ..particles.metadata import decode_json
 from ..particles.schema import REQUIRED, flat_names
 
 __all__ = [
@@ -35,12 +36,9 @@ __all__ = [
     "unflatten",
 ]
 
-#: Metadata key holding the number of particles a file was written with.
-COUNT_KEY = "sph_count"
-
-# Keys whose value is JSON text (see ase_sph.particles.provenance.encode_json).
-_JSON_KEYS = ("sph_provenance", "sph_columns", "sph_uniform")
-_INTEGER_KEYS = {"sph_format": 1, COUNT_KEY: 0}  # key: smallest allowed value
+# Keys whose value is JSON text (see ase_sph.particles.metadata.encode_json).
+_JSON_KEYS = (PROVENANCE_KEY, COLUMNS_KEY, UNIFORM_KEY)
+_INTEGER_KEYS = {FORMAT_KEY: 1, COUNT_KEY: 0}  # key: smallest allowed value
 
 
 def flatten(ps: ParticleSet) -> dict[str, np.ndarray]:
@@ -64,6 +62,7 @@ def file_metadata(ps: ParticleSet) -> dict[str, Any]:
 
 
 # --- checking metadata read from a file -----------------------------------
+
 
 def _bad(path: str, key: str, expected: str, value: object) -> FormatError:
     shown = repr(value)
@@ -100,35 +99,35 @@ def _json_value(metadata: Mapping[str, Any], key: str, path: str) -> Any:
 
 def _check_columns(kinds: object, path: str) -> None:
     if not isinstance(kinds, dict):
-        raise _bad(path, "sph_columns", "a JSON object {name: [dtype, width]}", kinds)
+        raise _bad(path, COLUMNS_KEY, "a JSON object {name: [dtype, width]}", kinds)
     for name, kind in kinds.items():
         if (not isinstance(kind, list) or len(kind) != 2 or not isinstance(kind[0], str)
                 or not _is_integer(kind[1]) or kind[1] < 1):
-            raise _bad(path, f"sph_columns[{name!r}]", "[dtype, width >= 1]", kind)
+            raise _bad(path, f"{COLUMNS_KEY}[{name!r}]", "[dtype, width >= 1]", kind)
         try:
             dtype = np.dtype(kind[0])
         except (TypeError, ValueError):
-            raise _bad(path, f"sph_columns[{name!r}]", "a numpy dtype", kind[0]) from None
+            raise _bad(path, f"{COLUMNS_KEY}[{name!r}]", "a numpy dtype", kind[0]) from None
         if dtype.kind not in "biuf":
-            raise _bad(path, f"sph_columns[{name!r}]", "a number or boolean dtype", kind[0])
+            raise _bad(path, f"{COLUMNS_KEY}[{name!r}]", "a number or boolean dtype", kind[0])
 
 
 def _check_uniform(values: object, path: str) -> None:
     if not isinstance(values, dict) or not all(_is_number(v) for v in values.values()):
-        raise _bad(path, "sph_uniform", "a JSON object {name: number}", values)
+        raise _bad(path, UNIFORM_KEY, "a JSON object {name: number}", values)
 
 
 def _check_provenance(data: object, path: str) -> None:
     # Deeper values (numbers, the net's cell, the domain) are checked by
     # Provenance.from_dict itself; these are the levels it takes as mappings.
     if not isinstance(data, dict):
-        raise _bad(path, "sph_provenance", 'a JSON object {"bodies": [...]}', data)
+        raise _bad(path, PROVENANCE_KEY, 'a JSON object {"bodies": [...]}', data)
     bodies = data.get("bodies", [])
     if not isinstance(bodies, list) or not all(isinstance(b, dict) for b in bodies):
-        raise _bad(path, "sph_provenance bodies", "a list of JSON objects", bodies)
+        raise _bad(path, f"{PROVENANCE_KEY} bodies", "a list of JSON objects", bodies)
     for body in bodies:
         if not isinstance(body.get("net"), (dict, type(None))):
-            raise _bad(path, "sph_provenance net", "a JSON object or null", body["net"])
+            raise _bad(path, f"{PROVENANCE_KEY} net", "a JSON object or null", body["net"])
 
 
 def _check_cell(value: object, path: str) -> None:
@@ -139,11 +138,11 @@ def _check_cell(value: object, path: str) -> None:
         except ValueError:  # a ragged list
             pass
     if array is None or array.dtype.kind not in "iuf" or array.size != 9:
-        raise _bad(path, "sph_cell", "9 numbers (the cell vectors, flat)", value)
+        raise _bad(path, CELL_KEY, "9 numbers (the cell vectors, flat)", value)
 
 
-_JSON_CHECKS = {"sph_columns": _check_columns, "sph_uniform": _check_uniform,
-                "sph_provenance": _check_provenance}
+_JSON_CHECKS = {COLUMNS_KEY: _check_columns, UNIFORM_KEY: _check_uniform,
+                PROVENANCE_KEY: _check_provenance}
 
 
 def checked_metadata(metadata: Mapping[str, Any], path: str) -> dict[str, Any]:
@@ -178,8 +177,8 @@ def checked_metadata(metadata: Mapping[str, Any], path: str) -> dict[str, Any]:
     for key in _JSON_KEYS:
         if key in info:
             _JSON_CHECKS[key](_json_value(info, key, path), path)
-    if info.get("sph_cell") is not None:
-        _check_cell(info["sph_cell"], path)
+    if info.get(CELL_KEY) is not None:
+        _check_cell(info[CELL_KEY], path)
     return info
 
 
@@ -226,6 +225,7 @@ def build_set(columns: Mapping[str, np.ndarray], metadata: Mapping[str, Any],
 
 # --- flat arrays back to columns ------------------------------------------
 
+
 def column_layout(metadata: Mapping[str, Any], path: str) -> dict[str, int]:
     """``{column: width}`` that a file holds: from ``sph_columns``, else the required five.
 
@@ -234,8 +234,8 @@ def column_layout(metadata: Mapping[str, Any], path: str) -> dict[str, int]:
     FormatError
         If ``sph_columns`` is not JSON text of ``{name: [dtype, width]}``.
     """
-    if "sph_columns" in metadata:
-        kinds = _json_value(metadata, "sph_columns", path)
+    if COLUMNS_KEY in metadata:
+        kinds = _json_value(metadata, COLUMNS_KEY, path)
         _check_columns(kinds, path)
         return {str(name): int(kind[1]) for name, kind in kinds.items()}
     return {name: (3 if name == "positions" else 1) for name in REQUIRED}

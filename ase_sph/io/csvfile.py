@@ -29,6 +29,7 @@ import warnings
 
 import numpy as np
 
+from ..particles.metadata import CSV_FIELD, UNITS_KEY
 from ..errors import FormatError
 from ..particles import ParticleSet
 from ..particles.schema import column_spec, flat_names
@@ -39,11 +40,9 @@ from ._text import FLOAT, ends_with_newline, metadata_from_json, metadata_to_jso
 __all__ = ["METADATA_FIELD", "files", "read"]
 
 #: The last header field: this prefix, then base64 of the metadata's JSON.
-METADATA_FIELD = "sph_metadata:"
+METADATA_FIELD = CSV_FIELD
 #: The first line of files written by ase_sph 0.2 and before.
 _MAGIC = "# ase_sph particle set "
-#: Metadata key of the csv's units, ``{flat name: unit}`` (written, not read back).
-UNITS_KEY = "sph_units"
 
 
 def _units(ps: ParticleSet) -> dict[str, str]:

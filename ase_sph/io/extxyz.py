@@ -17,23 +17,21 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..particles.metadata import CELL_KEY, COLUMNS_KEY, DIGITS_KEY, PROBE_KEY
 from ..errors import FormatError
 from ..particles import ParticleSet
-from ..particles.provenance import decode_json
+from ..particles.metadata import decode_json
 from ._columns import check_count, checked_metadata, column_layout
 from ._text import FLOAT, ends_with_newline, write_rows
-from ..particles.atoms import array_key, atoms_key
+from ..particles.metadata import array_key, atoms_key
 
 __all__ = ["DIGITS_KEY", "files", "read", "read_with_ase", "write_extxyz", "write_extxyz_stream"]
 
 #: How ASE's own extxyz writer prints every float of a per-particle array.
 ASE_FLOAT_FORMAT = "%16.8f"
 
-#: Header key saying the file was written at full precision (by ase_sph).
-DIGITS_KEY = "sph_digits"
-
 _INT = "%d"
-# The prefix ase_sph.particles.provenance.decode_json reads.
+# The prefix ase_sph.particles.metadata.decode_json reads.
 _BASE64 = "base64:"
 
 
@@ -64,7 +62,7 @@ def _ase_reads_back(key: str, text: str) -> bool:
 
     if not text.isascii() or not text.isprintable():
         return False  # the file is ASCII, the header one line
-    probe = {key: text, "sph_probe": 1}
+    probe = {key: text, PROBE_KEY: 1}
     back = key_val_str_to_dict(key_val_dict_to_str(probe))
     return list(back) == list(probe) and isinstance(back[key], str) and back[key] == text
 
@@ -73,13 +71,13 @@ def header_value(key: str, value: Any) -> Any:
     """A metadata value as the header carries it, so that ASE reads it back unchanged.
 
     Every string of :meth:`ParticleSet.metadata` is JSON text (see
-    :func:`ase_sph.particles.provenance.encode_json`). ASE's writer leaves
+    :func:`ase_sph.particles.metadata.encode_json`). ASE's writer leaves
     backslashes, newlines and non-ASCII letters as they are; its reader
     drops backslashes, makes ``T`` a boolean and lets a value that ends
     with ``=`` swallow the next key. A text ASE would not give back travels
     as ``base64:`` of its UTF-8, padded with JSON's insignificant trailing
     spaces to a multiple of three bytes so that the base64 needs no ``=``:
-    :func:`~ase_sph.particles.provenance.decode_json` reads it as it is, also where
+    :func:`~ase_sph.particles.metadata.decode_json` reads it as it is, also where
     ``ase.io.read`` and ``ParticleSet.from_atoms`` read the file.
 
     Raises
@@ -102,7 +100,7 @@ def _check_arrays(atoms, metadata: Mapping[str, Any], name: str) -> None:
     ASE ignores the fields of a row beyond its ``Properties``, so a column
     dropped from that list would otherwise vanish without a word.
     """
-    listed = column_layout(metadata, name) if "sph_columns" in metadata else {}
+    listed = column_layout(metadata, name) if COLUMNS_KEY in metadata else {}
     keys = {column: atoms_key(column) for column in listed if column != "volume"}
     missing = sorted(column for column, key in keys.items() if key not in atoms.arrays)
     if missing:
@@ -114,7 +112,7 @@ def _header(ps: ParticleSet, properties) -> str:
 
     # metadata(), not to_atoms().info: that would copy every array to read a dict.
     info = {key: header_value(key, value) for key, value in ps.metadata().items()}
-    info.pop("sph_cell", None)  # Lattice and pbc carry it
+    info.pop(CELL_KEY, None)  # Lattice and pbc carry it
     info[DIGITS_KEY] = 17
     if ps.periodic:
         info["Lattice"] = " ".join(FLOAT % x for x in np.asarray(ps.cell).reshape(-1))

@@ -42,12 +42,13 @@ from typing import Any, Callable, Mapping
 import numpy as np
 from ase.data import chemical_symbols
 
+from ..particles.metadata import CELL_KEY, COLUMNS_KEY, DIM_KEY, KERNEL_KEY, KERNEL_SUPPORT_KEY, LAMMPS_NUMBERS_KEY, LAMMPS_TYPES_KEY, LAMMPS_UNITS_KEY
 from ..domains.protocol import AxisBoxDomain
 from ..errors import FormatError, InputError, LammpsExportError
 from ..sph.kernels import get_kernel
 from ..particles import ParticleSet
 from ..progress import report
-from ..particles.provenance import decode_json
+from ..particles.metadata import decode_json
 from ._text import FLOAT, metadata_from_json, metadata_to_json, write_rows
 
 __all__ = ["MAX_TYPES", "UNIT_STYLES", "LammpsExportError", "LammpsResult", "files",
@@ -60,7 +61,7 @@ MAX_TYPES = 100
 UNIT_STYLES = ("si", "cgs", "metal", "real", "lj", "micro", "nano")
 _MAGIC = "ase_sph particle set "
 #: Header key of the atomic number of each atom type (a set with a ``numbers`` column).
-_NUMBERS_KEY = "sph_lammps_numbers"
+_NUMBERS_KEY = LAMMPS_NUMBERS_KEY
 #: Columns a data file holds, or that are found again on reading.
 _CARRIED = ("positions", "masses", "h", "rho", "volume", "ids", "type", "site", "numbers",
             "cell_index")
@@ -300,8 +301,8 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, kernel: str = "cubic_sp
     lo, hi, boundary = _box(ps, support)
     ids = ps.columns.get("ids")
     atom_ids = np.arange(1, len(ps) + 1) if ids is None else np.asarray(ids)
-    header = {**ps.metadata(), "sph_kernel": kern.name, "sph_kernel_support": kern.support,
-              "sph_lammps_types": unique.tolist(), "sph_lammps_units": units}
+    header = {**ps.metadata(), KERNEL_KEY: kern.name, KERNEL_SUPPORT_KEY: kern.support,
+              LAMMPS_TYPES_KEY: unique.tolist(), LAMMPS_UNITS_KEY: units}
     if species is not None:
         header[_NUMBERS_KEY] = species.tolist()
 
@@ -567,9 +568,9 @@ def _check_esph_cv(table: np.ndarray, name: str) -> None:
 
 def _support(metadata: Mapping[str, Any], name: str) -> float:
     """The kernel support (h units) the cut-offs were written with."""
-    value = metadata.get("sph_kernel_support")
+    value = metadata.get(KERNEL_SUPPORT_KEY)
     if value is None:
-        kernel = metadata.get("sph_kernel")
+        kernel = metadata.get(KERNEL_KEY)
         try:
             # LAMMPS's own convention, H = 2h, for files that record no kernel.
             return 2.0 if kernel is None else get_kernel(kernel).support
@@ -583,15 +584,15 @@ def _support(metadata: Mapping[str, Any], name: str) -> float:
 
 def _recorded_types(metadata: Mapping[str, Any], n_types: int, name: str) -> np.ndarray | None:
     """The header's (type, mass, h) per atom type (n_types, 3), or None if not recorded."""
-    if "sph_lammps_types" not in metadata:
+    if LAMMPS_TYPES_KEY not in metadata:
         return None
     try:
-        recorded = np.asarray(metadata["sph_lammps_types"], dtype=np.float64)
+        recorded = np.asarray(metadata[LAMMPS_TYPES_KEY], dtype=np.float64)
     except (TypeError, ValueError):
         recorded = np.empty(0)
     if recorded.shape != (n_types, 3) or not np.isfinite(recorded).all():
         raise FormatError(f"{name!r}: sph_lammps_types must hold (type, mass, h) for each of "
-                          f"its {n_types} atom types, got {metadata['sph_lammps_types']!r}")
+                          f"its {n_types} atom types, got {metadata[LAMMPS_TYPES_KEY]!r}")
     return recorded
 
 
@@ -608,9 +609,9 @@ def _recorded_numbers(metadata: Mapping[str, Any], n_types: int, name: str) -> n
 
 def _listed_columns(metadata: Mapping[str, Any], name: str) -> list[str]:
     """The columns the header lists, each one a data file carries."""
-    if "sph_columns" not in metadata:
+    if COLUMNS_KEY not in metadata:
         return []
-    text = metadata["sph_columns"]
+    text = metadata[COLUMNS_KEY]
     kinds = decode_json(text, name) if isinstance(text, str) else None
     if not isinstance(kinds, dict):
         raise FormatError(f"{name!r}: sph_columns must name the set's columns, got {text!r}")
@@ -635,17 +636,17 @@ def _h_of_type(cut_offs: np.ndarray, support: float, recorded: np.ndarray | None
 
 def _check_cell(metadata: Mapping[str, Any], bounds: np.ndarray, name: str) -> None:
     """A periodic set's box must be its recorded cell (in the plane, for a 2D set)."""
-    if metadata.get("sph_cell") is None:
+    if metadata.get(CELL_KEY) is None:
         return
     try:
-        cell = np.reshape(np.asarray(metadata["sph_cell"], dtype=np.float64), (3, 3))
+        cell = np.reshape(np.asarray(metadata[CELL_KEY], dtype=np.float64), (3, 3))
     except (TypeError, ValueError):
         raise FormatError(f"{name!r}: sph_cell must be 9 numbers, got "
-                          f"{metadata['sph_cell']!r}") from None
+                          f"{metadata[CELL_KEY]!r}") from None
     lengths = bounds[:, 1] - bounds[:, 0]
     slack = 4 * np.spacing(np.abs(bounds).max(axis=1))  # hi - lo rounds once or twice
     # A plane's z range is the slab LAMMPS asks of a 2D box, not its cell's third vector.
-    axes = slice(0, 2) if str(metadata.get("sph_dim")) == "2" else slice(0, 3)
+    axes = slice(0, 2) if str(metadata.get(DIM_KEY)) == "2" else slice(0, 3)
     if (np.abs(lengths - np.diag(cell))[axes] > slack[axes]).any():
         raise FormatError(f"{name!r}: its box edges {lengths.tolist()} are not its periodic "
                           f"cell's {np.diag(cell).tolist()}")
@@ -713,7 +714,7 @@ def _cut_offs(commands: list[list[str]], n_types: int, script: str) -> np.ndarra
 
 
 def _check_units(metadata: Mapping[str, Any], units: str, script: str, name: str) -> None:
-    recorded = metadata.get("sph_lammps_units", _UNITS_BEFORE_OPTION if metadata else units)
+    recorded = metadata.get(LAMMPS_UNITS_KEY, _UNITS_BEFORE_OPTION if metadata else units)
     if recorded not in UNIT_STYLES:
         raise FormatError(f"{name!r}: sph_lammps_units {recorded!r} is not one of "
                           f"{', '.join(UNIT_STYLES)}")

@@ -45,6 +45,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from ..particles.metadata import COLUMNS_KEY, PHANTOM_HFACT_KEY, PHANTOM_ITYPES_KEY
 from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from ..particles.schema import REQUIRED, flat_names
@@ -62,7 +63,7 @@ _MIN_NTYPES = 8
 _TAG_LENGTH = 16
 _EXTRA = "sph."
 _FILE_ID = "FT:Phantom:ase_sph"
-_ITYPES_KEY, _HFACT_KEY = "sph_phantom_itypes", "sph_phantom_hfact"
+_ITYPES_KEY, _HFACT_KEY = PHANTOM_ITYPES_KEY, PHANTOM_HFACT_KEY
 #: Phantom's arrays for ase_sph's columns.
 _NATIVE = {"positions": ("x", "y", "z"), "h": ("h",), "velocity": ("vx", "vy", "vz"),
            "internal_energy": ("u",), "ids": ("iorig",)}
@@ -315,7 +316,7 @@ def _mass(arrays: Mapping[str, np.ndarray], params: Mapping[str, Any], n: int,
 
 def _layout(metadata: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
             name: str) -> dict[str, int]:
-    if "sph_columns" in metadata:
+    if COLUMNS_KEY in metadata:
         return column_layout(metadata, name)
     # A dump without ase_sph's metadata: what Phantom holds.
     layout = {key: (3 if key == "positions" else 1) for key in REQUIRED if key != "volume"}

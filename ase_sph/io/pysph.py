@@ -42,6 +42,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from ..particles.metadata import COLUMNS_KEY
 from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from ..particles.schema import REQUIRED
@@ -228,7 +229,7 @@ def _joined(arrays: list[tuple[int, dict]], name: str) -> dict[str, np.ndarray]:
 
 
 def _layout(metadata: Mapping[str, Any], arrays: list, name: str) -> dict[str, int]:
-    if "sph_columns" in metadata:
+    if COLUMNS_KEY in metadata:
         return column_layout(metadata, name)
     # PySPH output from elsewhere: what every array holds.
     layout = {**{key: (3 if key == "positions" else 1) for key in REQUIRED}, "velocity": 3}

@@ -31,7 +31,7 @@ from typing import Callable
 from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from .atomic import atomic_write, atomic_write_files
-from ..particles.atoms import atoms_key
+from ..particles.metadata import atoms_key
 
 __all__ = ["FORMATS", "Format", "format_names", "read", "resolve_format", "write", "writer_for"]
 

@@ -82,6 +82,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
+from ..particles.metadata import CELL_KEY, COLUMNS_KEY, COUNT_KEY, SWIFT_BOUNDARY_KEY, SWIFT_SHIFT_KEY
 from ..domains.protocol import AxisBoxDomain
 from ..errors import FormatError, InputError, validate_positive
 from ..particles import ParticleSet
@@ -107,7 +108,7 @@ _SWIFT_NAMES = {"positions": "Coordinates", "velocity": "Velocities", "masses": 
                 "ids": "ParticleIDs", "rho": "Density"}
 _EXTRA = "ase_sph_"
 _INDEX, _EXACT = _EXTRA + "index", _EXTRA + "positions"
-_SHIFT_KEY, _BOUNDARY_KEY = "sph_swift_shift", "sph_swift_boundary_particle_max_id"
+_SHIFT_KEY, _BOUNDARY_KEY = SWIFT_SHIFT_KEY, SWIFT_BOUNDARY_KEY
 # U_L, U_M, U_t, U_I, U_T: the order of SWIFT's base units.
 _BASE = {"length": "L", "mass": "M", "time": "t", "current": "I", "temperature": "T"}
 _CGS_SYMBOL = {"L": "cm", "M": "g", "t": "s", "I": "A", "T": "K"}
@@ -542,7 +543,7 @@ def _positions(data: Mapping[str, np.ndarray], metadata: Mapping[str, Any], box_
     exact = _dataset(data, _EXACT, name, 3).astype(np.float64)
     lengths = np.broadcast_to(np.asarray(box_size, dtype=np.float64).reshape(-1), (3,))
     gap = exact - positions
-    if metadata.get("sph_cell") is not None:  # a wrapped particle differs by a whole cell
+    if metadata.get(CELL_KEY) is not None:  # a wrapped particle differs by a whole cell
         gap -= lengths * np.round(gap / lengths)
     tolerance = 16.0 * np.spacing(np.abs(shift) + lengths)
     agrees: np.ndarray = np.all(np.abs(gap) <= tolerance, axis=1)
@@ -562,7 +563,7 @@ def _order(data: Mapping[str, np.ndarray], name: str) -> np.ndarray | None:
 
 
 def _layout(metadata: Mapping[str, Any], name: str) -> dict[str, int]:
-    if "sph_columns" in metadata:
+    if COLUMNS_KEY in metadata:
         return column_layout(metadata, name)
     # Initial conditions from elsewhere: what SWIFT's fields hold.
     return {**{key: (3 if key == "positions" else 1) for key in REQUIRED},
@@ -603,7 +604,7 @@ def read(path: str | os.PathLike) -> ParticleSet:
         metadata, data, box_size = _file_contents(path, h5py, name)
     except OSError as exc:  # not HDF5, truncated, or a damaged chunk
         raise FormatError(f"cannot read {name!r} as HDF5: {exc}") from None
-    if not data and int(metadata.get("sph_count", 0)):
+    if not data and int(metadata.get(COUNT_KEY, 0)):
         raise FormatError(f"{name!r}: holds no particles")
     order = _order(data, name)
     if order is not None:

@@ -21,26 +21,13 @@ import numpy as np
 from ase import Atoms
 
 from ..errors import InputError
-from .provenance import decode_json
-from .schema import uniform
+from .metadata import CELL_KEY, array_key, column_of, lists_column
+from .metadata import restore_uniform
 
-__all__ = ["array_key", "atoms_key", "atoms_from_columns", "columns_from_atoms",
-           "restore_uniform"]
+__all__ = ["atoms_from_columns", "columns_from_atoms"]
 
-_PREFIX = "sph_"
 #: Columns that are ASE's own arrays rather than ``sph_<name>``.
-_OWN = {"positions": "positions", "masses": "masses", "numbers": "numbers"}
-
-
-def array_key(name: str) -> str:
-    """The ``Atoms.arrays`` key of a column other than positions, masses and numbers."""
-    return _PREFIX + name
-
-
-def atoms_key(name: str) -> str:
-    """The ``Atoms.arrays`` key that holds column ``name`` (``numbers`` for the species)."""
-    return _OWN.get(name, array_key(name))
-
+_OWN = ("positions", "masses", "numbers")
 
 def atoms_from_columns(columns: Mapping[str, np.ndarray], *, pbc: tuple[bool, bool, bool],
                        cell: np.ndarray | None, metadata: Mapping[str, Any]) -> Atoms:
@@ -75,7 +62,7 @@ def atoms_from_columns(columns: Mapping[str, np.ndarray], *, pbc: tuple[bool, bo
         if name not in _OWN:
             atoms.set_array(array_key(name), np.array(array))
     info = dict(metadata)
-    info.pop("sph_cell", None)  # the Atoms' own cell and pbc carry it
+    info.pop(CELL_KEY, None)  # the Atoms' own cell and pbc carry it
     atoms.info.update(info)
     return atoms
 
@@ -112,52 +99,14 @@ def columns_from_atoms(atoms: Atoms, *, rounded_by: str | None = None
         "masses": np.array(atoms.get_masses(), dtype=np.float64),
     }
     for key, array in atoms.arrays.items():
-        if key.startswith(_PREFIX):
-            columns[key[len(_PREFIX):]] = np.array(array)
-    info = {k: v for k, v in atoms.info.items() if k != "sph_cell"}
-    if atoms.numbers.any() or _lists_numbers(info):
+        name = column_of(key)
+        if name is not None:
+            columns[name] = np.array(array)
+    info = {k: v for k, v in atoms.info.items() if k != CELL_KEY}
+    if atoms.numbers.any() or lists_column(info, "numbers"):
         columns["numbers"] = np.array(atoms.numbers)
     if atoms.pbc.any():  # a plane is periodic in x and y only
-        info["sph_cell"] = np.array(atoms.cell[:]).reshape(-1)
+        info[CELL_KEY] = np.array(atoms.cell[:]).reshape(-1)
     if rounded_by is not None:
         columns = restore_uniform(columns, info, rounded_by, "Atoms.info")
     return columns, info
-
-
-def _lists_numbers(info: Mapping[str, Any]) -> bool:
-    """True when ``sph_columns`` lists a ``numbers`` column (a set of X written on purpose)."""
-    text = info.get("sph_columns")
-    if not isinstance(text, str):
-        return False
-    # from_metadata decodes it again, and names the file if it is not JSON.
-    try:
-        kinds = decode_json(text, "Atoms.info")
-    except ValueError:
-        return False
-    return isinstance(kinds, dict) and "numbers" in kinds
-
-
-def restore_uniform(columns: dict[str, np.ndarray], metadata: Mapping[str, Any],
-                    float_format: str, path: str) -> dict[str, np.ndarray]:
-    """Undo a format's rounding of uniform columns, and nothing else.
-
-    A column gets back the full-precision uniform value from ``sph_uniform``
-    only where *every* entry equals that value as ``float_format`` prints
-    it: the file then cannot have held anything else. A column of which a
-    single entry differs is left exactly as read.
-    """
-    if "sph_uniform" not in metadata:
-        return columns
-    values = decode_json(str(metadata["sph_uniform"]), path)
-    if not isinstance(values, dict):
-        return columns
-    restored = dict(columns)
-    for name, value in values.items():
-        array = restored.get(name)
-        if array is None or np.ndim(array) != 1 or not isinstance(value, (int, float)):
-            continue
-        printed = float(float_format % value)
-        if len(array) and bool((np.asarray(array) == printed).all()):
-            restored[name] = uniform(float(value), len(array))
-    return restored
-

@@ -11,7 +11,6 @@ Units: any consistent system (SI in the examples).
 
 from __future__ import annotations
 
-import base64
 import json
 import math
 import threading
@@ -23,7 +22,7 @@ from ase import Atoms
 
 from ..errors import FormatError, NetError
 
-__all__ = ["Body", "Net", "Provenance", "decode_json", "encode_json"]
+__all__ = ["Body", "Net", "Provenance"]
 
 
 def _frozen(value: object, shape: tuple[int, ...] | None = None) -> np.ndarray:
@@ -294,48 +293,3 @@ class Provenance:
     def __repr__(self) -> str:
         names = ", ".join(f"{b.name}:{b.type}" for b in self.bodies)
         return f"Provenance({names or 'unknown'})"
-
-
-# --- JSON in file headers --------------------------------------------------
-
-_BASE64 = "base64:"
-
-
-def encode_json(value: object) -> str:
-    """One line of JSON; base64 where it holds a backslash.
-
-    ASE's extxyz header parser mangles escaped quotes inside strings, so a
-    value that needs escapes travels as base64.
-    """
-    text = json.dumps(value, separators=(",", ":"), allow_nan=False, default=_plain)
-    if "\\" in text:
-        data = text.encode()
-        # Spaces to a multiple of 3 bytes: no '=' padding, which ASE's extxyz
-        # header parser would take for a key-value separator.
-        data += b" " * (-len(data) % 3)
-        return _BASE64 + base64.b64encode(data).decode("ascii")
-    return text
-
-
-def decode_json(text: str, path: str = "metadata") -> Any:
-    """Read what :func:`encode_json` wrote.
-
-    Raises
-    ------
-    FormatError
-        If ``text`` is not valid JSON (or base64 JSON); names ``path``.
-    """
-    try:
-        if text.startswith(_BASE64):
-            text = base64.b64decode(text[len(_BASE64):]).decode()
-        return json.loads(text)
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise FormatError(f"{path!r}: its metadata is not valid JSON ({exc})") from None
-
-
-def _plain(value: object) -> object:
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"cannot write {type(value).__name__} as JSON")

@@ -22,7 +22,8 @@ from ase import Atoms
 
 from .deferred import ColumnMap, DeferredColumn
 from ..errors import ColumnError, InputError, MemoryLimitError
-from .provenance import Body, Net, Provenance, decode_json, encode_json
+from . import metadata as _metadata
+from .provenance import Body, Provenance
 from .atoms import atoms_from_columns, columns_from_atoms
 from .schema import (COLUMNS, REQUIRED, as_dtype, dtypes, is_uniform, ordered, uniform,
                      validate_column)
@@ -32,10 +33,6 @@ if TYPE_CHECKING:
     from ..sph.kernels import Kernel
 
 __all__ = ["ParticleSet", "is_uniform", "uniform"]
-
-#: Version of the metadata layout that files carry (``sph_format``).
-METADATA_VERSION = 2
-
 
 def _columns_mapping(columns: Mapping[str, object], copy: bool, check_values: bool) -> ColumnMap:
     missing = [name for name in REQUIRED if name not in columns and name != "volume"]
@@ -403,23 +400,10 @@ class ParticleSet:
         ``sph_provenance`` (the bodies), ``sph_columns`` (dtype and width of
         every column), ``sph_uniform`` (the full-precision value of every
         uniform float column, for formats that round), ``sph_cell`` (the
-        periodic cell, flat) and ``sph_format`` (the layout's version).
+        periodic cell, flat), ``sph_dim`` and ``sph_format`` (the layout's
+        version); see :mod:`ase_sph.particles.metadata`.
         """
-        uniform_values = {
-            name: float(array.flat[0])
-            for name, array in self.columns.items()
-            if array.dtype.kind == "f" and array.ndim == 1 and is_uniform(array)
-        }
-        info: dict[str, Any] = {
-            "sph_format": METADATA_VERSION,
-            "sph_provenance": encode_json(self.provenance.as_dict()),
-            "sph_columns": encode_json(dtypes(self.columns)),
-            "sph_uniform": encode_json(uniform_values),
-        }
-        if self.cell is not None:
-            info["sph_cell"] = self.cell.reshape(-1)
-        info["sph_dim"] = int(self.dim or 3)
-        return info
+        return _metadata.encode(self.columns, self.provenance, self.cell, self.dim)
 
     @classmethod
     def from_metadata(cls, columns: Mapping[str, np.ndarray], metadata: Mapping[str, Any],
@@ -427,8 +411,8 @@ class ParticleSet:
         """Build a set from a file's columns and the metadata :meth:`metadata` wrote.
 
         The columns are taken as they are: no value is replaced by the
-        metadata (see :func:`ase_sph.particles.atoms.restore_uniform` for the one
-        format that needs it). Column dtypes are restored from
+        metadata (see :func:`ase_sph.particles.metadata.restore_uniform` for
+        the one format that needs it). Column dtypes are restored from
         ``sph_columns``; files written before it (format 1) are read too.
 
         Raises
@@ -439,22 +423,17 @@ class ParticleSet:
             If a column is bad.
         """
         info = dict(metadata)
-        kinds = decode_json(info["sph_columns"], path) if "sph_columns" in info else {}
-        if not isinstance(kinds, dict):
-            from ..errors import FormatError
-
-            raise FormatError(f"{path!r}: sph_columns must be a JSON object, got {kinds!r:.60}")
+        kinds = _metadata.decode_kinds(info, path)
         typed = {}
         for name, array in columns.items():
             dtype = kinds.get(name, [None])[0]
             array = np.asarray(array)
             typed[name] = array if dtype is None else as_dtype(name, array, np.dtype(dtype))
-        cell = info.get("sph_cell")
         return cls(
             typed,
-            cell=None if cell is None else np.reshape(np.asarray(cell, dtype=float), (3, 3)),
-            provenance=_provenance_from_metadata(info, path),
-            dim=_metadata_dim(info, path),  # type: ignore[arg-type]  # None: from the nets
+            cell=_metadata.decode_cell(info),
+            provenance=_metadata.decode_provenance(info, path),
+            dim=_metadata.decode_dim(info, path),  # type: ignore[arg-type]  # None: from the nets
         )
 
     # --- the ASE adapter and I/O facades ---------------------------------
@@ -538,36 +517,6 @@ def _take(array: np.ndarray, index: np.ndarray) -> np.ndarray:
     return array[index]
 
 
-def _provenance_from_metadata(info: Mapping[str, Any], path: str) -> Provenance:
-    if "sph_provenance" in info:
-        try:
-            return Provenance.from_dict(decode_json(str(info["sph_provenance"]), path))
-        except (AttributeError, KeyError, TypeError, ValueError) as exc:
-            from ..errors import FormatError
-
-            raise FormatError(f"{path!r}: bad sph_provenance ({exc})") from None
-    if "sph_lattice" in info:
-        return Provenance((_format1_body(info),))
-    return Provenance()
-
-
-def _format1_body(info: Mapping[str, Any]) -> Body:
-    """The one body of a file written by ase_sph 0.1 (flat ``sph_*`` keys)."""
-    def number(key: str) -> float | None:
-        return None if info.get(key) is None else float(info[key])
-
-    net = None
-    if info.get("sph_net_cell") is not None and info.get("sph_net_basis") is not None:
-        net = Net(name=str(info["sph_lattice"]), cell=np.reshape(info["sph_net_cell"], (3, 3)),
-                  basis=np.reshape(info["sph_net_basis"], (-1, 3)),
-                  spacing=float(info.get("sph_spacing", float("nan"))))
-    return Body(net=net, domain_text=str(info.get("sph_domain", "unknown")),
-                domain_volume=number("sph_domain_volume"),
-                mass_rule=str(info.get("sph_mass_rule", "given")),
-                nominal_mass=number("sph_nominal_mass"),
-                consistent_mass=number("sph_consistent_mass"))
-
-
 def _resolve_dim(dim: object, provenance: Provenance) -> int:
     """The set's dimension: as given, else its nets', else 3; given and nets' must agree."""
     nets = provenance.net_dims
@@ -592,16 +541,3 @@ def _check_planar(positions: np.ndarray) -> None:
         )
 
 
-def _metadata_dim(info: Mapping[str, Any], path: str) -> int | None:
-    value = info.get("sph_dim")
-    if value is None:
-        return None
-    try:
-        dim = int(np.asarray(value).reshape(-1)[0])
-    except (TypeError, ValueError, IndexError):
-        dim = -1
-    if dim not in (2, 3):
-        from ..errors import FormatError
-
-        raise FormatError(f"{path!r}: sph_dim must be 2 or 3, got {value!r}")
-    return dim
