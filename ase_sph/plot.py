@@ -11,7 +11,7 @@ from typing import Callable
 import numpy as np
 
 from .errors import InputError
-from .io._optional import require
+from .extras import require
 
 __all__ = ["COLOR_BY", "plot_3d", "plot_h_scan", "plot_neighbour_histogram", "plot_shells",
            "plot_slice"]

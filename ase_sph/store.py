@@ -53,6 +53,7 @@ from .particles.metadata import CELL_KEY, CHUNK_PARTICLES_KEY, COLUMNS_KEY, COMP
 from .domains import describe
 from .errors import EmptyDomainError, FileExistsInputError, FormatError, InputError
 from .errors import validate_positive, validate_positive_int
+from .extras import require
 from .generate.chunks import DEFAULT_CHUNK_PARTICLES, ChunkTask, plan_from_setup, prepare
 from .generate.fill import (_masses, _smoothing_length, _validate_mass_rule, default_h_factor,
                             varying_species)
@@ -71,15 +72,6 @@ STORE_FORMAT = "ase_sph-zarr-1"
 _COMPLETE = COMPLETE_KEY
 _KEY_COLUMNS = ("positions", "cell_index", "site")
 _UNIFORM_COLUMNS = ("masses", "h", "rho", "volume")
-
-
-def _require(module: str, what: str):
-    import importlib
-
-    try:
-        return importlib.import_module(module)
-    except ImportError:
-        raise InputError(f"{what} needs {module}: pip install 'ase_sph[scale]'") from None
 
 
 # --- writing -----------------------------------------------------------------
@@ -168,7 +160,7 @@ def _write_chunk(path: str, task: ChunkTask,
 @contextlib.contextmanager
 def _cluster(client: Any) -> Iterator[Any]:
     """A dask.distributed client: the one given, one to an address, or a local cluster of 2."""
-    distributed = _require("distributed", "fill_to_store")
+    distributed = require("distributed", "fill_to_store", extra="scale")
     if isinstance(client, distributed.Client):
         yield client
         return
@@ -192,7 +184,7 @@ _SUBMIT = 16
 def _run_tasks(client: Any, path: str, tasks: list[ChunkTask], n: int,
                species: np.ndarray | None = None) -> None:
     """Every chunk written by the workers; refused unless they wrote exactly n particles."""
-    distributed = _require("distributed", "fill_to_store")
+    distributed = require("distributed", "fill_to_store", extra="scale")
     # Submitted a few at a time: each task carries the rows it spans, and one
     # graph of them all would be large.
     futures = []
@@ -311,7 +303,7 @@ def fill_to_store(
     FileExistsInputError
         If ``path`` exists and ``force`` is False.
     """
-    zarr = _require("zarr", "fill_to_store")
+    zarr = require("zarr", "fill_to_store")
     from .lattice.nets import as_atoms
     from .particles.provenance import Net
 
@@ -386,8 +378,8 @@ def open_store(path: str | os.PathLike) -> "StoredSet":
         interrupted or unfinished write), or its arrays disagree with its
         count; names the path.
     """
-    zarr = _require("zarr", "open_store")
-    da = _require("dask.array", "open_store")
+    zarr = require("zarr", "open_store")
+    da = require("dask.array", "open_store")
     name = os.fspath(path)
     if not os.path.isdir(name):
         raise _bad_store(name, "no such directory")
@@ -611,7 +603,7 @@ def write_h5part(stored: StoredSet, path: str | os.PathLike, *, force: bool = Fa
     FileExistsInputError
         If ``path`` exists and ``force`` is False.
     """
-    h5py = _require("h5py", "write_h5part")
+    h5py = require("h5py", "write_h5part", extra="scale")
     from .io.atomic import atomic_write
 
     n = len(stored)

@@ -73,7 +73,7 @@ def test_every_subcommand_help_ends_with_an_example():
 def test_missing_matplotlib_is_one_line(capsys, monkeypatch, tmp_path):
     import importlib.util
 
-    from ase_sph.io import _optional
+    from ase_sph import extras as _optional
 
     real = importlib.util.find_spec
     monkeypatch.setattr(_optional.importlib.util, "find_spec",

@@ -144,7 +144,7 @@ def test_missing_file(tmp_path):
 def test_missing_optional_dependency_names_the_extra(monkeypatch, ps, tmp_path):
     import importlib.util
 
-    from ase_sph.io import _optional
+    from ase_sph import extras as _optional
 
     real = importlib.util.find_spec
     monkeypatch.setattr(_optional.importlib.util, "find_spec",

@@ -471,7 +471,7 @@ def test_a_truncated_dump_names_the_file(box, tmp_path):
 def test_missing_sarracen_names_the_extra(monkeypatch, box, tmp_path):
     import importlib.util
 
-    from ase_sph.io import _optional
+    from ase_sph import extras as _optional
 
     real = importlib.util.find_spec
     monkeypatch.setattr(_optional.importlib.util, "find_spec",

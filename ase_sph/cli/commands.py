@@ -305,7 +305,7 @@ def run_info(args: argparse.Namespace) -> int:
 
 def _figure_format(path: str) -> str:
     """The image format of ``path``, checked before any work is done."""
-    from ..io._optional import require
+    from ..extras import require
 
     require("matplotlib", "plotting")
     import matplotlib

@@ -17,7 +17,7 @@ from ..errors import FormatError
 from ..particles import ParticleSet
 from ._columns import (build_set, check_count, checked_metadata, column_layout, file_metadata,
                        flatten, row_count, unflatten)
-from ._optional import require
+from ..extras import require
 
 __all__ = ["files", "read"]
 

@@ -50,7 +50,7 @@ from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from ..particles.schema import REQUIRED, flat_names
 from ._columns import build_set, check_count, checked_metadata, column_layout, file_metadata
-from ._optional import require
+from ..extras import require
 from ._text import metadata_from_json, metadata_to_json
 from .swift import _cell_lengths, _periodic_origin, unit_system
 

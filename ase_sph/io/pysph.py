@@ -47,7 +47,7 @@ from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from ..particles.schema import REQUIRED
 from ._columns import build_set, check_count, checked_metadata, column_layout, file_metadata
-from ._optional import require
+from ..extras import require
 from .swift import _text
 
 __all__ = ["PYSPH_NAMES", "files", "read"]

@@ -88,7 +88,7 @@ from ..errors import FormatError, InputError, validate_positive
 from ..particles import ParticleSet
 from ..particles.schema import COLUMNS, REQUIRED
 from ._columns import build_set, check_count, checked_metadata, column_layout, file_metadata
-from ._optional import require
+from ..extras import require
 
 __all__ = ["NTYPES", "UNIT_SYSTEMS", "UnitSystem", "files", "read", "unit_system"]
 

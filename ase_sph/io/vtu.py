@@ -18,7 +18,7 @@ from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from ._columns import (build_set, check_count, checked_metadata, column_layout, file_metadata,
                        flatten, unflatten)
-from ._optional import require
+from ..extras import require
 from ._text import metadata_from_json, metadata_to_json
 
 __all__ = ["files", "read"]
