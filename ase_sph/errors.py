@@ -104,6 +104,25 @@ def validate_positive(name: str, value: object) -> float:
     return number
 
 
+#: Every ``tol`` of ase_sph is relative (to the spacing, or to a distance), and
+#: below this: one bound for fill, shells, neighbour counts, point groups and walls.
+TOL_BOUND = 0.01
+
+
+def validate_tol(tol: object) -> float:
+    """Return ``tol`` as a float if it is a relative tolerance: positive, finite, below 0.01.
+
+    Raises
+    ------
+    InputError
+        If ``tol`` is not a positive finite number below :data:`TOL_BOUND`.
+    """
+    value = validate_positive("tol", tol)
+    if value >= TOL_BOUND:
+        raise InputError(f"tol must be below {TOL_BOUND:g} (relative to the spacing), got {tol!r}")
+    return value
+
+
 def validate_positive_int(name: str, value: object) -> int:
     """Return ``value`` if it is an integer of at least 1.
 

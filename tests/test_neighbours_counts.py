@@ -95,3 +95,16 @@ def test_periodic_set_anywhere_in_space():
     from ase_sph.sph.sums import consistency
 
     np.testing.assert_allclose(consistency(ps).zeroth, consistency(net("fcc", spacing=1.0)).zeroth[0])
+
+
+def test_neighbour_counts_refuses_the_tol_fill_refuses():
+    # One bound for every tol: fill refused tol=0.5, neighbour_counts took it.
+    from ase_sph import Box, fill, neighbour_counts, net
+
+    ps = fill(Box([0, 0, 0], [3, 3, 3]), net("cubic", spacing=1.0), density=1.0)
+    for call in (lambda: fill(Box([0, 0, 0], [3, 3, 3]), net("cubic", spacing=1.0), density=1.0,
+                              tol=0.5),
+                 lambda: neighbour_counts(ps, tol=0.5)):
+        with pytest.raises(InputError, match="tol must be below 0.01"):
+            call()
+    assert neighbour_counts(ps, tol=1e-3).shape == (len(ps),)

@@ -30,6 +30,7 @@ from ase import Atoms
 from ..domains import AxisBoxDomain, domain_dim, validate_domain
 from ..domains.shapes import _vector
 from ..errors import DomainError, InputError, validate_positive, validate_positive_int
+from ..errors import validate_tol
 from ..lattice.nets import as_atoms
 from ..particles.provenance import Net
 from ..lattice.shells import DEFAULT_TOL
@@ -55,14 +56,6 @@ DEFAULT_CHUNK_PARTICLES = 1_000_000
 
 
 # --- checking what a fill is asked ------------------------------------------
-
-
-def validate_tol(tol: object) -> float:
-    """The boundary rule's tolerance, relative to the spacing: positive, below 0.01."""
-    tol = validate_positive("tol", tol)
-    if tol >= 0.01:
-        raise InputError(f"tol must be below 0.01 (relative to the spacing), got {tol!r}")
-    return tol
 
 
 # Digits a float64 holds, and how many must be left between neighbours.

@@ -21,7 +21,8 @@ from ..particles.deferred import DeferredColumn, shared
 from ..particles import ParticleSet, uniform
 from ..particles.provenance import Body, Net, Provenance
 from ..lattice.shells import DEFAULT_TOL
-from .chunks import check_precision, plan_from_setup, prepare, validate_tol
+from ..errors import validate_tol
+from .chunks import check_precision, plan_from_setup, prepare
 from .placement import KeyMaker, collect_positions
 
 __all__ = ["DEFAULT_MAX_PARTICLES", "fill", "particles_from_atoms"]

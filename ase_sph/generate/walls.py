@@ -24,6 +24,7 @@ from ..domains import validate_domain
 from ..domains.shapes import _vector
 from ..errors import DomainError, EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
+from ..errors import validate_tol
 from ..sph.kernels import Kernel, get_kernel
 from ..lattice.nets import as_atoms
 from ..particles import ParticleSet, uniform
@@ -258,7 +259,7 @@ def walls(
     sides = _open_sides(domain, open_sides)
     if mass not in ("nominal", "consistent"):
         raise InputError(f"mass must be 'nominal' or 'consistent', got {mass!r}")
-    eps = validate_positive("tol", tol) * spacing
+    eps = validate_tol(tol) * spacing
     outer, lo, hi, exact = _outer(domain, wall, sides)
     if mass == "consistent" and exact is None:
         raise InputError(f"the wall around {type(domain).__name__} has no exact volume; "

@@ -17,6 +17,7 @@ from ase import Atoms
 
 from .translations import site_distances
 from ..errors import InputError, ShellError, validate_bool, validate_positive, validate_positive_int
+from ..errors import validate_tol
 from .nets import nearest_neighbour_distance, net_name, spacing_symbol, validate_net
 
 __all__ = ["ShellTable", "neighbour_shells", "DEFAULT_TOL"]
@@ -325,9 +326,7 @@ def neighbour_shells(
     122
     """
     validate_net(net)
-    tol = validate_positive("tol", tol)
-    if tol >= 0.01:
-        raise InputError(f"tol must be below 0.01 (a relative tolerance), got {tol!r}")
+    tol = validate_tol(tol)
     if r_max is not None:
         r_max = validate_positive("r_max", r_max)
     if n_shells is not None:

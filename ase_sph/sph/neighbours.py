@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 from ..lattice.translations import MAX_TRANSLATIONS, periodic_images, repeats
 from ..domains import AxisBoxDomain, DistanceDomain
 from ..errors import AseSphError, InputError, MemoryLimitError, validate_bool, validate_positive
+from ..errors import validate_tol
 from .kernels import Kernel, get_kernel
 from ..particles import ParticleSet, is_uniform
 from ..lattice.shells import DEFAULT_TOL, neighbour_shells
@@ -495,7 +496,7 @@ def neighbour_counts(
         If ``radius``, ``tol`` or ``method`` is out of range, or
         ``method='lattice'`` cannot serve the set (the message says why).
     """
-    tol = validate_positive("tol", tol)
+    tol = validate_tol(tol)
     inclusive = validate_bool("inclusive", inclusive)
     method = validate_method(method)
     if _is_stored(ps):

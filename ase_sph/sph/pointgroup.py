@@ -32,6 +32,7 @@ from scipy.spatial import cKDTree
 
 from ..domains import AxisBoxDomain, CentredDomain, DescribedDomain, validate_domain
 from ..errors import InputError, SymmetryError, validate_positive, validate_positive_int
+from ..errors import validate_tol
 from ..lattice.nets import as_atoms
 from ..particles import ParticleSet, is_uniform
 from ..particles.provenance import Net
@@ -613,13 +614,6 @@ def _default_center(ps: ParticleSet) -> np.ndarray:
     return (masses @ positions) / masses.sum()
 
 
-def _validate_tol(tol: object) -> float:
-    value = validate_positive("tol", tol)
-    if value >= 0.01:
-        raise InputError(f"tol must be below 0.01 (relative to the spacing), got {tol!r}")
-    return value
-
-
 # --- the two public functions ----------------------------------------------------------
 
 
@@ -691,7 +685,7 @@ def point_group(
         )
     if len(ps) == 0:
         raise InputError("point_group needs a set with at least one particle")
-    tol = _validate_tol(tol)
+    tol = validate_tol(tol)
     symprec = validate_positive("symprec", symprec)
     net = _set_net(ps)
     c = _default_center(ps) if center is None else _validate_center(center)
