@@ -474,6 +474,33 @@ class StoredSet:
         return self.columns["positions"]
 
     @property
+    def masses(self) -> Any:
+        """(n,) float64 dask array of masses (mass unit)."""
+        return self.columns["masses"]
+
+    @property
+    def h(self) -> Any:
+        """(n,) float64 dask array of smoothing lengths (length unit)."""
+        return self.columns["h"]
+
+    @property
+    def density(self) -> Any:
+        """(n,) float64 dask array of material density, the ``rho`` column (mass / length**3)."""
+        return self.columns["rho"]
+
+    @property
+    def volumes(self) -> Any:
+        """(n,) float64 dask array of volumes, the ``volume`` column (length**3)."""
+        return self.columns["volume"]
+
+    @property
+    def pbc(self) -> tuple[bool, bool, bool]:
+        """Which cell vectors repeat, as :attr:`ParticleSet.pbc`."""
+        if self.cell is None:
+            return (False, False, False)
+        return (True, True, self.dim == 3)
+
+    @property
     def lattice(self) -> str:
         body = self.provenance.single
         return "atoms" if body is None or body.net is None else body.net.name

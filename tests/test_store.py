@@ -285,3 +285,21 @@ def test_cli_fill_writes_a_store(client, tmp_path, capsys):
     np.testing.assert_array_equal(stored.compute().positions, expected.positions)
     assert main(argv[:-6] + ["--store", str(target), "-o", "x.extxyz"]) == 2
     assert "drop --case and -o" in capsys.readouterr().err
+
+
+def test_stored_set_has_every_column_accessor_of_a_set(client, tmp_path):
+    # Code written for a ParticleSet reads a StoredSet too: same names, dask arrays.
+    import dask.array as da
+
+    domain, atoms = Box([0, 0, 0], [7.0, 6.0, 5.0]), ase_sph.net("fcc", spacing=1.0)
+    stored = fill_to_store(domain, atoms, tmp_path / "acc.zarr", density=3.0, client=client,
+                           chunk_particles=150)
+    ps = fill(domain, atoms, density=3.0)
+    for name in ("positions", "masses", "h", "density", "volumes"):
+        value = getattr(stored, name)
+        assert isinstance(value, da.Array), name
+        x, y = np.asarray(value.compute()), np.asarray(getattr(ps, name))
+        assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), name
+    assert stored.pbc == ps.pbc and stored.periodic == ps.periodic and stored.dim == ps.dim
+    assert list(stored.columns) == list(ps.columns)
+    assert stored.n == len(ps) and stored.lattice == ps.lattice and stored.spacing == ps.spacing
