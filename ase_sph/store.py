@@ -49,16 +49,19 @@ from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
 
+from .particles.metadata import CELL_KEY, CHUNK_PARTICLES_KEY, COLUMNS_KEY, COMPLETE_KEY, COUNT_KEY, PROVENANCE_KEY, STORE_KEY, UNIFORM_KEY
 from .domains import describe
 from .errors import EmptyDomainError, FileExistsInputError, FormatError, InputError
 from .errors import validate_positive, validate_positive_int
+from .extras import require
 from .generate.plan import DEFAULT_CHUNK_PARTICLES, ChunkTask, plan_from_setup, prepare
 from .generate.fill import (_masses, _smoothing_length, _validate_mass_rule, default_h_factor,
                             varying_species)
 from .sph.neighbours import lattice_neighbourhood
 from .particles import ParticleSet, uniform
-from .provenance import Body, Provenance, decode_json
-from .schema import flat_names
+from .particles.metadata import decode_json
+from .particles.provenance import Body, Provenance
+from .particles.schema import flat_names
 from .lattice.shells import DEFAULT_TOL
 
 __all__ = ["STORE_FORMAT", "StoredSet", "fill_to_store", "open_store", "write_h5part"]
@@ -66,18 +69,9 @@ __all__ = ["STORE_FORMAT", "StoredSet", "fill_to_store", "open_store", "write_h5
 #: Value of the ``sph_store`` attribute: the layout's name and version.
 STORE_FORMAT = "ase_sph-zarr-1"
 
-_COMPLETE = "sph_complete"
+_COMPLETE = COMPLETE_KEY
 _KEY_COLUMNS = ("positions", "cell_index", "site")
 _UNIFORM_COLUMNS = ("masses", "h", "rho", "volume")
-
-
-def _require(module: str, what: str):
-    import importlib
-
-    try:
-        return importlib.import_module(module)
-    except ImportError:
-        raise InputError(f"{what} needs {module}: pip install 'ase_sph[scale]'") from None
 
 
 # --- writing -----------------------------------------------------------------
@@ -166,7 +160,7 @@ def _write_chunk(path: str, task: ChunkTask,
 @contextlib.contextmanager
 def _cluster(client: Any) -> Iterator[Any]:
     """A dask.distributed client: the one given, one to an address, or a local cluster of 2."""
-    distributed = _require("distributed", "fill_to_store")
+    distributed = require("distributed", "fill_to_store", extra="scale")
     if isinstance(client, distributed.Client):
         yield client
         return
@@ -190,7 +184,7 @@ _SUBMIT = 16
 def _run_tasks(client: Any, path: str, tasks: list[ChunkTask], n: int,
                species: np.ndarray | None = None) -> None:
     """Every chunk written by the workers; refused unless they wrote exactly n particles."""
-    distributed = _require("distributed", "fill_to_store")
+    distributed = require("distributed", "fill_to_store", extra="scale")
     # Submitted a few at a time: each task carries the rows it spans, and one
     # graph of them all would be large.
     futures = []
@@ -309,9 +303,9 @@ def fill_to_store(
     FileExistsInputError
         If ``path`` exists and ``force`` is False.
     """
-    zarr = _require("zarr", "fill_to_store")
+    zarr = require("zarr", "fill_to_store")
     from .lattice.nets import as_atoms
-    from .provenance import Net
+    from .particles.provenance import Net
 
     target = Path(os.fspath(path))
     if os.path.lexists(target) and not force:
@@ -346,7 +340,7 @@ def fill_to_store(
     metadata = _metadata_set(first, setup.cell, Provenance((body,))).metadata()
     attributes = {key: (value.tolist() if isinstance(value, np.ndarray) else value)
                   for key, value in metadata.items()}
-    attributes.update(sph_store=STORE_FORMAT, sph_count=n, sph_chunk_particles=chunk)
+    attributes.update({STORE_KEY: STORE_FORMAT, COUNT_KEY: n, CHUNK_PARTICLES_KEY: chunk})
     temporary = _hidden_beside(target, "tmp")
     tasks = list(plan.tasks(chunk))
     # The clean-up runs inside the signal guard: a SIGTERM removes the
@@ -384,8 +378,8 @@ def open_store(path: str | os.PathLike) -> "StoredSet":
         interrupted or unfinished write), or its arrays disagree with its
         count; names the path.
     """
-    zarr = _require("zarr", "open_store")
-    da = _require("dask.array", "open_store")
+    zarr = require("zarr", "open_store")
+    da = require("dask.array", "open_store")
     name = os.fspath(path)
     if not os.path.isdir(name):
         raise _bad_store(name, "no such directory")
@@ -394,16 +388,16 @@ def open_store(path: str | os.PathLike) -> "StoredSet":
         attributes = dict(root.attrs)
     except Exception as exc:  # zarr raises many kinds for a non-store
         raise _bad_store(name, f"not a Zarr v3 group ({type(exc).__name__}: {exc})") from None
-    if attributes.get("sph_store") != STORE_FORMAT:
-        raise _bad_store(name, f"sph_store is {attributes.get('sph_store')!r}, "
+    if attributes.get(STORE_KEY) != STORE_FORMAT:
+        raise _bad_store(name, f"sph_store is {attributes.get(STORE_KEY)!r}, "
                                f"not {STORE_FORMAT!r}")
     if attributes.get(_COMPLETE) is not True:
         raise _bad_store(name, "no completion marker (the write was interrupted or is "
                                "still running)")
-    n = attributes.get("sph_count")
+    n = attributes.get(COUNT_KEY)
     if not isinstance(n, int) or isinstance(n, bool) or n < 0:
         raise _bad_store(name, f"sph_count is {n!r}")
-    kinds = decode_json(str(attributes["sph_columns"]), name)
+    kinds = decode_json(str(attributes[COLUMNS_KEY]), name)
     columns = {}
     for column, (dtype, width) in kinds.items():
         try:
@@ -415,8 +409,8 @@ def open_store(path: str | os.PathLike) -> "StoredSet":
             raise _bad_store(name, f"column {column!r} has shape {tuple(array.shape)} dtype "
                                    f"{array.dtype}, expected {shape} {dtype}")
         columns[column] = da.from_zarr(array)
-    provenance = Provenance.from_dict(decode_json(str(attributes["sph_provenance"]), name))
-    cell = attributes.get("sph_cell")
+    provenance = Provenance.from_dict(decode_json(str(attributes[PROVENANCE_KEY]), name))
+    cell = attributes.get(CELL_KEY)
     return StoredSet(
         path=name, columns=MappingProxyType(columns), provenance=provenance,
         cell=None if cell is None else np.reshape(np.asarray(cell, dtype=np.float64), (3, 3)),
@@ -450,7 +444,7 @@ class StoredSet:
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __len__(self) -> int:
-        return int(self.attributes["sph_count"])
+        return int(self.attributes[COUNT_KEY])
 
     def __repr__(self) -> str:
         return (f"StoredSet({self.path!r}, n={len(self)}, lattice={self.lattice!r}, "
@@ -462,7 +456,7 @@ class StoredSet:
 
     @property
     def chunk_particles(self) -> int:
-        return int(self.attributes["sph_chunk_particles"])
+        return int(self.attributes[CHUNK_PARTICLES_KEY])
 
     @property
     def periodic(self) -> bool:
@@ -478,6 +472,33 @@ class StoredSet:
     def positions(self) -> Any:
         """(n, 3) dask array of positions (length unit)."""
         return self.columns["positions"]
+
+    @property
+    def masses(self) -> Any:
+        """(n,) float64 dask array of masses (mass unit)."""
+        return self.columns["masses"]
+
+    @property
+    def h(self) -> Any:
+        """(n,) float64 dask array of smoothing lengths (length unit)."""
+        return self.columns["h"]
+
+    @property
+    def density(self) -> Any:
+        """(n,) float64 dask array of material density, the ``rho`` column (mass / length**3)."""
+        return self.columns["rho"]
+
+    @property
+    def volumes(self) -> Any:
+        """(n,) float64 dask array of volumes, the ``volume`` column (length**3)."""
+        return self.columns["volume"]
+
+    @property
+    def pbc(self) -> tuple[bool, bool, bool]:
+        """Which cell vectors repeat, as :attr:`ParticleSet.pbc`."""
+        if self.cell is None:
+            return (False, False, False)
+        return (True, True, self.dim == 3)
 
     @property
     def lattice(self) -> str:
@@ -496,15 +517,15 @@ class StoredSet:
 
     def metadata(self) -> dict[str, Any]:
         """The set's ``sph_*`` metadata, as :meth:`ParticleSet.metadata` gives it."""
-        skip = {"sph_store", "sph_count", "sph_chunk_particles", _COMPLETE}
+        skip = {STORE_KEY, COUNT_KEY, CHUNK_PARTICLES_KEY, _COMPLETE}
         info = {k: v for k, v in self.attributes.items() if k not in skip}
-        if "sph_cell" in info:
-            info["sph_cell"] = np.asarray(info["sph_cell"], dtype=np.float64)
+        if CELL_KEY in info:
+            info[CELL_KEY] = np.asarray(info[CELL_KEY], dtype=np.float64)
         return info
 
     def uniform_value(self, name: str) -> float | None:
         """The one value of a uniform float column, else None."""
-        values = decode_json(str(self.attributes.get("sph_uniform", "{}")), self.path)
+        values = decode_json(str(self.attributes.get(UNIFORM_KEY, "{}")), self.path)
         value = values.get(name)
         return None if value is None else float(value)
 
@@ -609,7 +630,7 @@ def write_h5part(stored: StoredSet, path: str | os.PathLike, *, force: bool = Fa
     FileExistsInputError
         If ``path`` exists and ``force`` is False.
     """
-    h5py = _require("h5py", "write_h5part")
+    h5py = require("h5py", "write_h5part", extra="scale")
     from .io.atomic import atomic_write
 
     n = len(stored)
@@ -620,7 +641,7 @@ def write_h5part(stored: StoredSet, path: str | os.PathLike, *, force: bool = Fa
         with h5py.File(temporary, "w") as handle:
             for key, value in stored.metadata().items():
                 handle.attrs[key] = value
-            handle.attrs["sph_count"] = n
+            handle.attrs[COUNT_KEY] = n
             step = handle.create_group("Step#0")
             datasets: dict[str, list] = {}
             for name, array in stored.columns.items():

@@ -7,7 +7,7 @@ Layout::
 
 The first line is the header row (no comment lines, which ``pandas.read_csv``
 with its default arguments would take for rows); every column of the set is
-written under the flat names of :mod:`ase_sph.schema` (``x``, ``y``, ``z``
+written under the flat names of :mod:`ase_sph.particles.schema` (``x``, ``y``, ``z``
 for positions, ``vx`` ... for velocity, ``name_0`` ... for a user's vector
 column), which are also the names sarracen looks for (``x``, ``y``, ``z``,
 ``h``, ``mass``, ``rho``). The last header field names one more column,
@@ -29,9 +29,10 @@ import warnings
 
 import numpy as np
 
+from ..particles.metadata import CSV_FIELD, UNITS_KEY
 from ..errors import FormatError
 from ..particles import ParticleSet
-from ..schema import column_spec, flat_names
+from ..particles.schema import column_spec, flat_names
 from ._columns import (COUNT_KEY, build_set, check_count, checked_metadata, column_layout,
                        file_metadata, flatten, unflatten)
 from ._text import FLOAT, ends_with_newline, metadata_from_json, metadata_to_json, write_rows
@@ -39,11 +40,9 @@ from ._text import FLOAT, ends_with_newline, metadata_from_json, metadata_to_jso
 __all__ = ["METADATA_FIELD", "files", "read"]
 
 #: The last header field: this prefix, then base64 of the metadata's JSON.
-METADATA_FIELD = "sph_metadata:"
+METADATA_FIELD = CSV_FIELD
 #: The first line of files written by ase_sph 0.2 and before.
 _MAGIC = "# ase_sph particle set "
-#: Metadata key of the csv's units, ``{flat name: unit}`` (written, not read back).
-UNITS_KEY = "sph_units"
 
 
 def _units(ps: ParticleSet) -> dict[str, str]:

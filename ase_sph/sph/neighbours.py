@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 from ..lattice.translations import MAX_TRANSLATIONS, periodic_images, repeats
 from ..domains import AxisBoxDomain, DistanceDomain
 from ..errors import AseSphError, InputError, MemoryLimitError, validate_bool, validate_positive
+from ..errors import validate_tol
 from ..domains.protocol import ExactDistanceDomain
 from ..generate.bounds import rounding_margin
 from ..generate.plan import plan_fill
@@ -493,7 +494,7 @@ def neighbour_counts(
         If ``radius``, ``tol`` or ``method`` is out of range, or
         ``method='lattice'`` cannot serve the set (the message says why).
     """
-    tol = validate_positive("tol", tol)
+    tol = validate_tol(tol)
     inclusive = validate_bool("inclusive", inclusive)
     method = validate_method(method)
     if _is_stored(ps):

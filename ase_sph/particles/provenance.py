@@ -11,7 +11,6 @@ Units: any consistent system (SI in the examples).
 
 from __future__ import annotations
 
-import base64
 import json
 import math
 import threading
@@ -21,9 +20,9 @@ from typing import Any, Mapping
 import numpy as np
 from ase import Atoms
 
-from .errors import FormatError, NetError
+from ..errors import FormatError, NetError
 
-__all__ = ["Body", "Net", "Provenance", "decode_json", "encode_json"]
+__all__ = ["Body", "Net", "Provenance"]
 
 
 def _frozen(value: object, shape: tuple[int, ...] | None = None) -> np.ndarray:
@@ -87,8 +86,8 @@ class Net:
         NetError
             If ``atoms`` is not a valid periodic net.
         """
-        from .lattice.nets import NET_KEY, NOTE_KEY, SPACING_KEY, nearest_neighbour_distance, net_dim, net_name
-        from .generate.origin import basis_fractions
+        from ..lattice.nets import NET_KEY, NOTE_KEY, SPACING_KEY, nearest_neighbour_distance, net_dim, net_name
+        from ..generate.origin import basis_fractions
 
         # Naming a net compares it with every named net (a few ms): a value
         # is kept for the geometry and labels it was made from.
@@ -116,7 +115,7 @@ class Net:
 
     def to_atoms(self) -> Atoms:
         """The net as a periodic ``Atoms`` (labelled with its name when named)."""
-        from .lattice.nets import NET_KEY, NOTE_KEY, PLANE_PBC, SPACING_KEY
+        from ..lattice.nets import NET_KEY, NOTE_KEY, PLANE_PBC, SPACING_KEY
 
         atoms = Atoms(
             symbols=["X"] * len(self.basis),
@@ -139,7 +138,7 @@ class Net:
     @property
     def volume_per_particle(self) -> float:
         """Cell volume over basis count (length unit cubed); an area for ``dim = 2``."""
-        from .lattice.nets import cell_measure
+        from ..lattice.nets import cell_measure
 
         return cell_measure(self.cell, self.dim) / len(self.basis)
 
@@ -237,7 +236,7 @@ class Body:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Body":
-        from .domains.spec import from_spec
+        from ..domains.spec import from_spec
 
         spec = data.get("domain")
         net = data.get("net")
@@ -294,48 +293,3 @@ class Provenance:
     def __repr__(self) -> str:
         names = ", ".join(f"{b.name}:{b.type}" for b in self.bodies)
         return f"Provenance({names or 'unknown'})"
-
-
-# --- JSON in file headers --------------------------------------------------
-
-_BASE64 = "base64:"
-
-
-def encode_json(value: object) -> str:
-    """One line of JSON; base64 where it holds a backslash.
-
-    ASE's extxyz header parser mangles escaped quotes inside strings, so a
-    value that needs escapes travels as base64.
-    """
-    text = json.dumps(value, separators=(",", ":"), allow_nan=False, default=_plain)
-    if "\\" in text:
-        data = text.encode()
-        # Spaces to a multiple of 3 bytes: no '=' padding, which ASE's extxyz
-        # header parser would take for a key-value separator.
-        data += b" " * (-len(data) % 3)
-        return _BASE64 + base64.b64encode(data).decode("ascii")
-    return text
-
-
-def decode_json(text: str, path: str = "metadata") -> Any:
-    """Read what :func:`encode_json` wrote.
-
-    Raises
-    ------
-    FormatError
-        If ``text`` is not valid JSON (or base64 JSON); names ``path``.
-    """
-    try:
-        if text.startswith(_BASE64):
-            text = base64.b64decode(text[len(_BASE64):]).decode()
-        return json.loads(text)
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise FormatError(f"{path!r}: its metadata is not valid JSON ({exc})") from None
-
-
-def _plain(value: object) -> object:
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"cannot write {type(value).__name__} as JSON")
