@@ -96,3 +96,21 @@ def test_periodic_box_reports_strain_when_nothing_fits():
         periodic_box(net, size=(1.0, -1.0, 1.0))
     with pytest.raises(InputError, match="max_cells"):
         periodic_box(net, size=1.0, max_cells=0)
+
+
+@pytest.mark.parametrize("size", [1e300, (1.0, 1.0, 1e19), 3e6])
+def test_periodic_box_refuses_a_size_whose_cells_overflow_int64(size):
+    """size=1e300 gave a supercell of -9.2e18 cells (int64 wrapped); now a named refusal."""
+    with pytest.raises(InputError, match="cells of the net"):
+        periodic_box(ase_sph.fcc_net(h0=1.0), size=size)
+
+
+def test_periodic_box_just_under_the_cell_bound_is_made():
+    """The bound is the int64 count, not a smaller guess: 2**40 periods along x fit."""
+    net = ase_sph.fcc_net(h0=1.0)
+    one = periodic_box(net, size=1e-9)  # one period along each axis
+    period = one.box.hi - one.box.lo
+    long = periodic_box(net, size=period * (2.0**40, 1, 1))
+    assert long.cells == 2**40 * one.cells
+    # The cell count is the box's volume over the net's cell volume.
+    assert long.cells == pytest.approx(np.prod(long.box.hi - long.box.lo) / net.cell.volume)

@@ -8,6 +8,7 @@ crystal. Lengths in the net's unit.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,6 +24,9 @@ from ..lattice.orientation import ANGLE_TOL, integer_combinations
 __all__ = ["PeriodicBox", "periodic_box"]
 
 FloatArray = NDArray[np.float64]
+
+# Cells a supercell may hold (log2): its count and entries stay exact in int64.
+_LOG2_MAX_CELLS = 62.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,7 +144,15 @@ def periodic_box(net: Atoms, *, lo: object = (0.0, 0.0, 0.0), size: object,
     combination, _ = _axis_vectors(cell, reach)
     vectors = combination @ cell
     periods = np.linalg.norm(vectors, axis=1)
-    repeats = np.maximum(np.round(wished / periods), 1).astype(np.int64)
+    periods_wished = np.maximum(np.round(wished / periods), 1.0)
+    # The supercell's entries and its cell count are int64: a size of so many
+    # periods that they would wrap is refused before any integer is made.
+    # (Counted in logarithms: the count itself may overflow a float.)
+    log_cells = float(np.log2(periods_wished).sum()) + math.log2(abs(np.linalg.det(combination)))
+    if not log_cells < _LOG2_MAX_CELLS:
+        raise InputError(f"size {size!r} is 2**{log_cells:.4g} cells of the net, more than a "
+                         f"supercell can count (2**{_LOG2_MAX_CELLS:g}); give a smaller size")
+    repeats = periods_wished.astype(np.int64)
     supercell = combination * repeats[:, None]
     edges = supercell @ cell
     lengths = np.linalg.norm(edges, axis=1)
