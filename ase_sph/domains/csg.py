@@ -13,10 +13,13 @@ has. The signed distance of a combination is ``min(a, b)``, ``max(a, b)``
 and ``max(a, -b)``: its sign is exact, its magnitude a lower bound of the
 distance to the combination's boundary (exact where one part's surface is
 the nearest boundary, for instance outside a union or inside an
-intersection), which is all the fill's boundary rule needs.
+intersection), which is all the fill's boundary rule needs. A combination
+says whether it is ``convex``: an intersection of convex parts is.
 
 Volumes are exact where they follow from the parts (parts whose bounding
-boxes are disjoint, a subtrahend inside a convex minuend, boxes); otherwise
+boxes are disjoint, a subtrahend inside a convex minuend, boxes: the parts'
+:class:`~ase_sph.domains.protocol.ConvexityDomain` and
+:class:`~ase_sph.domains.AxisBoxDomain` say which); otherwise
 the overlap is integrated by randomised quasi-Monte Carlo (scrambled Sobol
 points, 16 replicates of 4096 in the box where the parts overlap), and
 :attr:`volume_rel_error` gives the relative standard error, with the parts'
@@ -40,7 +43,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import DomainError
-from .protocol import DescribedDomain, DistanceDomain, RowDomain, domain_dim, validate_domain
+from .intervals import combine_intervals, merge_intervals
+from .protocol import (AxisBoxDomain, DescribedDomain, DistanceDomain, RowDomain, domain_dim,
+                       is_convex, validate_domain)
 
 __all__ = [
     "CSGOperators",
@@ -58,68 +63,6 @@ IntArray = NDArray[np.int64]
 #: Quasi-Monte Carlo: replicates (for the standard error) and points in each.
 QMC_REPLICATES = 16
 QMC_POINTS = 4096
-
-
-# --- interval lists, row by row ------------------------------------------------
-
-
-def merge_intervals(row: IntArray, t_lo: FloatArray, t_hi: FloatArray):
-    """Union of intervals per row: sorted, overlapping and touching ones joined.
-
-    Returns ``(row, t_lo, t_hi)`` sorted by row, then t, disjoint within each row.
-    """
-    keep = np.asarray(t_lo) <= np.asarray(t_hi)
-    row = np.asarray(row)[keep].astype(np.int64)
-    t_lo = np.asarray(t_lo, dtype=np.float64)[keep]
-    t_hi = np.asarray(t_hi, dtype=np.float64)[keep]
-    if row.size == 0:
-        return row, t_lo, t_hi
-    order = np.lexsort((t_lo, row))
-    row, t_lo, t_hi = row[order], t_lo[order], t_hi[order]
-    same = np.concatenate(([False], row[1:] == row[:-1]))
-    first = np.flatnonzero(~same)
-    position = np.arange(row.size) - np.repeat(first, np.diff(np.append(first, row.size)))
-    # The running end within each row, one rank at a time (rows hold few intervals).
-    running = t_hi.copy()
-    for rank in range(1, int(position.max()) + 1):
-        at = np.flatnonzero(position == rank)
-        running[at] = np.maximum(running[at], running[at - 1])
-    new = ~same | (t_lo > np.concatenate(([np.inf], running[:-1])))
-    starts = np.flatnonzero(new)
-    ends = np.append(starts[1:], row.size) - 1
-    return row[starts], t_lo[starts], running[ends]
-
-
-def combine_intervals(parts: Sequence[tuple[IntArray, FloatArray, FloatArray]],
-                      rule: Callable[[NDArray[np.int64]], NDArray[np.bool_]]):
-    """Intervals where ``rule(cover)`` holds, ``cover`` (events, parts) counting each part.
-
-    Each part's intervals are merged first; then one sweep over the sorted
-    start and end events of every row gives, after each event, how many
-    intervals of each part cover it (0 or 1). Starts sort before ends at
-    the same t, so closed intervals that touch share their end point.
-    """
-    merged = [merge_intervals(*p) for p in parts]
-    rows = np.concatenate([np.concatenate([m[0], m[0]]) for m in merged])
-    if rows.size == 0:
-        empty = np.empty(0)
-        return np.empty(0, np.int64), empty, empty
-    t = np.concatenate([np.concatenate([m[1], m[2]]) for m in merged])
-    part = np.concatenate([np.full(2 * m[0].size, k) for k, m in enumerate(merged)])
-    delta = np.concatenate([np.concatenate([np.ones(m[0].size, np.int64),
-                                            -np.ones(m[0].size, np.int64)]) for m in merged])
-    order = np.lexsort((-delta, t, rows))
-    rows, t, part, delta = rows[order], t[order], part[order], delta[order]
-    cover = np.zeros((rows.size, len(parts)), dtype=np.int64)
-    cover[np.arange(rows.size), part] = delta
-    cover = np.cumsum(cover, axis=0)  # every row's events sum to zero: rows do not leak
-    state = rule(cover)
-    before = np.concatenate(([False], state[:-1] & (rows[1:] == rows[:-1])))
-    after = np.concatenate((state[1:] & (rows[1:] == rows[:-1]), [False]))
-    starts = np.flatnonzero(state & ~before)
-    ends = np.flatnonzero(state & ~after) + 1
-    # A state that holds after event i holds until event i + 1 of the same row.
-    return rows[starts], t[starts], t[np.minimum(ends, rows.size - 1)]
 
 
 # --- volumes -------------------------------------------------------------------
@@ -145,22 +88,10 @@ def _measure(lo: FloatArray, hi: FloatArray, dim: int) -> float:
 
 def _exact_box(domain: object) -> tuple[FloatArray, FloatArray] | None:
     """The box a domain exactly is (AxisBoxDomain), else None."""
-    axis_box = getattr(domain, "axis_box", None)
-    if not callable(axis_box):
+    if not isinstance(domain, AxisBoxDomain):
         return None
-    lo, hi = axis_box()
+    lo, hi = domain.axis_box()
     return np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
-
-
-def _is_convex(domain: object) -> bool:
-    from .planar import Disc, Polygon, Rectangle
-    from .shapes import Box, Cylinder, Sphere
-
-    if isinstance(domain, (Box, Sphere, Cylinder, Rectangle, Disc)):
-        return True
-    if isinstance(domain, Polygon):
-        return domain.is_convex
-    return isinstance(domain, Intersection) and all(_is_convex(p) for p in domain.parts)
 
 
 def _hull_points(domain: object) -> FloatArray:
@@ -179,7 +110,7 @@ def _hull_points(domain: object) -> FloatArray:
 
 def _inside(inner: object, outer: object) -> bool:
     """True when ``inner`` certainly lies in ``outer`` (a convex outer holds inner's hull)."""
-    return _is_convex(outer) and bool(np.all(getattr(outer, "contains")(_hull_points(inner))))
+    return is_convex(outer) and bool(np.all(getattr(outer, "contains")(_hull_points(inner))))
 
 
 def _rel_error(domain: object) -> float:
@@ -285,6 +216,12 @@ class _Combination(CSGOperators):
     def dim(self) -> int:
         """Space dimensions of the parts (all the same): 3, or 2 for regions of the plane z = 0."""
         return domain_dim(self.parts[0])
+
+    @property
+    def convex(self) -> bool:
+        """Whether the combination is known to be convex (see ConvexityDomain): a union or a
+        difference is not taken to be."""
+        return False
 
     def __getattr__(self, name: str) -> Any:
         # Capabilities are offered only when every part has them, so that
@@ -440,6 +377,11 @@ class Intersection(_Combination):
         overlap = _box_overlap([_bounds(p) for p in self.parts], self.dim)
         assert overlap is not None  # checked on construction
         return overlap
+
+    @property
+    def convex(self) -> bool:
+        """An intersection of convex parts is convex (see ConvexityDomain)."""
+        return all(is_convex(p) for p in self.parts)
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         points = np.asarray(points, dtype=np.float64)

@@ -70,7 +70,8 @@ from numpy.typing import NDArray
 
 from ..errors import DomainError, InputError, validate_positive
 from .crossings import frame_across, row_crossings
-from .csg import CSGOperators, merge_intervals
+from .csg import CSGOperators
+from .intervals import merge_intervals
 
 __all__ = ["GRID_VOXELS", "Mesh"]
 

@@ -35,9 +35,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import DomainError, InputError, validate_positive
-from .csg import CSGOperators, merge_intervals
+from ._geometry import ball_chord, box_distance, intervals_from_chord, points_array, slab
+from .csg import CSGOperators
+from .intervals import merge_intervals
 from .protocol import _has_bool, vector3
-from .shapes import _ball_chord, _capped_distance, _intervals_from_chord, _points, _slab
 
 __all__ = ["Disc", "Polygon", "Rectangle", "plane_tolerance"]
 
@@ -104,6 +105,11 @@ class _Planar(CSGOperators):
     dim = 2
 
     @property
+    def convex(self) -> bool:
+        """Whether the region is convex (see ConvexityDomain): a rectangle and a disc are."""
+        return True
+
+    @property
     def bounds(self) -> tuple[FloatArray, FloatArray]:
         raise NotImplementedError  # pragma: no cover - every shape has its own
 
@@ -131,7 +137,7 @@ class _Planar(CSGOperators):
 
         A point more than :func:`plane_tolerance` off the plane is outside.
         """
-        points = _points(points)
+        points = points_array(points)
         x, y, z = points[:, 0], points[:, 1], points[:, 2]
         return np.asarray((np.abs(z) <= self._tol) & self._plane_contains(x, y))
 
@@ -141,7 +147,7 @@ class _Planar(CSGOperators):
         Exact distance to the region's boundary line, negative inside; the
         z coordinate is ignored (use :meth:`contains` for membership).
         """
-        points = _points(points)
+        points = points_array(points)
         return np.asarray(self._plane_distance(points[:, :2]), dtype=np.float64)
 
     def intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
@@ -164,7 +170,7 @@ class _Planar(CSGOperators):
             row crossing the plane gets ``t_lo == t_hi`` at its crossing
             where that point is within ``pad`` of the region.
         """
-        origins = _points(origins)
+        origins = points_array(origins)
         d = vector3("direction", direction)
         pad = float(pad)
         reach = pad + self._tol
@@ -243,15 +249,14 @@ class Rectangle(_Planar):
         return (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1])
 
     def _plane_distance(self, xy: FloatArray) -> FloatArray:
-        center, half = 0.5 * (self.lo + self.hi), 0.5 * (self.hi - self.lo)
-        return _capped_distance([np.abs(xy[:, k] - center[k]) - half[k] for k in range(2)])
+        return box_distance(xy, self.lo, self.hi, 2)
 
     def _chords(self, xy: FloatArray, d: FloatArray, pad: float):
         t_lo, t_hi = np.full(len(xy), -np.inf), np.full(len(xy), np.inf)
         for k in range(2):
-            a, b = _slab(xy[:, k], float(d[k]), self.lo[k] - pad, self.hi[k] + pad)
+            a, b = slab(xy[:, k], float(d[k]), self.lo[k] - pad, self.hi[k] + pad)
             t_lo, t_hi = np.maximum(t_lo, a), np.minimum(t_hi, b)
-        return _intervals_from_chord(t_lo, t_hi)
+        return intervals_from_chord(t_lo, t_hi)
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "rectangle", "lo": self.lo.tolist(), "hi": self.hi.tolist()}
@@ -314,7 +319,7 @@ class Disc(_Planar):
         return np.hypot(xy[:, 0] - self.center[0], xy[:, 1] - self.center[1]) - self.radius
 
     def _chords(self, xy: FloatArray, d: FloatArray, pad: float):
-        return _intervals_from_chord(*_ball_chord(xy - self.center[:2], d, self.radius + pad))
+        return intervals_from_chord(*ball_chord(xy - self.center[:2], d, self.radius + pad))
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "disc", "center": self.center[:2].tolist(), "radius": self.radius}
@@ -456,6 +461,11 @@ class Polygon(_Planar):
         """Whether the polygon is convex (collinear vertices allowed)."""
         return bool(self.__dict__["_convex"])
 
+    @property
+    def convex(self) -> bool:
+        """:attr:`is_convex` (see ConvexityDomain)."""
+        return self.is_convex
+
     def _edges(self):
         v = self.vertices
         w = np.roll(v, -1, axis=0)
@@ -544,13 +554,13 @@ class Polygon(_Planar):
         ux, uy = (bx - ax) / length, (by - ay) / length
         along = (ox - ax) * ux + (oy - ay) * uy
         across = (ox - ax) * -uy + (oy - ay) * ux
-        a_lo, a_hi = _slab(along, dx * ux + dy * uy, 0.0, length)
-        n_lo, n_hi = _slab(across, -dx * uy + dy * ux, -pad, pad)
+        a_lo, a_hi = slab(along, dx * ux + dy * uy, 0.0, length)
+        n_lo, n_hi = slab(across, -dx * uy + dy * ux, -pad, pad)
         pieces = [(np.maximum(a_lo, n_lo), np.minimum(a_hi, n_hi))]
         direction = np.array([dx, dy])
         for cx, cy in ((ax, ay), (bx, by)):
             q = np.column_stack([ox - cx, oy - cy])
-            pieces.append(_ball_chord(q, direction, pad))
+            pieces.append(ball_chord(q, direction, pad))
         t_lo = np.min([np.where(lo <= hi, lo, np.inf) for lo, hi in pieces], axis=0)
         t_hi = np.max([np.where(lo <= hi, hi, -np.inf) for lo, hi in pieces], axis=0)
         row = np.flatnonzero(t_lo <= t_hi)

@@ -14,6 +14,9 @@ concrete class, so a user's shape gains a fast path by offering the method:
   axis-aligned cell take exact per-axis ranges, and periodic sets need it.
 - :class:`DescribedDomain`: ``spec()``, a JSON-able description from which
   :func:`ase_sph.domains.from_spec` builds the domain again (files keep it).
+- :class:`ConvexityDomain`: ``convex``, whether the domain is convex, so
+  that combinations know a part holds another where it holds its hull
+  (:func:`is_convex` asks it; a domain that does not say is not convex).
 
 Each capability is a protocol of its one method (or property) alone, so
 that a user's domain need not spell out ``dim`` to gain it.
@@ -33,11 +36,13 @@ from ..errors import DomainError, InputError, validate_positive
 __all__ = [
     "AxisBoxDomain",
     "CentredDomain",
+    "ConvexityDomain",
     "DescribedDomain",
     "DistanceDomain",
     "Domain",
     "RowDomain",
     "domain_dim",
+    "is_convex",
     "validate_domain",
 ]
 
@@ -141,6 +146,21 @@ class DescribedDomain(Protocol):
     def spec(self) -> dict[str, Any]:
         """A JSON-able description, ``{"kind": name, ...}`` (see ``from_spec``)."""
         ...
+
+
+@runtime_checkable
+class ConvexityDomain(Protocol):
+    """A domain that says whether it is convex."""
+
+    @property
+    def convex(self) -> bool:
+        """True where every segment between two points of the domain lies in it."""
+        ...
+
+
+def is_convex(domain: object) -> bool:
+    """Whether ``domain`` says it is convex (:class:`ConvexityDomain`); False where it does not say."""
+    return isinstance(domain, ConvexityDomain) and bool(domain.convex)
 
 
 def domain_dim(domain: object) -> int:

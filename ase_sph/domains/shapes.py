@@ -14,51 +14,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import DomainError, validate_positive
+from ._geometry import (ball_chords, box_distance, capped_distance, chord_roots,
+                        intervals_from_chord, points_array, slab)
 from .csg import CSGOperators
 from .protocol import vector3
 
 __all__ = ["Box", "Cylinder", "Sphere"]
-
-
-_EMPTY = (np.inf, -np.inf)
-
-
-def _slab(p: np.ndarray, d: float, lo: float, hi: float):
-    """Interval of t with lo <= p + t d <= hi, for arrays p and a scalar d."""
-    if d == 0.0:
-        inside = (p >= lo) & (p <= hi)
-        return np.where(inside, -np.inf, np.inf), np.where(inside, np.inf, -np.inf)
-    # A direction nearly parallel to the slab overflows to +-inf: still right.
-    with np.errstate(over="ignore"):
-        a, b = (lo - p) / d, (hi - p) / d
-    return np.minimum(a, b), np.maximum(a, b)
-
-
-def _ball_chords(q: np.ndarray, d: np.ndarray, radii: tuple[float, ...]):
-    """Intervals of t with |q + t d| <= radius, rows of q against one d, for each radius."""
-    a = float(d @ d)
-    qq = np.einsum("ij,ij->i", q, q)
-    if a == 0.0:
-        inside = [qq <= radius**2 for radius in radii]
-        return [(np.where(i, -np.inf, np.inf), np.where(i, np.inf, -np.inf)) for i in inside]
-    b = q @ d
-    return [_chord_roots(b, qq, a, radius) for radius in radii]
-
-
-def _ball_chord(q: np.ndarray, d: np.ndarray, radius: float):
-    """Interval of t with |q + t d| <= radius, rows of q against one d."""
-    return _ball_chords(q, d, (radius,))[0]
-
-
-def _chord_roots(b: np.ndarray, qq: np.ndarray, a: float, radius: float):
-    """Roots t of ``a t^2 + 2 b t + qq = radius^2``: the chord of a ball (a > 0)."""
-    disc = b * b - a * (qq - radius**2)
-    root = np.sqrt(np.maximum(disc, 0.0))
-    missed = disc < 0
-    return (
-        np.where(missed, _EMPTY[0], (-b - root) / a),
-        np.where(missed, _EMPTY[1], (-b + root) / a),
-    )
 
 
 def _finite_volume(shape: str, volume: float, values: str) -> None:
@@ -77,40 +38,15 @@ def _float_power(base: float, exponent: int) -> float:
 _vector = vector3
 
 
-def _points(points: np.ndarray) -> np.ndarray:
-    points = np.asarray(points, dtype=np.float64)
-    if points.ndim != 2 or points.shape[1] != 3:
-        raise DomainError(f"points must be an (n, 3) array, got shape {points.shape}")
-    return points
-
-
-def _intervals_from_chord(t_lo: np.ndarray, t_hi: np.ndarray):
-    """A convex shape's chords as intervals: one per row that meets the shape."""
-    rows = np.flatnonzero(t_lo <= t_hi)
-    return rows.astype(np.int64), t_lo[rows], t_hi[rows]
-
-
-def _capped_distance(outside: list[np.ndarray]) -> np.ndarray:
-    """Signed distance of an intersection of slabs, from each slab's excess.
-
-    ``outside[k]`` is how far a point lies beyond the k-th pair of faces
-    (negative inside). Exact for boxes and capped cylinders.
-    """
-    # The sums and maxima run pair by pair in the order given: the same
-    # operations as a reduction over a stacked (k, n) array, without the stack.
-    square = np.zeros_like(outside[0])
-    largest = np.full_like(outside[0], -np.inf)
-    for excess in outside:
-        positive = np.maximum(excess, 0.0)
-        square += positive * positive
-        np.maximum(largest, excess, out=largest)
-    return np.sqrt(square) + np.minimum(largest, 0.0)
-
-
 class _Shape(CSGOperators):
-    """What every shape shares: the dimension and the interval capability."""
+    """What every shape shares: the dimension, convexity and the interval capability."""
 
     dim = 3
+
+    @property
+    def convex(self) -> bool:
+        """Every shape here is convex (see ConvexityDomain)."""
+        return True
 
     def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         """Interval of t for which ``points + t * direction`` lies in the shape grown by ``pad``.
@@ -141,7 +77,7 @@ class _Shape(CSGOperators):
 
     def intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         """Inside stretch of each row ``origins[i] + t * direction`` (see RowDomain)."""
-        return _intervals_from_chord(*self.chord(np.asarray(origins, float),
+        return intervals_from_chord(*self.chord(np.asarray(origins, float),
                                                  np.asarray(direction, float), pad))
 
 
@@ -205,7 +141,7 @@ class Box(_Shape):
         return self.lo, self.hi
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        points = _points(points)
+        points = points_array(points)
         return np.asarray(((points >= self.lo) & (points <= self.hi)).all(axis=1))
 
     def _chords(self, points: np.ndarray, direction: np.ndarray, pads: tuple[float, ...]):
@@ -213,7 +149,7 @@ class Box(_Shape):
         for pad in pads:
             t_lo, t_hi = np.full(len(points), -np.inf), np.full(len(points), np.inf)
             for k in range(3):
-                a, b = _slab(points[:, k], float(direction[k]), self.lo[k] - pad,
+                a, b = slab(points[:, k], float(direction[k]), self.lo[k] - pad,
                              self.hi[k] + pad)
                 t_lo, t_hi = np.maximum(t_lo, a), np.minimum(t_hi, b)
             chords.append((t_lo, t_hi))
@@ -230,9 +166,7 @@ class Box(_Shape):
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the box's surface, negative inside, (n,) float64."""
-        points = _points(points)
-        center, half = 0.5 * (self.lo + self.hi), 0.5 * (self.hi - self.lo)
-        return _capped_distance([np.abs(points[:, k] - center[k]) - half[k] for k in range(3)])
+        return box_distance(points_array(points), self.lo, self.hi, 3)
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "box", "lo": self.lo.tolist(), "hi": self.hi.tolist()}
@@ -270,20 +204,20 @@ class Sphere(_Shape):
         return self.center - self.radius, self.center + self.radius
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        return _norm2(_offsets(_points(points), self.center)) <= self.radius**2
+        return _norm2(_offsets(points_array(points), self.center)) <= self.radius**2
 
     def support(self, normal: np.ndarray) -> float:
         """The largest ``dot(x, normal)`` over the ball, ``normal`` a unit vector (length unit)."""
         return float(self.center @ np.asarray(normal, dtype=np.float64)) + self.radius
 
     def _chords(self, points: np.ndarray, direction: np.ndarray, pads: tuple[float, ...]):
-        return _ball_chords(points - self.center, direction,
+        return ball_chords(points - self.center, direction,
                             tuple(self.radius + pad for pad in pads))
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the sphere, negative inside, (n,) float64."""
         # sqrt(|x - c|^2) - r, one component at a time.
-        distance = _norm2(_offsets(_points(points), self.center))
+        distance = _norm2(_offsets(points_array(points), self.center))
         np.sqrt(distance, out=distance)
         distance -= self.radius
         return distance
@@ -347,7 +281,7 @@ class Cylinder(_Shape):
         return self.center - half, self.center + half
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        offset = _offsets(_points(points), self.center)
+        offset = _offsets(points_array(points), self.center)
         along = _along(offset, self.axis)
         radial = _norm2(offset) - along * along
         return (np.abs(along) <= 0.5 * self.length) & (radial <= self.radius**2)
@@ -373,7 +307,7 @@ class Cylinder(_Shape):
         a = float(d @ d)
         radii = tuple(self.radius + pad for pad in pads)
         if a == 0.0:
-            radial = _ball_chords(offset - along[:, None] * self.axis, d, radii)
+            radial = ball_chords(offset - along[:, None] * self.axis, d, radii)
         else:
             qq = np.zeros(len(along))
             b = np.zeros(len(along))
@@ -381,10 +315,10 @@ class Cylinder(_Shape):
                 q_k = offset[:, k] - along * self.axis[k]
                 qq += q_k * q_k
                 b += q_k * d[k]
-            radial = [_chord_roots(b, qq, a, radius) for radius in radii]
+            radial = [chord_roots(b, qq, a, radius) for radius in radii]
         chords = []
         for pad, (r_lo, r_hi) in zip(pads, radial):
-            a_lo, a_hi = _slab(along, d_along, -0.5 * self.length - pad,
+            a_lo, a_hi = slab(along, d_along, -0.5 * self.length - pad,
                                0.5 * self.length + pad)
             chords.append((np.maximum(a_lo, r_lo), np.minimum(a_hi, r_hi)))
         return chords
@@ -392,7 +326,7 @@ class Cylinder(_Shape):
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the capped cylinder, negative inside, (n,) float64."""
         # One component at a time, in place.
-        offset = _offsets(_points(points), self.center)
+        offset = _offsets(points_array(points), self.center)
         along = _along(offset, self.axis)
         radial = _norm2(offset)
         radial -= along * along
@@ -401,7 +335,7 @@ class Cylinder(_Shape):
         radial -= self.radius
         np.abs(along, out=along)
         along -= 0.5 * self.length
-        return _capped_distance([radial, along])
+        return capped_distance([radial, along])
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "cylinder", "center": self.center.tolist(), "axis": self.axis.tolist(),

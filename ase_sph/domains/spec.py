@@ -13,6 +13,9 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..errors import DomainError
+from . import csg
+from .mesh import Mesh
+from .planar import Disc, Polygon, Rectangle
 from .shapes import Box, Cylinder, Sphere
 
 __all__ = ["DOMAIN_KINDS", "describe", "from_flat", "from_spec"]
@@ -47,23 +50,17 @@ def _cylinder(spec: Mapping[str, Any]) -> Cylinder:
     )
 
 
-def _rectangle(spec: Mapping[str, Any]) -> object:
-    from .planar import Rectangle
-
+def _rectangle(spec: Mapping[str, Any]) -> Rectangle:
     return Rectangle(_numbers("rectangle", "lo", spec.get("lo"), 2),
                      _numbers("rectangle", "hi", spec.get("hi"), 2))
 
 
-def _disc(spec: Mapping[str, Any]) -> object:
-    from .planar import Disc
-
+def _disc(spec: Mapping[str, Any]) -> Disc:
     return Disc(_numbers("disc", "center", spec.get("center"), 2),
                 float(_numbers("disc", "radius", spec.get("radius"), None)[0]))
 
 
-def _polygon(spec: Mapping[str, Any]) -> object:
-    from .planar import Polygon
-
+def _polygon(spec: Mapping[str, Any]) -> Polygon:
     vertices = spec.get("vertices")
     if not isinstance(vertices, (list, tuple)):
         raise DomainError(f"polygon vertices must be a list of [x, y] pairs, got {vertices!r:.80}")
@@ -71,9 +68,7 @@ def _polygon(spec: Mapping[str, Any]) -> object:
                              for k, v in enumerate(vertices)]).reshape(-1, 2))
 
 
-def _mesh(spec: Mapping[str, Any]) -> object:
-    from .mesh import Mesh
-
+def _mesh(spec: Mapping[str, Any]) -> Mesh:
     band = spec.get("distance_band")
     if "path" in spec:
         path = spec["path"]
@@ -92,8 +87,6 @@ def _mesh(spec: Mapping[str, Any]) -> object:
 
 def _combination(kind: str) -> Callable[[Mapping[str, Any]], object]:
     def build(spec: Mapping[str, Any]) -> object:
-        from . import csg
-
         parts = spec.get("domains")
         if not isinstance(parts, (list, tuple)) or not all(isinstance(p, Mapping) for p in parts):
             raise DomainError(f"{kind} domains must be a list of domain specs, got {parts!r:.80}")
