@@ -23,11 +23,16 @@ from ase_sph.domains import (
     CentredDomain,
     Cylinder,
     DescribedDomain,
+    Disc,
     DistanceDomain,
     Domain,
+    GrowableDomain,
+    Polygon,
+    Rectangle,
     RowDomain,
     Sphere,
     from_spec,
+    is_convex,
 )
 
 # Labels of DomainContract.boundary(): what a closed domain must say of a point.
@@ -576,3 +581,42 @@ def test_filtering_path_matches_interval_path(origin):
     np.testing.assert_allclose(f_pos, r_pos, rtol=0, atol=1e-12 * spacing)
     np.testing.assert_array_equal(f_cell, r_cell)
     np.testing.assert_array_equal(f_site, r_site)
+
+
+@pytest.mark.parametrize("domain", [
+    Box([0.25, -0.5, 1.0], [1.5, 0.25, 3.0]),
+    Sphere([0.5, -1.0, 2.0], 1.5),
+    Cylinder([0.1, 0.2, 0.3], [1.0, 2.0, -0.5], 0.4, 1.3),
+    Rectangle([0.25, -0.5], [1.5, 0.25]),
+    Disc([0.5, -1.0], 1.5),
+], ids=repr)
+def test_shipped_shapes_say_they_are_convex_and_grow_around_their_offset(domain):
+    # Combinations ask ``convex``, walls ask ``grown``: never the class.
+    assert is_convex(domain)
+    assert isinstance(domain, GrowableDomain)
+    thickness = 0.125
+    grown = domain.grown(thickness)
+    points = _around_bounds(domain, np.random.default_rng(3), 20_000)
+    if domain.dim == 2:
+        points[:, 2] = 0.0
+    inner = np.asarray(domain.signed_distance(points))
+    outer = np.asarray(grown.signed_distance(points))
+    size = _size(domain)
+    # Square-edged where the shape has edges, so the grown shape holds the offset
+    # (and is the offset where the shape has none).
+    assert (outer <= inner - thickness + 1e-12 * size).all()
+    assert (outer >= inner - thickness - 1e-12 * size).any()
+    lo, hi = (np.asarray(v) for v in domain.bounds)
+    assert (np.asarray(grown.lo) <= lo).all() and (np.asarray(grown.hi) >= hi).all()
+    assert grown.shell_volume is not None and grown.shell_volume > 0.0
+    with pytest.raises(ase_sph.InputError, match="not sides of"):
+        domain.grown(thickness, ("+w",))
+    with pytest.raises(ase_sph.InputError, match="thickness"):
+        domain.grown(-1.0)
+
+
+def test_a_polygon_says_whether_it_is_convex():
+    assert is_convex(Polygon([[0, 0], [1, 0], [1, 1], [0, 1]]))
+    assert not is_convex(Polygon([[0, 0], [1, 0], [1, 1], [0.5, 0.2], [0, 1]]))
+    # A domain that does not say is not taken to be convex.
+    assert not is_convex(UserBall([0, 0, 0], 1.0))

@@ -152,6 +152,26 @@ def test_exact_volumes_where_they_follow():
     assert difference(box, slab).volume_rel_error == 0.0
 
 
+class _ConvexUserBall(UserBall):
+    """A user's ball that says it is convex (ConvexityDomain)."""
+
+    convex = True
+
+
+def test_a_domain_that_says_it_is_convex_holds_a_part_exactly():
+    # Combinations ask the part's ``convex``, not its class.
+    hole = Box([-0.2, -0.2, -0.2], [0.2, 0.2, 0.2])
+    said, unsaid = _ConvexUserBall([0, 0, 0], 1.0), UserBall([0, 0, 0], 1.0)
+    assert difference(said, hole).volume == said.volume - hole.volume
+    assert difference(said, hole).volume_rel_error == 0.0
+    assert difference(unsaid, hole).volume_rel_error > 0.0
+    # An intersection of convex parts is convex; a union is not taken to be.
+    ball = Sphere([0, 0, 0], 1.0)
+    assert intersection(ball, Box([-0.5, -0.5, -0.5], [2, 2, 2])).convex
+    assert not union(ball, Box([0.5, 0.5, 0.5], [2, 2, 2])).convex
+    assert not intersection(ball, union(ball, Box([0.5, 0.5, 0.5], [2, 2, 2]))).convex
+
+
 @pytest.mark.parametrize("d", [0.3, 0.7, 1.0])
 def test_estimated_volume_within_its_error(d):
     a, b = Sphere([0, 0, 0], 0.6), Sphere([d, 0, 0], 0.5)

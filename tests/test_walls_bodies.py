@@ -108,6 +108,41 @@ def test_a_sphere_shell_wall_has_its_exact_volume():
     assert (ball.signed_distance(wall.positions) <= 0.004 * (1 + 1e-6)).all()
 
 
+class _GrownBall:
+    """A user's ball that says how it grows (GrowableDomain): walls take its word."""
+
+    def __init__(self, center, radius):
+        self.ball = Sphere(center, radius)
+        self.calls = []
+
+    volume = property(lambda self: self.ball.volume)
+    bounds = property(lambda self: self.ball.bounds)
+    wall_sides = ("-q", "+q")
+
+    def contains(self, points):
+        return self.ball.contains(points)
+
+    def signed_distance(self, points):
+        return self.ball.signed_distance(points)
+
+    def grown(self, thickness, open_sides=()):
+        self.calls.append((thickness, open_sides))
+        return self.ball.grown(thickness)
+
+
+def test_a_domain_that_says_how_it_grows_gets_the_walls_of_its_grown_self():
+    atoms = net("cubic", spacing=SPACING)
+    user, ball = _GrownBall([0, 0, 0], 0.01), Sphere([0, 0, 0], 0.01)
+    wall = walls(user, atoms, density=1.0, thickness=0.004, mass="consistent",
+                 open_sides=("+q",), origin=default_origin(ball, atoms))
+    expected = walls(ball, atoms, density=1.0, thickness=0.004, mass="consistent")
+    assert user.calls == [(0.004, ("+q",))]
+    np.testing.assert_array_equal(wall.positions, expected.positions)
+    np.testing.assert_array_equal(wall.columns["masses"], expected.columns["masses"])
+    with pytest.raises(InputError, match=r"not sides of _GrownBall \(one of -q, \+q\)"):
+        walls(user, atoms, density=1.0, open_sides=("+z",))
+
+
 @pytest.mark.parametrize("kwargs, match", [
     ({"open_sides": ("+w",)}, "not sides of Box"),
     ({"thickness": 0.001, "n_layers": 2}, "not both"),

@@ -8,11 +8,15 @@ of their own (:mod:`ase_sph.domains.protocol`).
 from .protocol import (
     AxisBoxDomain,
     CentredDomain,
+    ConvexityDomain,
     DescribedDomain,
     DistanceDomain,
     Domain,
+    GrowableDomain,
+    Grown,
     RowDomain,
     domain_dim,
+    is_convex,
     validate_domain,
 )
 from .csg import CSGOperators, Difference, Intersection, Union, difference, intersection, union
@@ -26,6 +30,7 @@ __all__ = [
     "Box",
     "CSGOperators",
     "CentredDomain",
+    "ConvexityDomain",
     "Cylinder",
     "DOMAIN_KINDS",
     "DescribedDomain",
@@ -33,6 +38,8 @@ __all__ = [
     "Disc",
     "DistanceDomain",
     "Domain",
+    "GrowableDomain",
+    "Grown",
     "Intersection",
     "Mesh",
     "Polygon",
@@ -46,6 +53,7 @@ __all__ = [
     "from_flat",
     "from_spec",
     "intersection",
+    "is_convex",
     "union",
     "validate_domain",
 ]

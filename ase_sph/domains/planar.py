@@ -21,8 +21,10 @@ z = 0, filled by the two-dimensional nets (``ase_sph.net("hexagonal")``,
   point is within ``pad`` of the region.
 
 Each shape also has ``spec()`` (kinds ``"rectangle"``, ``"disc"``,
-``"polygon"`` of :func:`ase_sph.domains.from_spec`) and the CSG operators
-``|``, ``&`` and ``-`` (with other two-dimensional domains only).
+``"polygon"`` of :func:`ase_sph.domains.from_spec`), ``convex``, the CSG
+operators ``|``, ``&`` and ``-`` (with other two-dimensional domains
+only), and the rectangle and the disc their grown selves for walls
+(``wall_sides``, ``grown``; see :class:`~ase_sph.domains.GrowableDomain`).
 """
 
 from __future__ import annotations
@@ -37,8 +39,9 @@ from numpy.typing import NDArray
 from ..errors import DomainError, InputError, validate_positive
 from ._geometry import ball_chord, box_distance, intervals_from_chord, points_array, slab
 from .csg import CSGOperators
+from .growth import box_sides, checked_open_sides, checked_thickness, grown_box, grown_offset
 from .intervals import merge_intervals
-from .protocol import _has_bool, vector3
+from .protocol import Grown, _has_bool, vector3
 
 __all__ = ["Disc", "Polygon", "Rectangle", "plane_tolerance"]
 
@@ -251,6 +254,18 @@ class Rectangle(_Planar):
     def _plane_distance(self, xy: FloatArray) -> FloatArray:
         return box_distance(xy, self.lo, self.hi, 2)
 
+    @property
+    def wall_sides(self) -> tuple[str, ...]:
+        """The edges a wall may leave open: ``'-x'``, ``'+x'``, ``'-y'``, ``'+y'`` (see
+        GrowableDomain)."""
+        return box_sides(2)
+
+    def grown(self, thickness: float, open_sides: tuple[str, ...] = ()) -> Grown:
+        """The rectangle grown by ``thickness`` (length unit) at every edge not in
+        ``open_sides``: square-edged, with the exact area between (see GrowableDomain)."""
+        lo, hi = self.bounds
+        return grown_box(lo, hi, 2, thickness, checked_open_sides(self, open_sides))
+
     def _chords(self, xy: FloatArray, d: FloatArray, pad: float):
         t_lo, t_hi = np.full(len(xy), -np.inf), np.full(len(xy), np.inf)
         for k in range(2):
@@ -320,6 +335,19 @@ class Disc(_Planar):
 
     def _chords(self, xy: FloatArray, d: FloatArray, pad: float):
         return intervals_from_chord(*ball_chord(xy - self.center[:2], d, self.radius + pad))
+
+    @property
+    def wall_sides(self) -> tuple[str, ...]:
+        """None: a wall around a disc is closed (see GrowableDomain)."""
+        return ()
+
+    def grown(self, thickness: float, open_sides: tuple[str, ...] = ()) -> Grown:
+        """The points within ``thickness`` (length unit) of the disc: its in-plane signed
+        distance less the thickness, and the ring's exact area (see GrowableDomain)."""
+        thickness = checked_thickness(thickness)
+        checked_open_sides(self, open_sides)
+        ring = math.pi * ((self.radius + thickness) ** 2 - self.radius**2)
+        return grown_offset(self, thickness, ring)
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "disc", "center": self.center[:2].tolist(), "radius": self.radius}

@@ -17,16 +17,23 @@ concrete class, so a user's shape gains a fast path by offering the method:
 - :class:`ConvexityDomain`: ``convex``, whether the domain is convex, so
   that combinations know a part holds another where it holds its hull
   (:func:`is_convex` asks it; a domain that does not say is not convex).
+- :class:`GrowableDomain`: ``wall_sides`` and ``grown(thickness,
+  open_sides)``, the domain grown by a wall (square-edged at a box's faces,
+  a cylinder's ends; open sides left where they are) with the wall's exact
+  volume, as a :class:`Grown`. Walls around any other domain offset its
+  signed distance.
 
-Each capability is a protocol of its one method (or property) alone, so
-that a user's domain need not spell out ``dim`` to gain it.
+Each capability is a protocol of its own members alone (one method or
+property; growing needs two), so that a user's domain need not spell out
+``dim`` to gain it.
 
 Lengths in any consistent unit; volumes in that unit cubed.
 """
 
 from __future__ import annotations
 
-from typing import Any, Protocol, runtime_checkable
+from dataclasses import dataclass
+from typing import Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +47,8 @@ __all__ = [
     "DescribedDomain",
     "DistanceDomain",
     "Domain",
+    "GrowableDomain",
+    "Grown",
     "RowDomain",
     "domain_dim",
     "is_convex",
@@ -155,6 +164,48 @@ class ConvexityDomain(Protocol):
     @property
     def convex(self) -> bool:
         """True where every segment between two points of the domain lies in it."""
+        ...
+
+
+@dataclass(frozen=True, eq=False)
+class Grown:
+    """A domain grown by a wall: the wall's outer boundary and the wall's volume.
+
+    Attributes
+    ----------
+    signed_distance : callable
+        ``signed_distance(points)``: distance of each (n, 3) point to the outer
+        boundary, negative inside, (n,) float64 (in the plane for ``dim = 2``).
+    lo, hi : (3,) float64
+        Corners of an axis-aligned box holding the outer boundary (length unit).
+    shell_volume : float or None
+        Exact volume between the domain and the outer boundary (length unit
+        cubed; an area for ``dim = 2``), None where it is not known exactly.
+    """
+
+    signed_distance: Callable[[FloatArray], FloatArray]
+    lo: FloatArray
+    hi: FloatArray
+    shell_volume: float | None
+
+
+@runtime_checkable
+class GrowableDomain(Protocol):
+    """A domain that knows its outer boundary once grown by a wall."""
+
+    @property
+    def wall_sides(self) -> tuple[str, ...]:
+        """Names of the sides a wall may leave open (``'-x'``, ``'+axis'``; may be empty)."""
+        ...
+
+    def grown(self, thickness: float, open_sides: tuple[str, ...] = ()) -> Grown:
+        """The domain grown by ``thickness`` (length unit) except at ``open_sides``.
+
+        Raises
+        ------
+        InputError
+            For an open side not in :attr:`wall_sides`.
+        """
         ...
 
 

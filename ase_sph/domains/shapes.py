@@ -1,8 +1,14 @@
 """The shapes ase_sph knows: Box, Sphere, Cylinder.
 
 Each offers every capability of :mod:`ase_sph.domains.protocol`: row
-intervals, an exact signed distance and a description for files. Lengths in
-any consistent unit (SI in the examples); volumes in that unit cubed.
+intervals, an exact signed distance, convexity, its grown self for walls
+and a description for files. Lengths in any consistent unit (SI in the
+examples); volumes in that unit cubed.
+
+A new shape is a class here (a frozen dataclass on :class:`_Shape`, with
+``volume``, ``bounds``, ``contains``, ``_chords``, ``support``,
+``signed_distance``, ``spec`` and, for walls with an exact volume,
+``wall_sides`` and ``grown``) and a kind in :mod:`.spec`'s table.
 """
 
 from __future__ import annotations
@@ -17,7 +23,8 @@ from ..errors import DomainError, validate_positive
 from ._geometry import (ball_chords, box_distance, capped_distance, chord_roots,
                         intervals_from_chord, points_array, slab)
 from .csg import CSGOperators
-from .protocol import vector3
+from .growth import box_sides, checked_open_sides, checked_thickness, grown_box, grown_offset
+from .protocol import Grown, vector3
 
 __all__ = ["Box", "Cylinder", "Sphere"]
 
@@ -168,6 +175,19 @@ class Box(_Shape):
         """Exact distance to the box's surface, negative inside, (n,) float64."""
         return box_distance(points_array(points), self.lo, self.hi, 3)
 
+    @property
+    def wall_sides(self) -> tuple[str, ...]:
+        """The faces a wall may leave open: ``'-x'``, ``'+x'``, ... ``'+z'`` (see GrowableDomain)."""
+        return box_sides(3)
+
+    def grown(self, thickness: float, open_sides: tuple[str, ...] = ()) -> Grown:
+        """The box grown by ``thickness`` (length unit) at every face not in ``open_sides``.
+
+        Square-edged; its signed distance and the shell's volume are exact
+        (see GrowableDomain).
+        """
+        return grown_box(self.lo, self.hi, 3, thickness, checked_open_sides(self, open_sides))
+
     def spec(self) -> dict[str, Any]:
         return {"kind": "box", "lo": self.lo.tolist(), "hi": self.hi.tolist()}
 
@@ -221,6 +241,19 @@ class Sphere(_Shape):
         np.sqrt(distance, out=distance)
         distance -= self.radius
         return distance
+
+    @property
+    def wall_sides(self) -> tuple[str, ...]:
+        """None: a wall around a sphere is closed (see GrowableDomain)."""
+        return ()
+
+    def grown(self, thickness: float, open_sides: tuple[str, ...] = ()) -> Grown:
+        """The points within ``thickness`` (length unit) of the ball: its signed distance less
+        the thickness, and the spherical shell's exact volume (see GrowableDomain)."""
+        thickness = checked_thickness(thickness)
+        checked_open_sides(self, open_sides)
+        shell = 4.0 / 3.0 * math.pi * ((self.radius + thickness) ** 3 - self.radius**3)
+        return grown_offset(self, thickness, shell)
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "sphere", "center": self.center.tolist(), "radius": self.radius}
@@ -336,6 +369,22 @@ class Cylinder(_Shape):
         np.abs(along, out=along)
         along -= 0.5 * self.length
         return capped_distance([radial, along])
+
+    @property
+    def wall_sides(self) -> tuple[str, ...]:
+        """The end faces a wall may leave open: ``'-axis'``, ``'+axis'`` (see GrowableDomain)."""
+        return ("-axis", "+axis")
+
+    def grown(self, thickness: float, open_sides: tuple[str, ...] = ()) -> Grown:
+        """The cylinder grown by ``thickness`` (length unit) in radius and at each end not in
+        ``open_sides``: a cylinder, square-edged, with the shell's exact volume (see
+        GrowableDomain). A pipe leaves both ends open."""
+        thickness = checked_thickness(thickness)
+        sides = checked_open_sides(self, open_sides)
+        minus, plus = ("-axis" not in sides) * thickness, ("+axis" not in sides) * thickness
+        outer = Cylinder(self.center + 0.5 * (plus - minus) * self.axis, self.axis,
+                         self.radius + thickness, self.length + plus + minus)
+        return Grown(outer.signed_distance, *outer.bounds, outer.volume - self.volume)
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "cylinder", "center": self.center.tolist(), "axis": self.axis.tolist(),

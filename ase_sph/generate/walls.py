@@ -12,16 +12,15 @@ Units: any consistent system (SI in the examples).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
 from ase import Atoms
 
-from ..domains import AxisBoxDomain, Box, Cylinder, Disc, DistanceDomain, Rectangle, Sphere
-from ..domains import validate_domain
-from ..domains.shapes import _vector
+from ..domains import AxisBoxDomain, DistanceDomain, GrowableDomain, Grown, validate_domain
+from ..domains.growth import checked_open_sides, grown_box, grown_offset
+from ..domains.protocol import vector3
 from ..errors import DomainError, EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
 from ..sph.kernels import Kernel, get_kernel
@@ -34,10 +33,6 @@ from .fill import DEFAULT_MAX_PARTICLES, default_h_factor, species_column
 from .placement import check_count, default_origin, lattice_points
 
 __all__ = ["WallRegion", "walls"]
-
-_BOX_SIDES = ("-x", "+x", "-y", "+y", "-z", "+z")
-_CYLINDER_SIDES = ("-axis", "+axis")
-
 
 @dataclass(frozen=True, eq=False)
 class WallRegion:
@@ -93,53 +88,23 @@ class WallRegion:
         return inside
 
 
-def _open_sides(domain: object, open_sides: object) -> tuple[str, ...]:
-    sides = (open_sides,) if isinstance(open_sides, str) else tuple(open_sides)  # type: ignore[arg-type]
-    box_sides = _BOX_SIDES[:4] if getattr(domain, "dim", 3) == 2 else _BOX_SIDES
-    known = (box_sides if isinstance(domain, AxisBoxDomain)
-             else _CYLINDER_SIDES if isinstance(domain, Cylinder) else ())
-    bad = [side for side in sides if side not in known]
-    if bad:
-        kinds = f"one of {', '.join(known)}" if known else "none for this domain"
-        raise InputError(f"open_sides {bad} are not sides of {type(domain).__name__} ({kinds})")
-    return sides
+def _outer(domain: object, thickness: float, sides: tuple[str, ...]) -> Grown:
+    """The outer boundary: the domain's own grown self where it has one, else an offset.
 
-
-def _outer(domain: object, thickness: float, sides: tuple[str, ...]):
-    """The outer boundary: square-edged for boxes and cylinders, an offset otherwise."""
+    An axis box that does not say how it grows grows as a box does
+    (square-edged); any other domain by its signed distance.
+    """
+    if isinstance(domain, GrowableDomain):
+        return domain.grown(thickness, sides)
     if isinstance(domain, AxisBoxDomain):
-        lo, hi = (np.asarray(v, dtype=np.float64) for v in domain.axis_box())
-        grow_lo = np.array([0.0 if f"-{a}" in sides else thickness for a in "xyz"])
-        grow_hi = np.array([0.0 if f"+{a}" in sides else thickness for a in "xyz"])
-        if getattr(domain, "dim", 3) == 2:
-            rectangle = Rectangle((lo - grow_lo)[:2], (hi + grow_hi)[:2])
-            lo_r, hi_r = rectangle.bounds
-            return (rectangle.signed_distance, lo_r, hi_r,
-                    rectangle.volume - float(np.prod((hi - lo)[:2])))
-        box = Box(lo - grow_lo, hi + grow_hi)
-        return box.signed_distance, box.lo, box.hi, box.volume - float(np.prod(hi - lo))
-    if isinstance(domain, Cylinder):
-        minus, plus = ("-axis" not in sides) * thickness, ("+axis" not in sides) * thickness
-        outer = Cylinder(domain.center + 0.5 * (plus - minus) * domain.axis, domain.axis,
-                         domain.radius + thickness, domain.length + plus + minus)
-        return outer.signed_distance, *outer.bounds, outer.volume - domain.volume
+        lo, hi = domain.axis_box()
+        return grown_box(lo, hi, getattr(domain, "dim", 3), thickness, sides)
     if not isinstance(domain, DistanceDomain):
         raise DomainError(
             f"walls need the domain's signed distance; {type(domain).__name__} has no "
             "signed_distance()"
         )
-    lo, hi = (np.asarray(v, dtype=np.float64) for v in getattr(domain, "bounds"))
-
-    def offset(points: np.ndarray) -> np.ndarray:
-        return np.asarray(domain.signed_distance(points)) - thickness
-
-    exact = None
-    grow = np.array([thickness, thickness, thickness if getattr(domain, "dim", 3) == 3 else 0.0])
-    if isinstance(domain, Sphere):
-        exact = 4.0 / 3.0 * math.pi * ((domain.radius + thickness) ** 3 - domain.radius**3)
-    elif isinstance(domain, Disc):
-        exact = math.pi * ((domain.radius + thickness) ** 2 - domain.radius**2)
-    return offset, lo - grow, hi + grow, exact
+    return grown_offset(domain, thickness)
 
 
 def _normals(domain: Any, points: np.ndarray, step: float) -> np.ndarray:
@@ -189,8 +154,12 @@ def walls(
     Parameters
     ----------
     domain : Domain
-        The fluid's domain; needs ``signed_distance`` (Box, Sphere, Cylinder
-        and any :class:`~ase_sph.domains.DistanceDomain`).
+        The fluid's domain; needs ``signed_distance`` (any
+        :class:`~ase_sph.domains.DistanceDomain`). A
+        :class:`~ase_sph.domains.GrowableDomain` (the shipped shapes but the
+        polygon) gives the wall's outer boundary itself, with its sides and
+        an exact volume; an axis box grows square-edged; any other domain
+        by its signed distance.
     net : ase.Atoms or Net
         The fluid's net.
     density : float
@@ -203,9 +172,9 @@ def walls(
         ``kernel.support * h``, so that the support of every fluid particle
         lies inside fluid or wall.
     open_sides : tuple of str
-        Faces left open: for a box ``'-x'``, ``'+x'``, ... (a tank is a box
-        with ``open_sides=('+z',)``); for a cylinder ``'-axis'``, ``'+axis'``
-        (a pipe has both open).
+        Faces left open, from the domain's ``wall_sides``: for a box
+        ``'-x'``, ``'+x'``, ... (a tank is a box with ``open_sides=('+z',)``);
+        for a cylinder ``'-axis'``, ``'+axis'`` (a pipe has both open).
     kernel : str or Kernel
         Its support sets the default thickness.
     h, h_factor : float, optional
@@ -213,8 +182,8 @@ def walls(
     mass : {'nominal', 'consistent'}
         ``'nominal'`` (default): ``m = rho_wall * V_p``, the mass most
         solvers' boundary conditions expect. ``'consistent'``: the wall
-        region's exact volume shared among its particles (boxes, spheres and
-        cylinders only).
+        region's exact volume shared among its particles (where the domain's
+        ``grown`` knows it: boxes, rectangles, spheres, discs and cylinders).
     origin : (3,) float, optional
         The net's origin; default: the one ``fill(domain, net)`` uses.
     normals : bool
@@ -255,16 +224,17 @@ def walls(
                default_h_factor(net_value) * spacing)
     kern = get_kernel(kernel)
     wall = _wall_thickness(thickness, n_layers, kern, h_value, spacing)
-    sides = _open_sides(domain, open_sides)
+    sides = checked_open_sides(domain, open_sides)
     if mass not in ("nominal", "consistent"):
         raise InputError(f"mass must be 'nominal' or 'consistent', got {mass!r}")
     eps = validate_positive("tol", tol) * spacing
-    outer, lo, hi, exact = _outer(domain, wall, sides)
+    grown = _outer(domain, wall, sides)
+    outer, lo, hi, exact = grown.signed_distance, grown.lo, grown.hi, grown.shell_volume
     if mass == "consistent" and exact is None:
         raise InputError(f"the wall around {type(domain).__name__} has no exact volume; "
                          "use mass='nominal'")
     region = WallRegion(domain, outer, np.asarray(lo), np.asarray(hi), exact, eps)
-    origin_vector = default_origin(domain, atoms) if origin is None else _vector("origin", origin)
+    origin_vector = default_origin(domain, atoms) if origin is None else vector3("origin", origin)
     what = f"walls of thickness {wall:.6g} around {domain!r}"
     v_p = net_value.volume_per_particle
     check_count(region.volume / v_p, max_particles, what, exact=False)
