@@ -1,4 +1,4 @@
-"""Rows crossing a mesh by exact-sign projection (``ase_sph.domains.crossings``).
+"""Rows crossing a mesh by exact-sign projection (``ase_sph.domains.mesh.crossings``).
 
 Checked against independent constructions:
 
@@ -27,7 +27,7 @@ optional("igl")
 
 import ase_sph  # noqa: E402
 from ase_sph.domains import Mesh  # noqa: E402
-from ase_sph.domains.crossings import row_crossings  # noqa: E402
+from ase_sph.domains.mesh.crossings import row_crossings  # noqa: E402
 
 
 def _jittered_sphere(seed=0, subdivisions=3):

@@ -239,7 +239,7 @@ def test_the_comparison_sees_wrong_cores(meshes):
 @pytest.mark.parametrize("mesh_name", ["icosphere", "cube"])
 def test_rows_in_face_planes_by_cells_are_every_row_against_every_plane(meshes, mesh_name,
                                                                          monkeypatch):
-    from ase_sph.domains import mesh as mesh_module
+    from ase_sph.domains.mesh import rows as mesh_module
 
     mesh = meshes[mesh_name]
     normal, offset = mesh._planes

@@ -35,7 +35,7 @@ import numpy as np
 from ase import Atoms
 
 from ..domains import AxisBoxDomain, Box, CentredDomain, Cylinder, DistanceDomain, RowDomain, Sphere
-from ..domains.crossings import frame_across
+from ..domains.mesh.crossings import frame_across
 from ..errors import DomainError, InputError, MemoryLimitError
 from ..progress import report
 

@@ -1,0 +1,185 @@
+"""A mesh as given, cleaned: checked arrays, merged vertices, boundary loops, caps.
+
+Part of :mod:`ase_sph.domains.mesh`. The given vertices and faces are
+checked and cleaned by trimesh (duplicate vertices merged, faces of zero
+area dropped); the boundary loops of a mesh with holes are found and each
+closed by a fan of triangles around its centroid (a *cap*), so that the
+capped mesh is watertight. Also the optional-dependency import the package
+shares (:func:`_require`) and :class:`_MeshData`, what the parts of
+:class:`~ase_sph.domains.Mesh` read of it.
+
+Lengths in the mesh's unit.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...errors import DomainError
+
+FloatArray = NDArray[np.float64]
+
+#: A hole whose loop lies within this fraction of its radius of a plane is
+#: flat: rows are cut at the cap (the winding number's surface differs from
+#: the cap by about that fraction of the radius).
+FLAT_HOLE = 1e-6
+
+
+def _require(module: str) -> Any:
+    """Import ``module`` or raise ImportError naming the ``mesh`` extra."""
+    if importlib.util.find_spec(module) is None:
+        raise ImportError(
+            f'mesh domains need {module}: pip install "ase_sph[mesh]" (trimesh, libigl, embreex)'
+        )
+    return importlib.import_module(module)
+
+
+def _points(points: object) -> FloatArray:
+    array = np.asarray(points, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] != 3:
+        raise DomainError(f"points must be an (n, 3) array, got shape {array.shape}")
+    return np.ascontiguousarray(array)
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array = np.ascontiguousarray(array)
+    array.flags.writeable = False
+    return array
+
+
+def _clean(vertices: object, faces: object) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Vertices and faces checked, duplicate vertices merged, degenerate faces dropped."""
+    trimesh = _require("trimesh")
+    try:
+        v = np.array(vertices, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise DomainError(f"vertices must be an (n, 3) array of numbers, got {vertices!r:.80}") from None
+    if v.ndim != 2 or v.shape[1] != 3 or not np.isfinite(v).all():
+        raise DomainError(f"vertices must be an (n, 3) array of finite numbers, got shape {v.shape}")
+    f = np.asarray(faces)
+    if f.ndim != 2 or f.shape[1] != 3 or f.dtype.kind not in "iu":
+        raise DomainError(f"faces must be an (m, 3) array of vertex indices, got shape {f.shape} "
+                          f"dtype {f.dtype}")
+    if f.size and (f.min() < 0 or f.max() >= len(v)):
+        raise DomainError(f"faces index vertices 0..{len(v) - 1}, got indices "
+                          f"{int(f.min())}..{int(f.max())}")
+    mesh = trimesh.Trimesh(v, f.astype(np.int64), process=True, validate=False)
+    mesh.update_faces(mesh.nondegenerate_faces())
+    mesh.remove_unreferenced_vertices()
+    if len(mesh.faces) < 4:
+        raise DomainError(f"a mesh domain needs at least 4 non-degenerate faces, got {len(mesh.faces)}")
+    return (np.ascontiguousarray(mesh.vertices, dtype=np.float64),
+            np.ascontiguousarray(mesh.faces, dtype=np.int64))
+
+
+def _boundary_loops(faces: NDArray[np.int64]) -> list[np.ndarray] | None:
+    """Loops of boundary edges, each in the direction its faces run; None if not simple.
+
+    A boundary edge is used by one face only. Returns None when a vertex
+    starts two boundary edges (the holes touch), an edge is used by more
+    than two faces or twice in the same direction: the fan caps would not
+    close such a mesh.
+    """
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    _, inverse, counts = np.unique(np.sort(directed, axis=1), axis=0, return_inverse=True,
+                                   return_counts=True)
+    if (counts > 2).any():
+        return None
+    # The two faces of an inner edge must run it in opposite directions.
+    forward = np.where(directed[:, 0] < directed[:, 1], 1, -1)
+    if np.bincount(inverse.reshape(-1), weights=forward)[counts == 2].any():
+        return None
+    edges = directed[counts[inverse.reshape(-1)] == 1]
+    if edges.size == 0:
+        return []
+    starts, first = np.unique(edges[:, 0], return_index=True)
+    if starts.size != len(edges):
+        return None
+    following = dict(zip(starts.tolist(), edges[first, 1].tolist()))
+    loops, seen = [], set()
+    for start in starts.tolist():
+        if start in seen:
+            continue
+        loop = [start]
+        seen.add(start)
+        vertex = following[start]
+        while vertex != start:
+            if vertex in seen or vertex not in following:
+                return None
+            loop.append(vertex)
+            seen.add(vertex)
+            vertex = following[vertex]
+        loops.append(np.array(loop, dtype=np.int64))
+    return loops
+
+
+class _Caps(NamedTuple):
+    """Fans closing the holes of a mesh: the capped mesh and each cap's ball."""
+
+    vertices: FloatArray  # (v + k, 3) the mesh's vertices, then one centroid per cap
+    faces: NDArray[np.int64]  # (f + c, 3) the mesh's faces, then the caps'
+    centres: FloatArray  # (k, 3) each cap's centroid
+    radii: FloatArray  # (k,) each cap's largest vertex distance from its centroid
+    flat: NDArray[np.bool_]  # (k,) the loop lies within FLAT_HOLE * radius of a plane
+
+
+def _caps(vertices: FloatArray, faces: NDArray[np.int64], loops: list[np.ndarray]) -> _Caps:
+    """Close each loop by a fan around its centroid, oriented against the loop."""
+    centres = np.array([vertices[loop].mean(axis=0) for loop in loops]).reshape(-1, 3)
+    radii = np.array([np.linalg.norm(vertices[loop] - c, axis=1).max()
+                      for loop, c in zip(loops, centres)])
+    flat = np.array([np.linalg.svd(vertices[loop] - c, compute_uv=False)[-1]
+                     <= FLAT_HOLE * r * math.sqrt(len(loop)) for loop, c, r in
+                     zip(loops, centres, radii)], dtype=bool)
+    fans = []
+    for k, loop in enumerate(loops):
+        centre = len(vertices) + k
+        # The mesh runs a -> b along its boundary; the cap runs b -> a.
+        fans.append(np.column_stack([np.roll(loop, -1), loop, np.full(len(loop), centre)]))
+    return _Caps(np.vstack([vertices, centres]), np.vstack([faces, *fans]), centres, radii, flat)
+
+
+def _cap_reach(count: int) -> float:
+    """Cap radii beyond which the caps' winding numbers sum to less than 1/4.
+
+    A surface inside a ball of radius R subtends, from a point at distance
+    D > R from the centre, a winding number of at most (1 - sqrt(1 - R²/D²))/2.
+    """
+    share = 0.25 / max(count, 1)
+    # (1 - sqrt(1 - 1/k^2)) / 2 = share  =>  1/k^2 = 1 - (1 - 2 share)^2
+    return 1.0 / math.sqrt(1.0 - (1.0 - 2.0 * share) ** 2)
+
+
+class _MeshData:
+    """What the parts of :class:`~ase_sph.domains.Mesh` read of it.
+
+    The classification (:mod:`.classify`) and the rows (:mod:`.rows`) are
+    mixins of ``Mesh``; these are the fields and properties of ``Mesh``
+    they use, declared for the type checker only (``Mesh`` defines them).
+    """
+
+    if TYPE_CHECKING:
+        vertices: np.ndarray
+        faces: np.ndarray
+        _caps_value: _Caps | None
+        _soup: bool
+
+        @property
+        def bounds(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+        @property
+        def band(self) -> float: ...
+
+        @property
+        def watertight(self) -> bool: ...
+
+        @property
+        def _surface(self) -> tuple[FloatArray, NDArray[np.int64]]: ...
+
+        def contains(self, points: np.ndarray) -> np.ndarray: ...
