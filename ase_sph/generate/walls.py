@@ -34,6 +34,7 @@ from .placement import check_count, default_origin, lattice_points
 
 __all__ = ["WallRegion", "walls"]
 
+
 @dataclass(frozen=True, eq=False)
 class WallRegion:
     """The points outside ``inner`` and inside ``outer``: where wall particles go.
