@@ -1,8 +1,14 @@
 """The shapes ase_sph knows: Box, Sphere, Cylinder.
 
 Each offers every capability of :mod:`ase_sph.domains.protocol`: row
-intervals, an exact signed distance and a description for files. Lengths in
-any consistent unit (SI in the examples); volumes in that unit cubed.
+intervals, an exact signed distance, convexity, its grown self for walls
+and a description for files. Lengths in any consistent unit (SI in the
+examples); volumes in that unit cubed.
+
+A new shape is a class here (a frozen dataclass on :class:`_Shape`, with
+``volume``, ``bounds``, ``contains``, ``_chords``, ``support``,
+``signed_distance``, ``spec`` and, for walls with an exact volume,
+``wall_sides`` and ``grown``) and a kind in :mod:`.spec`'s table.
 """
 
 from __future__ import annotations
@@ -14,51 +20,13 @@ from typing import Any
 import numpy as np
 
 from ..errors import DomainError, validate_positive
+from ._geometry import (ball_chords, box_distance, capped_distance, chord_roots,
+                        intervals_from_chord, points_array, slab)
 from .csg import CSGOperators
-from .protocol import vector3
+from .growth import box_sides, checked_open_sides, checked_thickness, grown_box, grown_offset
+from .protocol import Grown, vector3
 
 __all__ = ["Box", "Cylinder", "Sphere"]
-
-
-_EMPTY = (np.inf, -np.inf)
-
-
-def _slab(p: np.ndarray, d: float, lo: float, hi: float):
-    """Interval of t with lo <= p + t d <= hi, for arrays p and a scalar d."""
-    if d == 0.0:
-        inside = (p >= lo) & (p <= hi)
-        return np.where(inside, -np.inf, np.inf), np.where(inside, np.inf, -np.inf)
-    # A direction nearly parallel to the slab overflows to +-inf: still right.
-    with np.errstate(over="ignore"):
-        a, b = (lo - p) / d, (hi - p) / d
-    return np.minimum(a, b), np.maximum(a, b)
-
-
-def _ball_chords(q: np.ndarray, d: np.ndarray, radii: tuple[float, ...]):
-    """Intervals of t with |q + t d| <= radius, rows of q against one d, for each radius."""
-    a = float(d @ d)
-    qq = np.einsum("ij,ij->i", q, q)
-    if a == 0.0:
-        inside = [qq <= radius**2 for radius in radii]
-        return [(np.where(i, -np.inf, np.inf), np.where(i, np.inf, -np.inf)) for i in inside]
-    b = q @ d
-    return [_chord_roots(b, qq, a, radius) for radius in radii]
-
-
-def _ball_chord(q: np.ndarray, d: np.ndarray, radius: float):
-    """Interval of t with |q + t d| <= radius, rows of q against one d."""
-    return _ball_chords(q, d, (radius,))[0]
-
-
-def _chord_roots(b: np.ndarray, qq: np.ndarray, a: float, radius: float):
-    """Roots t of ``a t^2 + 2 b t + qq = radius^2``: the chord of a ball (a > 0)."""
-    disc = b * b - a * (qq - radius**2)
-    root = np.sqrt(np.maximum(disc, 0.0))
-    missed = disc < 0
-    return (
-        np.where(missed, _EMPTY[0], (-b - root) / a),
-        np.where(missed, _EMPTY[1], (-b + root) / a),
-    )
 
 
 def _finite_volume(shape: str, volume: float, values: str) -> None:
@@ -77,40 +45,15 @@ def _float_power(base: float, exponent: int) -> float:
 _vector = vector3
 
 
-def _points(points: np.ndarray) -> np.ndarray:
-    points = np.asarray(points, dtype=np.float64)
-    if points.ndim != 2 or points.shape[1] != 3:
-        raise DomainError(f"points must be an (n, 3) array, got shape {points.shape}")
-    return points
-
-
-def _intervals_from_chord(t_lo: np.ndarray, t_hi: np.ndarray):
-    """A convex shape's chords as intervals: one per row that meets the shape."""
-    rows = np.flatnonzero(t_lo <= t_hi)
-    return rows.astype(np.int64), t_lo[rows], t_hi[rows]
-
-
-def _capped_distance(outside: list[np.ndarray]) -> np.ndarray:
-    """Signed distance of an intersection of slabs, from each slab's excess.
-
-    ``outside[k]`` is how far a point lies beyond the k-th pair of faces
-    (negative inside). Exact for boxes and capped cylinders.
-    """
-    # The sums and maxima run pair by pair in the order given: the same
-    # operations as a reduction over a stacked (k, n) array, without the stack.
-    square = np.zeros_like(outside[0])
-    largest = np.full_like(outside[0], -np.inf)
-    for excess in outside:
-        positive = np.maximum(excess, 0.0)
-        square += positive * positive
-        np.maximum(largest, excess, out=largest)
-    return np.sqrt(square) + np.minimum(largest, 0.0)
-
-
 class _Shape(CSGOperators):
-    """What every shape shares: the dimension and the interval capability."""
+    """What every shape shares: the dimension, convexity and the interval capability."""
 
     dim = 3
+
+    @property
+    def convex(self) -> bool:
+        """Every shape here is convex (see ConvexityDomain)."""
+        return True
 
     def chord(self, points: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         """Interval of t for which ``points + t * direction`` lies in the shape grown by ``pad``.
@@ -141,7 +84,7 @@ class _Shape(CSGOperators):
 
     def intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         """Inside stretch of each row ``origins[i] + t * direction`` (see RowDomain)."""
-        return _intervals_from_chord(*self.chord(np.asarray(origins, float),
+        return intervals_from_chord(*self.chord(np.asarray(origins, float),
                                                  np.asarray(direction, float), pad))
 
     # --- the ChordDomain capability (domains.protocol): the fill's fast rows ---
@@ -222,7 +165,7 @@ class Box(_Shape):
         return self.lo, self.hi
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        points = _points(points)
+        points = points_array(points)
         return np.asarray(((points >= self.lo) & (points <= self.hi)).all(axis=1))
 
     def _chords(self, points: np.ndarray, direction: np.ndarray, pads: tuple[float, ...]):
@@ -230,7 +173,7 @@ class Box(_Shape):
         for pad in pads:
             t_lo, t_hi = np.full(len(points), -np.inf), np.full(len(points), np.inf)
             for k in range(3):
-                a, b = _slab(points[:, k], float(direction[k]), self.lo[k] - pad,
+                a, b = slab(points[:, k], float(direction[k]), self.lo[k] - pad,
                              self.hi[k] + pad)
                 t_lo, t_hi = np.maximum(t_lo, a), np.minimum(t_hi, b)
             chords.append((t_lo, t_hi))
@@ -247,9 +190,20 @@ class Box(_Shape):
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the box's surface, negative inside, (n,) float64."""
-        points = _points(points)
-        center, half = 0.5 * (self.lo + self.hi), 0.5 * (self.hi - self.lo)
-        return _capped_distance([np.abs(points[:, k] - center[k]) - half[k] for k in range(3)])
+        return box_distance(points_array(points), self.lo, self.hi, 3)
+
+    @property
+    def wall_sides(self) -> tuple[str, ...]:
+        """The faces a wall may leave open: ``'-x'``, ``'+x'``, ... ``'+z'`` (see GrowableDomain)."""
+        return box_sides(3)
+
+    def grown(self, thickness: float, open_sides: tuple[str, ...] = ()) -> Grown:
+        """The box grown by ``thickness`` (length unit) at every face not in ``open_sides``.
+
+        Square-edged; its signed distance and the shell's volume are exact
+        (see GrowableDomain).
+        """
+        return grown_box(self.lo, self.hi, 3, thickness, checked_open_sides(self, open_sides))
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "box", "lo": self.lo.tolist(), "hi": self.hi.tolist()}
@@ -287,20 +241,20 @@ class Sphere(_Shape):
         return self.center - self.radius, self.center + self.radius
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        return _norm2(_offsets(_points(points), self.center)) <= self.radius**2
+        return _norm2(_offsets(points_array(points), self.center)) <= self.radius**2
 
     def support(self, normal: np.ndarray) -> float:
         """The largest ``dot(x, normal)`` over the ball, ``normal`` a unit vector (length unit)."""
         return float(self.center @ np.asarray(normal, dtype=np.float64)) + self.radius
 
     def _chords(self, points: np.ndarray, direction: np.ndarray, pads: tuple[float, ...]):
-        return _ball_chords(points - self.center, direction,
+        return ball_chords(points - self.center, direction,
                             tuple(self.radius + pad for pad in pads))
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the sphere, negative inside, (n,) float64."""
         # sqrt(|x - c|^2) - r, one component at a time.
-        distance = _norm2(_offsets(_points(points), self.center))
+        distance = _norm2(_offsets(points_array(points), self.center))
         np.sqrt(distance, out=distance)
         distance -= self.radius
         return distance
@@ -308,6 +262,19 @@ class Sphere(_Shape):
     def chord_rounding(self, extent: float) -> float:
         """Error of a computed chord end from the ball's quadratic: ``1e-13 extent**2 / radius``."""
         return 1e-13 * extent**2 / float(self.radius)
+
+    @property
+    def wall_sides(self) -> tuple[str, ...]:
+        """None: a wall around a sphere is closed (see GrowableDomain)."""
+        return ()
+
+    def grown(self, thickness: float, open_sides: tuple[str, ...] = ()) -> Grown:
+        """The points within ``thickness`` (length unit) of the ball: its signed distance less
+        the thickness, and the spherical shell's exact volume (see GrowableDomain)."""
+        thickness = checked_thickness(thickness)
+        checked_open_sides(self, open_sides)
+        shell = 4.0 / 3.0 * math.pi * ((self.radius + thickness) ** 3 - self.radius**3)
+        return grown_offset(self, thickness, shell)
 
     def spec(self) -> dict[str, Any]:
         return {"kind": "sphere", "center": self.center.tolist(), "radius": self.radius}
@@ -368,7 +335,7 @@ class Cylinder(_Shape):
         return self.center - half, self.center + half
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        offset = _offsets(_points(points), self.center)
+        offset = _offsets(points_array(points), self.center)
         along = _along(offset, self.axis)
         radial = _norm2(offset) - along * along
         return (np.abs(along) <= 0.5 * self.length) & (radial <= self.radius**2)
@@ -394,7 +361,7 @@ class Cylinder(_Shape):
         a = float(d @ d)
         radii = tuple(self.radius + pad for pad in pads)
         if a == 0.0:
-            radial = _ball_chords(offset - along[:, None] * self.axis, d, radii)
+            radial = ball_chords(offset - along[:, None] * self.axis, d, radii)
         else:
             qq = np.zeros(len(along))
             b = np.zeros(len(along))
@@ -402,10 +369,10 @@ class Cylinder(_Shape):
                 q_k = offset[:, k] - along * self.axis[k]
                 qq += q_k * q_k
                 b += q_k * d[k]
-            radial = [_chord_roots(b, qq, a, radius) for radius in radii]
+            radial = [chord_roots(b, qq, a, radius) for radius in radii]
         chords = []
         for pad, (r_lo, r_hi) in zip(pads, radial):
-            a_lo, a_hi = _slab(along, d_along, -0.5 * self.length - pad,
+            a_lo, a_hi = slab(along, d_along, -0.5 * self.length - pad,
                                0.5 * self.length + pad)
             chords.append((np.maximum(a_lo, r_lo), np.minimum(a_hi, r_hi)))
         return chords
@@ -413,7 +380,7 @@ class Cylinder(_Shape):
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance to the capped cylinder, negative inside, (n,) float64."""
         # One component at a time, in place.
-        offset = _offsets(_points(points), self.center)
+        offset = _offsets(points_array(points), self.center)
         along = _along(offset, self.axis)
         radial = _norm2(offset)
         radial -= along * along
@@ -422,7 +389,23 @@ class Cylinder(_Shape):
         radial -= self.radius
         np.abs(along, out=along)
         along -= 0.5 * self.length
-        return _capped_distance([radial, along])
+        return capped_distance([radial, along])
+
+    @property
+    def wall_sides(self) -> tuple[str, ...]:
+        """The end faces a wall may leave open: ``'-axis'``, ``'+axis'`` (see GrowableDomain)."""
+        return ("-axis", "+axis")
+
+    def grown(self, thickness: float, open_sides: tuple[str, ...] = ()) -> Grown:
+        """The cylinder grown by ``thickness`` (length unit) in radius and at each end not in
+        ``open_sides``: a cylinder, square-edged, with the shell's exact volume (see
+        GrowableDomain). A pipe leaves both ends open."""
+        thickness = checked_thickness(thickness)
+        sides = checked_open_sides(self, open_sides)
+        minus, plus = ("-axis" not in sides) * thickness, ("+axis" not in sides) * thickness
+        outer = Cylinder(self.center + 0.5 * (plus - minus) * self.axis, self.axis,
+                         self.radius + thickness, self.length + plus + minus)
+        return Grown(outer.signed_distance, *outer.bounds, outer.volume - self.volume)
 
     def distance_rounding(self, reach: float) -> float:
         """Rounding of the radial distance, a difference of squares of lengths up to the half length."""

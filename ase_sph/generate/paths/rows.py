@@ -11,7 +11,7 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
-from ...domains.crossings import frame_across
+from ...domains.mesh.crossings import frame_across
 from ..answers import SLACK, checked_intervals, checked_sure, checked_triple, has_cores, missed_points
 from ..bounds import cell_reach, is_exact_convex
 from ..points import SLAB_POINTS
