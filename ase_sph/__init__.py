@@ -127,7 +127,7 @@ if TYPE_CHECKING:
         neighbour_counts,
         neighbour_statistics,
     )
-    from .sph.kernels import (
+    from .kernels import (
         Kernel,
         get_kernel,
         kernel_names,
@@ -317,9 +317,9 @@ _EXPORTS = {
     "NeighbourStatistics": "sph.neighbours",
     "neighbour_counts": "sph.neighbours",
     "neighbour_statistics": "sph.neighbours",
-    "Kernel": "sph.kernels",
-    "get_kernel": "sph.kernels",
-    "kernel_names": "sph.kernels",
+    "Kernel": "kernels",
+    "get_kernel": "kernels",
+    "kernel_names": "kernels",
     "ConsistencyReport": "sph.sums",
     "HScan": "sph.sums",
     "consistency": "sph.sums",

@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import quad
 
 from ase_sph import InputError
-from ase_sph.sph.kernels import KERNELS, Kernel, get_kernel, kernel_names
+from ase_sph.kernels import KERNELS, Kernel, get_kernel, kernel_names
 
 MEASURE = {1: lambda q: 2.0, 2: lambda q: 2.0 * math.pi * q, 3: lambda q: 4.0 * math.pi * q * q}
 

@@ -7,7 +7,7 @@ from ase.build import bulk
 
 from ase_sph import InputError, fill, net, particles_from_atoms
 from ase_sph.domains import Box, Sphere
-from ase_sph.sph.kernels import get_kernel, kernel_names
+from ase_sph.kernels import get_kernel, kernel_names
 from ase_sph.sph.sums import consistency, scan_h, summation_density
 
 

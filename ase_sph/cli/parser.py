@@ -7,7 +7,7 @@ import argparse
 from .. import __version__
 from ..generate.fill import DEFAULT_MAX_PARTICLES
 from ..io.registry import format_names
-from ..sph.kernels import kernel_names
+from ..kernels import kernel_names
 from ..lattice.nets import net_names
 from .usage import UsageError
 

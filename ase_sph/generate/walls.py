@@ -24,7 +24,7 @@ from ..domains.protocol import vector3
 from ..errors import DomainError, EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
 from ..errors import validate_tol
-from ..sph.kernels import Kernel, get_kernel
+from ..kernels import Kernel, get_kernel
 from ..lattice.nets import as_atoms
 from ..particles import ParticleSet, uniform
 from ..particles.provenance import Body, Net, Provenance

@@ -45,7 +45,7 @@ from ase.data import chemical_symbols
 from ..particles.metadata import CELL_KEY, COLUMNS_KEY, DIM_KEY, KERNEL_KEY, KERNEL_SUPPORT_KEY, LAMMPS_NUMBERS_KEY, LAMMPS_TYPES_KEY, LAMMPS_UNITS_KEY
 from ..domains.protocol import AxisBoxDomain
 from ..errors import FormatError, InputError, LammpsExportError
-from ..sph.kernels import get_kernel
+from ..kernels import get_kernel
 from ..particles import ParticleSet
 from ..progress import report
 from ..particles.metadata import decode_json

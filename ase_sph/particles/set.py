@@ -30,7 +30,7 @@ from .schema import (COLUMNS, REQUIRED, as_dtype, dtypes, is_uniform, ordered, u
 from .summary import Summary
 
 if TYPE_CHECKING:
-    from ..sph.kernels import Kernel
+    from ..kernels import Kernel
 
 __all__ = ["ParticleSet", "is_uniform", "uniform"]
 
@@ -247,7 +247,7 @@ class ParticleSet:
 
     def support_radius(self, kernel: "str | Kernel" = "cubic_spline") -> np.ndarray:
         """Kernel support radius of each particle, ``kernel.support * h``, (n,) float64."""
-        from ..sph.kernels import get_kernel
+        from ..kernels import get_kernel
 
         return get_kernel(kernel).support * self.h
 
@@ -314,7 +314,7 @@ class ParticleSet:
 
     def summary(self, *, kernel: "str | Kernel" = "cubic_spline") -> Summary:
         """Headline numbers, with the net's neighbour counts within ``kernel.support * h``."""
-        from ..sph.kernels import get_kernel
+        from ..kernels import get_kernel
         from ..lattice.shells import neighbour_shells
 
         kern = get_kernel(kernel)

@@ -21,7 +21,7 @@ from ..errors import validate_tol
 from ..domains.protocol import ExactDistanceDomain
 from ..generate.bounds import rounding_margin
 from ..generate.plan import plan_fill
-from .kernels import Kernel, get_kernel
+from ..kernels import Kernel, get_kernel
 from .membership import fill_membership
 from ..particles import ParticleSet, is_uniform
 from ..lattice.shells import DEFAULT_TOL, neighbour_shells

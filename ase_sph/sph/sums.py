@@ -25,7 +25,7 @@ from scipy.spatial import cKDTree
 
 from ..lattice.translations import periodic_images, site_separations
 from ..errors import InputError, validate_positive
-from .kernels import Kernel, get_kernel
+from ..kernels import Kernel, get_kernel
 from ..lattice.nets import nearest_neighbour_distance, net_dim, net_name, validate_net
 from ..lattice.nets import volume_per_particle
 from ..generate.fill import default_h_factor
@@ -216,7 +216,7 @@ def summation_density(
     ps : ParticleSet
         The set; its ``h`` is the kernel's h (support ``kernel.support * h``).
     kernel : str or Kernel
-        Kernel name (see :func:`ase_sph.sph.kernels.kernel_names`).
+        Kernel name (see :func:`ase_sph.kernels.kernel_names`).
     periodic : bool, optional
         Sum over periodic images (all within the support; the minimum image
         when the cell is wider than twice the support). Default: whether

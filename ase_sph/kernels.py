@@ -38,7 +38,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InputError, validate_positive
+from .errors import InputError, validate_positive
 
 __all__ = ["Kernel", "get_kernel", "kernel_names", "KERNELS"]
 
