@@ -27,7 +27,7 @@ import numpy as np
 
 import ase_sph
 from ase_sph.domains import Box, Mesh, Sphere, difference
-from ase_sph.generate.origin import basis_fractions
+from ase_sph.lattice.basis import basis_fractions
 from timing import best_of
 
 

@@ -93,7 +93,7 @@ def lattice_candidates(domain, atoms: Atoms, origin):
     Every cell of the net placed at ``origin`` within three cells of the
     domain's bounds is enumerated.
     """
-    from ase_sph.generate.origin import basis_fractions
+    from ase_sph.lattice.basis import basis_fractions
 
     cell = np.asarray(atoms.cell[:], dtype=np.float64)
     origin = np.asarray(origin, dtype=np.float64)

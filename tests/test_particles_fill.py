@@ -9,7 +9,8 @@ from ase_sph import InputError, NetError, net, neighbour_shells
 from ase_sph.domains import Box, Cylinder, Sphere
 from ase_sph import EmptyDomainError, MemoryLimitError, fill
 from ase_sph.generate.collect import filtered_points as _filtered_points
-from ase_sph.generate.origin import basis_fractions, default_origin
+from ase_sph.generate.origin import default_origin
+from ase_sph.lattice.basis import basis_fractions
 
 
 @pytest.mark.parametrize("name, per_cell", [("fcc", 4), ("hcp", 4), ("cubic", 1), ("bcc", 2)])

@@ -1,4 +1,4 @@
-"""Where the net goes: the default origin of a fill, and the basis in fractions.
+"""Where the net goes: the default origin of a fill, and commensurate periodic boxes.
 
 Glossary
 --------
@@ -17,22 +17,9 @@ from ase import Atoms
 
 from ..domains import AxisBoxDomain, CentredDomain
 from ..errors import InputError
+from ..lattice.basis import basis_fractions
 
-__all__ = ["basis_fractions", "check_commensurate", "default_origin"]
-
-def basis_fractions(net: Atoms) -> np.ndarray:
-    """Return the basis particles' fractional coordinates wrapped into [0, 1), (s, 3)."""
-    cell = np.asarray(net.cell[:], dtype=np.float64)
-    fractions = np.linalg.solve(cell.T, np.asarray(net.positions, dtype=np.float64).T).T
-    # A site a rounding error off a cell face (0.9999999999999999 from a
-    # rotated cell) is on it: wrapped to 0, or its key and the fill's rows
-    # would disagree by one cell.
-    nearest = np.round(fractions)
-    fractions = np.where(np.abs(fractions - nearest) <= 1e-12, nearest, fractions)
-    fractions -= np.floor(fractions)
-    # floor can leave exactly 1.0 after rounding of tiny negatives.
-    fractions[fractions >= 1.0] = 0.0
-    return fractions
+__all__ = ["check_commensurate", "default_origin"]
 
 
 def _largest_gap_shift(layers: np.ndarray, period: float) -> float:

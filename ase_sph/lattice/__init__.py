@@ -5,6 +5,7 @@ Nothing here knows of domains, particle sets or files: a net is an
 
 - :mod:`.translations`: lattice sums over a periodic cell's translations.
 - :mod:`.nets`: the named nets (cubic, fcc, bcc, hcp, 2D) and their spacing.
+- :mod:`.basis`: a net's basis in fractions of its cell.
 - :mod:`.shells`: exact neighbour shells of a net.
 - :mod:`.symmetry`: space groups, through spglib.
 - :mod:`.orientation`: nets turned to a crystal direction.

@@ -21,6 +21,7 @@ import numpy as np
 from ase import Atoms
 
 from ..errors import FormatError, NetError
+from ..lattice.basis import basis_fractions
 
 __all__ = ["Body", "Net", "Provenance"]
 
@@ -87,7 +88,6 @@ class Net:
             If ``atoms`` is not a valid periodic net.
         """
         from ..lattice.nets import NET_KEY, NOTE_KEY, SPACING_KEY, nearest_neighbour_distance, net_dim, net_name
-        from ..generate.origin import basis_fractions
 
         # Naming a net compares it with every named net (a few ms): a value
         # is kept for the geometry and labels it was made from.

@@ -74,7 +74,7 @@ import numpy as np
 from ase import Atoms
 
 from ...domains import AxisBoxDomain, RowDomain
-from ..origin import basis_fractions
+from ...lattice.basis import basis_fractions
 from ..points import LatticePoints
 from .aligned import AlignedPath, aligned_axes
 from .filtered import FilteredPath
