@@ -78,9 +78,10 @@ from typing import Any, Callable
 
 from ase import Atoms
 
-from .domains import DOMAIN_KINDS, from_flat, from_spec
+from .domains import DOMAIN_KINDS, csg, from_flat, from_spec
 from .errors import CaseError, InputError
 from .generate.fill import DEFAULT_MAX_PARTICLES, fill
+from .generate.origin import default_origin
 from .particles import ParticleSet
 
 __all__ = ["Case", "CaseError", "load_case"]
@@ -323,8 +324,6 @@ class Case:
 
     def _build(self, key: str, kind: str, value: Any) -> object:
         """The domain of one checked table: the spec machinery's, errors named by ``key``."""
-        from .domains import csg
-
         parts: list[object] = []
         if kind in _COMBINATIONS:  # each part named by its own key; built first
             parts = [self._build(f"{key}.domains[{i}].{k}", k, v)
@@ -352,8 +351,6 @@ class Case:
         return self._shape(f"[bodies.{name}]", table)
 
     def _shared_origin(self, net: Atoms):
-        from .generate.origin import default_origin
-
         given = self.get("particles", "origin")
         if given is not None:
             return given

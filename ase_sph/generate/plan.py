@@ -28,8 +28,8 @@ import numpy as np
 from ase import Atoms
 
 from ..domains import AxisBoxDomain, domain_dim, validate_domain
-from ..domains.shapes import _vector
-from ..errors import DomainError, InputError, validate_positive, validate_positive_int
+from ..domains.protocol import vector3
+from ..errors import DomainError, InputError, validate_positive_int
 from ..errors import validate_tol
 from ..lattice.nets import as_atoms
 from ..particles.provenance import Net
@@ -179,7 +179,7 @@ def prepare(domain: object, net: object, *, origin: object = None, periodic: boo
         # A quick refusal from the volume; the lattice rows bound the real count later.
         check_count(estimate_count(volume, net_value.volume_per_particle), max_particles,
                     f"filling {domain!r} at spacing {net_value.spacing:.6g}", exact=False)
-    origin_vector = default_origin(domain, atoms) if origin is None else _vector("origin", origin)
+    origin_vector = default_origin(domain, atoms) if origin is None else vector3("origin", origin)
     check_precision(lo, hi, origin_vector, net_value.spacing, stacklevel=stacklevel)
     return FillSetup(atoms, net_value, domain, volume, lo, hi, origin_vector, tol,
                      bool(periodic), cell)

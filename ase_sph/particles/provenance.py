@@ -20,7 +20,7 @@ from typing import Any, Mapping
 import numpy as np
 from ase import Atoms
 
-from ..errors import FormatError, NetError
+from ..errors import NetError
 from ..lattice.basis import basis_fractions
 
 __all__ = ["Body", "Net", "Provenance"]
