@@ -50,17 +50,16 @@ from typing import Any, Callable, Iterator, Mapping
 import numpy as np
 
 from .particles.metadata import CELL_KEY, CHUNK_PARTICLES_KEY, COLUMNS_KEY, COMPLETE_KEY, COUNT_KEY, PROVENANCE_KEY, STORE_KEY, UNIFORM_KEY
-from .domains import describe
 from .errors import EmptyDomainError, FileExistsInputError, FormatError, InputError
-from .errors import validate_positive, validate_positive_int
+from .errors import validate_positive_int
 from .extras import require
-from .generate.plan import DEFAULT_CHUNK_PARTICLES, ChunkTask, plan_from_setup, prepare
-from .generate.fill import (_masses, _smoothing_length, _validate_mass_rule, default_h_factor,
-                            varying_species)
+from .generate.plan import DEFAULT_CHUNK_PARTICLES, ChunkTask, plan_from_setup
+from .generate.fill import varying_species
+from .generate.request import fill_request
 from .sph.neighbours import lattice_neighbourhood
 from .particles import ParticleSet, uniform
 from .particles.metadata import decode_json
-from .particles.provenance import Body, Provenance
+from .particles.provenance import Provenance
 from .particles.schema import flat_names
 from .lattice.shells import DEFAULT_TOL
 
@@ -304,30 +303,23 @@ def fill_to_store(
         If ``path`` exists and ``force`` is False.
     """
     zarr = require("zarr", "fill_to_store")
-    from .lattice.nets import as_atoms
-    from .particles.provenance import Net
-
     target = Path(os.fspath(path))
     if os.path.lexists(target) and not force:
         raise FileExistsInputError(f"{str(target)!r} exists; pass force=True to replace it")
     chunk = validate_positive_int("chunk_particles", chunk_particles)
-    atoms = as_atoms(net)
-    net_value = Net.from_atoms(atoms)
-    density = validate_positive("density", density)
-    mass = _validate_mass_rule(mass)
-    h_value = _smoothing_length(net_value.spacing, default_h_factor(net_value), h, h_factor)
-    setup = prepare(domain, atoms, origin=origin, periodic=periodic, tol=tol, net_value=net_value)
+    # The checks of fill() in fill()'s order; no budget: no process holds the set.
+    request = fill_request(domain, net, density=density, mass=mass, h=h, h_factor=h_factor,
+                           origin=origin, periodic=periodic, tol=tol)
+    setup, net_value, density, h_value = request.setup, request.net, request.density, request.h
+    atoms = request.atoms
     plan = plan_from_setup(setup)
     n = plan.total
     if n == 0:
         raise EmptyDomainError(f"{domain!r} holds no particle of the {net_value.name} net at "
                                f"spacing {net_value.spacing:.6g}")
-    nominal, consistent = _masses(density, setup.volume, net_value.volume_per_particle, n)
-    chosen = consistent if mass == "consistent" else nominal
-    body = Body(net=net_value, domain=domain, domain_spec=describe(domain),
-                domain_text=repr(domain), domain_volume=setup.volume, origin=setup.origin,
-                density=density, mass_rule=mass, nominal_mass=nominal,
-                consistent_mass=consistent)
+    nominal, consistent = request.masses(n)
+    chosen = request.chosen_mass(nominal, consistent)
+    body = request.body(nominal, consistent)
     values = {"masses": chosen, "h": h_value, "rho": density, "volume": chosen / density}
     first = {"positions": np.zeros((1, 3)), **{k: uniform(v, 1) for k, v in values.items()},
              "site": np.zeros(1, np.int8), "cell_index": np.zeros((1, 3), np.int32)}

@@ -13,69 +13,22 @@ import math
 import numpy as np
 from ase import Atoms
 
-from ..domains import describe, validate_domain
-from ..errors import EmptyDomainError, InputError
-from ..errors import validate_positive, validate_positive_int
-from ..lattice.nets import CUSTOM_H_FACTOR, PLANE_PBC, as_atoms, nearest_neighbour_distance, net_spec
-from ..particles.deferred import DeferredColumn, shared
-from ..particles import ParticleSet, uniform
-from ..particles.provenance import Body, Net, Provenance
+from ..errors import EmptyDomainError, InputError, validate_positive
+from ..lattice.nets import CUSTOM_H_FACTOR, PLANE_PBC, as_atoms
 from ..lattice.shells import DEFAULT_TOL
-from ..errors import validate_tol
-from .plan import check_precision, plan_from_setup, prepare
+from ..particles import ParticleSet, uniform
+from ..particles.deferred import DeferredColumn, shared
+from ..particles.provenance import Body, Net, Provenance
 from .collect import KeyMaker, collect_positions
+from .plan import plan_from_setup
+# default_h_factor is owned by .request; it is named here too, where callers
+# of the fill (walls, the h scans) have always found it.
+from .request import default_h_factor, fill_request, smoothing_length
 
-__all__ = ["DEFAULT_MAX_PARTICLES", "fill", "particles_from_atoms"]
+__all__ = ["DEFAULT_MAX_PARTICLES", "default_h_factor", "fill", "particles_from_atoms"]
 
 #: fill() refuses to make more particles than this unless told otherwise.
 DEFAULT_MAX_PARTICLES = 50_000_000
-
-_FILL_RULES = ("consistent", "nominal")
-
-
-def _validate_mass_rule(mass: object) -> str:
-    if not isinstance(mass, str) or mass not in _FILL_RULES:
-        raise InputError(
-            f"mass must be one of {', '.join(map(repr, _FILL_RULES))}, got {mass!r}"
-        )
-    return mass
-
-
-def _smoothing_length(
-    nn: float, default_factor: float, h: float | None, h_factor: float | None
-) -> float:
-    """An explicit h wins; else h_factor times nn; else the net's default factor."""
-    if h is not None:
-        return validate_positive("h", h)
-    if h_factor is not None:
-        return validate_positive("h_factor", h_factor) * nn
-    return default_factor * nn
-
-
-def default_h_factor(net: Net) -> float:
-    """The smoothing length over the spacing that a net gets by default."""
-    return net_spec(net.name).h_factor if net.name != "custom" else CUSTOM_H_FACTOR
-
-
-# The checks a fill shares with its chunks (kept here under their old names).
-_validate_tol = validate_tol
-_check_precision = check_precision
-
-
-def _masses(density: float, volume: float, v_p: float, n: int) -> tuple[float, float]:
-    """Nominal and consistent masses, refused unless positive and finite (with their volume)."""
-    with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
-        nominal = float(np.float64(density) * np.float64(v_p))
-        consistent = float(np.float64(density) * np.float64(volume) / n)
-    for name, mass in (("nominal", nominal), ("consistent", consistent)):
-        per_volume = mass / density if density else 0.0
-        if not (math.isfinite(mass) and mass > 0.0 and math.isfinite(per_volume) and per_volume > 0):
-            raise InputError(
-                f"density={density!r} gives a {name} mass of {mass!r} (volume {volume!r}, "
-                f"{n} particles): not a positive finite number"
-            )
-    return nominal, consistent
-
 
 def varying_species(numbers: np.ndarray) -> bool:
     """Whether the sites (or atoms) of ``numbers`` differ in species, ASE's ``X`` aside."""
@@ -239,36 +192,25 @@ def fill(
     >>> disc.dim, round(disc.total_mass / (1000.0 * 3.141592653589793e-4), 12)
     (2, 1.0)
     """
-    atoms = as_atoms(net)
-    net_value = Net.from_atoms(atoms)
-    validate_domain(domain)
-    density = validate_positive("density", density)
-    mass = _validate_mass_rule(mass)
-    max_particles = validate_positive_int("max_particles", max_particles)
-    nn = net_value.spacing
-    h_value = _smoothing_length(nn, default_h_factor(net_value), h, h_factor)
-    setup = prepare(domain, atoms, origin=origin, periodic=periodic, tol=tol,
-                    max_particles=max_particles, net_value=net_value)
+    request = fill_request(domain, net, density=density, mass=mass, h=h, h_factor=h_factor,
+                           origin=origin, periodic=periodic, tol=tol,
+                           max_particles=max_particles)
+    setup, net_value = request.setup, request.net
     plan = plan_from_setup(setup)
-    positions, make_keys = collect_positions(plan.path, max_particles, setup.what)
-    volume, lo, hi, v_p = setup.volume, setup.lo, setup.hi, net_value.volume_per_particle
+    positions, make_keys = collect_positions(plan.path, request.max_particles, setup.what)
     n = positions.shape[0]
     if n == 0:
         raise EmptyDomainError(
-            f"{domain!r} (size {' x '.join(f'{x:.6g}' for x in hi - lo)}) holds no particle of the "
-            f"{net_value.name} net at spacing {nn:.6g}; use a smaller spacing or "
-            "another origin"
+            f"{domain!r} (size {' x '.join(f'{x:.6g}' for x in setup.hi - setup.lo)}) holds no "
+            f"particle of the {net_value.name} net at spacing {net_value.spacing:.6g}; use a "
+            "smaller spacing or another origin"
         )
-    nominal, consistent = _masses(density, volume, v_p, n)
-    chosen = consistent if mass == "consistent" else nominal
+    nominal, consistent = request.masses(n)
+    chosen = request.chosen_mass(nominal, consistent)
     positions.flags.writeable = False
-    columns = _required_columns(positions, chosen, h_value, density, n)
-    columns.update(_key_columns(make_keys, atoms.numbers, n))
-    body = Body(
-        net=net_value, domain=domain, domain_spec=describe(domain), domain_text=repr(domain),
-        domain_volume=volume, origin=setup.origin, density=density, mass_rule=mass,
-        nominal_mass=nominal, consistent_mass=consistent,
-    )
+    columns = _required_columns(positions, chosen, request.h, request.density, n)
+    columns.update(_key_columns(make_keys, request.atoms.numbers, n))
+    body = request.body(nominal, consistent)
     return ParticleSet._adopt(columns, cell=setup.cell, provenance=Provenance((body,)))
 
 
@@ -336,7 +278,7 @@ def particles_from_atoms(
         v_p = net_value.volume_per_particle
         volume = v_p * n if volume is None else validate_positive("volume", volume)
         nominal: float | None = density * v_p
-        h_value = _smoothing_length(nn, default_h_factor(net_value), h, h_factor)
+        h_value = smoothing_length(nn, default_h_factor(net_value), h, h_factor)
     else:
         if volume is None:
             raise InputError(
@@ -347,7 +289,7 @@ def particles_from_atoms(
         nn = _cluster_spacing(atoms.positions)
         if h is None and not math.isfinite(nn):
             raise InputError("a single-particle cluster has no spacing: pass h=")
-        h_value = _smoothing_length(nn, CUSTOM_H_FACTOR, h, h_factor)
+        h_value = smoothing_length(nn, CUSTOM_H_FACTOR, h, h_factor)
         nominal = None
     consistent = density * volume / n
     columns = _required_columns(np.array(atoms.positions, dtype=np.float64), consistent,

@@ -28,7 +28,7 @@ from ..errors import InputError, validate_positive
 from .kernels import Kernel, get_kernel
 from ..lattice.nets import nearest_neighbour_distance, net_dim, net_name, validate_net
 from ..lattice.nets import volume_per_particle
-from ..generate.fill import default_h_factor
+from ..generate.request import default_h_factor
 from .neighbours import LatticeNeighbourhood, _is_stored, lattice_for_set, validate_method
 from ..particles import ParticleSet, is_uniform
 from ..particles.provenance import Net
