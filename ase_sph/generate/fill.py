@@ -22,7 +22,7 @@ from ..particles.provenance import Body, Net, Provenance
 from .collect import KeyMaker, collect_positions
 from .plan import plan_from_setup
 # default_h_factor is owned by .request; it is named here too, where callers
-# of the fill (walls, the h scans) have always found it.
+# of the fill have always found it.
 from .request import default_h_factor, fill_request, smoothing_length
 
 __all__ = ["DEFAULT_MAX_PARTICLES", "default_h_factor", "fill", "particles_from_atoms"]

@@ -18,22 +18,19 @@ from typing import Any, Callable
 import numpy as np
 from ase import Atoms
 
-from ..domains import AxisBoxDomain, DistanceDomain, GrowableDomain, Grown, validate_domain
+from ..domains import AxisBoxDomain, DistanceDomain, GrowableDomain, Grown
 from ..domains.growth import checked_open_sides, grown_box, grown_offset
-from ..domains.protocol import vector3
 from ..errors import DomainError, EmptyDomainError, InputError
 from ..errors import validate_positive, validate_positive_int
-from ..errors import validate_tol
 from ..kernels import Kernel, get_kernel
-from ..lattice.nets import as_atoms
 from ..particles import ParticleSet, uniform
-from ..particles.provenance import Body, Net, Provenance
+from ..particles.provenance import Body, Provenance
 from ..lattice.shells import DEFAULT_TOL
-from .plan import check_same_dim
-from .fill import DEFAULT_MAX_PARTICLES, default_h_factor, species_column
+from .fill import DEFAULT_MAX_PARTICLES, species_column
 from .budget import check_count
 from .collect import lattice_points
-from .origin import default_origin
+from .request import fill_request
+
 
 __all__ = ["WallRegion", "walls"]
 
@@ -210,35 +207,46 @@ def walls(
     Raises
     ------
     InputError
-        For bad parameters, open sides the domain does not have, or a
-        consistent mass where the wall's volume is not exact.
+        For bad parameters, open sides the domain does not have, a
+        consistent mass where the wall's volume is not exact, or a domain so
+        far from the origin that neighbours would coincide. The net, domain,
+        density, mass rule, h, tol and origin are checked first, as
+        :func:`ase_sph.fill` checks them.
     DomainError
-        If the domain has no signed distance.
+        For a bad domain, one of another dimension than the net, or one
+        with no signed distance.
+    NetError
+        If ``net`` is not a valid periodic net.
     EmptyDomainError
         If the wall holds no lattice point.
+    MemoryLimitError
+        If the wall would hold more than ``max_particles`` or the machine's
+        memory.
+
+    Warns
+    -----
+    UserWarning
+        When the coordinates leave fewer than 8 significant digits between
+        neighbours (a domain far from the origin), as :func:`ase_sph.fill` does.
     """
-    atoms = as_atoms(net)
-    net_value = Net.from_atoms(atoms)
-    validate_domain(domain)
-    check_same_dim(domain, net_value)
-    density = validate_positive("density", density)
+    # The start of a fill of the fluid's domain: the same net, h and origin as
+    # fill(domain, net) derives. No budget there: its quick refusal counts the
+    # fluid's volume, not the wall's; the wall's own is checked below.
+    request = fill_request(domain, net, density=density, mass=mass, h=h, h_factor=h_factor,
+                           origin=origin, tol=tol, max_particles=None)
+    max_particles = validate_positive_int("max_particles", max_particles)
+    atoms, net_value, density, h_value = request.atoms, request.net, request.density, request.h
+    mass, eps, origin_vector = request.mass_rule, request.setup.eps, request.setup.origin
     spacing = net_value.spacing
-    h_value = (validate_positive("h", h) if h is not None else
-               validate_positive("h_factor", h_factor) * spacing if h_factor is not None else
-               default_h_factor(net_value) * spacing)
     kern = get_kernel(kernel)
     wall = _wall_thickness(thickness, n_layers, kern, h_value, spacing)
     sides = checked_open_sides(domain, open_sides)
-    if mass not in ("nominal", "consistent"):
-        raise InputError(f"mass must be 'nominal' or 'consistent', got {mass!r}")
-    eps = validate_tol(tol) * spacing
     grown = _outer(domain, wall, sides)
     outer, lo, hi, exact = grown.signed_distance, grown.lo, grown.hi, grown.shell_volume
     if mass == "consistent" and exact is None:
         raise InputError(f"the wall around {type(domain).__name__} has no exact volume; "
                          "use mass='nominal'")
     region = WallRegion(domain, outer, np.asarray(lo), np.asarray(hi), exact, eps)
-    origin_vector = default_origin(domain, atoms) if origin is None else vector3("origin", origin)
     what = f"walls of thickness {wall:.6g} around {domain!r}"
     v_p = net_value.volume_per_particle
     check_count(region.volume / v_p, max_particles, what, exact=False)
@@ -247,6 +255,8 @@ def walls(
     n = len(points.positions)
     if n == 0:
         raise EmptyDomainError(f"{what} holds no particle of the {net_value.name} net")
+    # The wall's own masses, not request.masses(): its volume is the region's,
+    # not the fluid domain's.
     nominal = density * v_p
     consistent = density * exact / n if exact is not None else None
     chosen = nominal if mass == "nominal" else float(consistent)  # type: ignore[arg-type]
