@@ -148,11 +148,26 @@ def test_a_domain_that_says_how_it_grows_gets_the_walls_of_its_grown_self():
     ({"thickness": 0.001, "n_layers": 2}, "not both"),
     ({"mass": "given"}, "mass must be"),
     ({"n_layers": 0}, "n_layers"),
+    # Refused as a parameter, not as a budget a small wall would exceed.
+    ({"max_particles": 0}, "max_particles must be a whole number"),
+    ({"max_particles": -1}, "max_particles must be a whole number"),
+    ({"max_particles": 1.5}, "max_particles must be a whole number"),
+    ({"max_particles": 1e9}, "max_particles must be a whole number"),
+    ({"max_particles": True}, "max_particles must be a whole number"),
 ])
 def test_bad_wall_parameters_are_named(kwargs, match):
     with pytest.raises(InputError, match=match):
         walls(Box([0, 0, 0], [0.01, 0.01, 0.01]), net("fcc", spacing=SPACING), density=1.0,
               **kwargs)
+
+
+def test_walls_far_from_the_origin_warn_as_a_fill_does():
+    far = Box([1e6, 0, 0], [1e6 + 0.01, 0.01, 0.01])
+    with pytest.warns(UserWarning, match="significant digits") as record:
+        wall = walls(far, net("cubic", spacing=SPACING), density=1.0, n_layers=1)
+    assert len(wall) > 0
+    # The warning names the line that called walls(), not the package's insides.
+    assert record[0].filename == __file__
 
 
 def test_n_layers_sets_the_thickness():
