@@ -52,8 +52,9 @@ class FilteredPath:
             column, column_keys = column[level], column_keys[level]
         pairs_n0 = np.arange(start[0], stop[0] + 1)
         pairs_n1 = np.arange(start[1], stop[1] + 1)
-        per_block = max(1, SLAB_POINTS // column.shape[0])
-        n_pairs = pairs_n0.size * pairs_n1.size
+        # No height left (a plane's net whose layer the cut refuses): an empty path.
+        per_block = max(1, SLAB_POINTS // max(1, column.shape[0]))
+        n_pairs = pairs_n0.size * pairs_n1.size if column.shape[0] else 0
         return cls(cell, origin, domain, lo, hi, eps, cut_hi, column, column_keys, pairs_n0,
                    pairs_n1, per_block, 0, -(-n_pairs // per_block))
 
