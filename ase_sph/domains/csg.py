@@ -7,7 +7,10 @@ domains. Every combination is closed, like its parts: a point on the
 boundary of the subtrahend belongs to a difference.
 
 Capabilities follow the parts: a combination has ``intervals`` when every
-part has (the rows' stretches combine per row, vectorised), a
+part has (the rows' stretches combine per row, vectorised; a difference
+takes away its subtrahends' interiors, see
+:class:`~ase_sph.domains.protocol.InteriorRowDomain`, so that a row in a
+subtrahend's surface keeps its points), a
 ``signed_distance`` when every part has, and a ``spec()`` when every part
 has. The signed distance of a combination is ``min(a, b)``, ``max(a, b)``
 and ``max(a, -b)``: its sign is exact, its magnitude a lower bound of the
@@ -44,8 +47,8 @@ from numpy.typing import NDArray
 
 from ..errors import DomainError
 from .intervals import combine_intervals, merge_intervals
-from .protocol import (AxisBoxDomain, DescribedDomain, DistanceDomain, RowDomain, domain_dim,
-                       is_convex, validate_domain)
+from .protocol import (AxisBoxDomain, DescribedDomain, DistanceDomain, InteriorRowDomain,
+                       RowDomain, domain_dim, is_convex, validate_domain)
 
 __all__ = [
     "CSGOperators",
@@ -226,8 +229,8 @@ class _Combination(CSGOperators):
     def __getattr__(self, name: str) -> Any:
         # Capabilities are offered only when every part has them, so that
         # isinstance(x, RowDomain) and friends tell the truth.
-        needs = {"intervals": RowDomain, "signed_distance": DistanceDomain,
-                 "spec": DescribedDomain}
+        needs = {"intervals": RowDomain, "inner_intervals": InteriorRowDomain,
+                 "signed_distance": DistanceDomain, "spec": DescribedDomain}
         if name in needs and name != "parts" and "parts" in self.__dict__:
             if all(isinstance(p, needs[name]) for p in self.parts):
                 return getattr(self, f"_{name}")
@@ -309,6 +312,12 @@ class Union(_Combination):
 
     def _intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         parts = [getattr(p, "intervals")(origins, direction, pad) for p in self.parts]
+        return merge_intervals(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
+
+    def _inner_intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float):
+        # The parts' interiors: within the union's (a face two parts share is
+        # lost, so a difference removes less; its candidates are tested).
+        parts = [getattr(p, "inner_intervals")(origins, direction, pad) for p in self.parts]
         return merge_intervals(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
 
     def _compute_volume(self) -> tuple[float, float]:
@@ -399,6 +408,12 @@ class Intersection(_Combination):
         count = len(parts)
         return combine_intervals(parts, lambda cover: cover.sum(axis=1) == count)
 
+    def _inner_intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float):
+        # Inside every part by more than pad: inside the intersection by more.
+        parts = [getattr(p, "inner_intervals")(origins, direction, pad) for p in self.parts]
+        count = len(parts)
+        return combine_intervals(parts, lambda cover: cover.sum(axis=1) == count)
+
     def _compute_volume(self) -> tuple[float, float]:
         boxes = [_exact_box(p) for p in self.parts]
         if all(b is not None for b in boxes):
@@ -454,20 +469,18 @@ class Difference(_Combination):
         return distance
 
     def _intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
-        # The minuend grown by pad, less the subtrahends as they are.
+        # The minuend grown by pad, less the subtrahends' interiors shrunk by
+        # pad: a subtrahend's surface belongs to the difference, so a row
+        # lying in it (a lattice plane on a box's face) keeps its points.
         parts = [getattr(self.parts[0], "intervals")(origins, direction, pad)]
-        parts += [getattr(p, "intervals")(origins, direction, 0.0) for p in self.parts[1:]]
+        parts += [_removed(p, origins, direction, pad) for p in self.parts[1:]]
+        return combine_intervals(parts, _outside_subtrahends)
 
-        def rule(cover: NDArray[np.int64]) -> NDArray[np.bool_]:
-            # In the base, and not inside a subtrahend; the subtrahends'
-            # end points (cover just dropped to 0) belong to the difference.
-            return (cover[:, 0] > 0) & (cover[:, 1:].sum(axis=1) == 0)
-
-        row, t_lo, t_hi = combine_intervals(parts, rule)
-        # combine_intervals keeps closed ends of the base; the subtrahends'
-        # closed ends are in the difference too, which the sweep gives as
-        # the event that empties them: already in t_lo / t_hi.
-        return row, t_lo, t_hi
+    def _inner_intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float):
+        # Inside the minuend by more than pad and beyond every subtrahend by more.
+        parts = [getattr(self.parts[0], "inner_intervals")(origins, direction, pad)]
+        parts += [getattr(p, "intervals")(origins, direction, pad) for p in self.parts[1:]]
+        return combine_intervals(parts, _outside_subtrahends)
 
     def _compute_volume(self) -> tuple[float, float]:
         base = self.parts[0]
@@ -485,6 +498,22 @@ class Difference(_Combination):
         estimate, error = _qmc(lambda p: self.contains(p).astype(float), lo, hi, seed=3,
                                dim=self.dim)
         return estimate, math.hypot(error, self._parts_error())
+
+
+def _removed(part: object, origins: np.ndarray, direction: np.ndarray, pad: float):
+    """The stretches a difference may take away for the subtrahend ``part``.
+
+    Its interior shrunk by ``pad`` where it gives one (InteriorRowDomain);
+    else its closed stretches, which lose the rows lying in its surface.
+    """
+    if isinstance(part, InteriorRowDomain):
+        return part.inner_intervals(origins, direction, pad)
+    return getattr(part, "intervals")(origins, direction, 0.0)
+
+
+def _outside_subtrahends(cover: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """In the minuend (part 0) and in no subtrahend: the sweep's closed ends stay."""
+    return (cover[:, 0] > 0) & (cover[:, 1:].sum(axis=1) == 0)
 
 
 def union(*domains: object) -> Union:

@@ -7,6 +7,9 @@ concrete class, so a user's shape gains a fast path by offering the method:
 
 - :class:`RowDomain`: ``intervals`` along a lattice row, so that a fill makes
   each row's inside stretch directly instead of filtering a bounding box.
+- :class:`InteriorRowDomain`: ``inner_intervals``, a row's stretches inside
+  the domain by more than a pad, what a difference may take away (its
+  subtrahend's surface stays in it).
 - :class:`DistanceDomain`: ``signed_distance`` (negative inside), for walls,
   interior tests and lattice-aware statistics.
 - :class:`CentredDomain`: a ``center``; a fill puts a particle there.
@@ -49,6 +52,7 @@ __all__ = [
     "Domain",
     "GrowableDomain",
     "Grown",
+    "InteriorRowDomain",
     "RowDomain",
     "domain_dim",
     "is_convex",
@@ -311,6 +315,30 @@ class CoredRowDomain(Protocol):
     def intervals_and_cores(self, origins: np.ndarray, direction: np.ndarray,
                             pad: float = 0.0) -> tuple:
         """(intervals, cores, sure): sure (one bool an interval) holds every point within pad."""
+        ...
+
+
+@runtime_checkable
+class InteriorRowDomain(Protocol):
+    """A row domain that also gives the stretches of its interior: what a difference removes.
+
+    A :class:`~ase_sph.domains.Difference` keeps the boundary of what it
+    subtracts, so it may remove from a row only the points inside a
+    subtrahend by more than the fill's reach. A row that lies in the
+    subtrahend's surface (a lattice plane on a box's face) is inside the
+    closed domain along its whole length, yet none of its points is removed:
+    the closed domain's :meth:`RowDomain.intervals` cannot say so, these can.
+    A subtrahend without them is taken as closed (its surface rows lost).
+    """
+
+    def inner_intervals(self, origins: np.ndarray, direction: np.ndarray,
+                        pad: float) -> tuple:
+        """Stretches ``(row, t_lo, t_hi)`` of the rows in the domain shrunk by ``pad >= 0``.
+
+        Every point of a stretch lies inside the domain by more than ``pad``
+        (length unit) but for one step of ``t`` at each end; a row within
+        ``pad`` of the boundary all along has none.
+        """
         ...
 
 

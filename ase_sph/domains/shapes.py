@@ -87,6 +87,19 @@ class _Shape(CSGOperators):
         return intervals_from_chord(*self.chord(np.asarray(origins, float),
                                                  np.asarray(direction, float), pad))
 
+    def inner_intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float):
+        """Stretches of the rows inside the shape by more than ``pad >= 0`` (see
+        InteriorRowDomain): its chords shrunk by ``pad``."""
+        origins = np.asarray(origins, float)
+        direction = np.asarray(direction, float)
+        row, t_lo, t_hi = intervals_from_chord(*self.chord(origins, direction, -float(pad)))
+        # A shape thinner than 2 pad has no interior left; the chord formulas
+        # (a ball's radius - pad squared) do not say so. A convex shape's
+        # shrunk chord has its midpoint in the shrunk shape.
+        middle = origins[row] + (0.5 * (t_lo + t_hi))[:, None] * direction
+        deep = np.asarray(getattr(self, "signed_distance")(middle)) < -float(pad)
+        return row[deep], t_lo[deep], t_hi[deep]
+
     # --- the ChordDomain capability (domains.protocol): the fill's fast rows ---
 
     #: The signed distance is the exact distance to the boundary.

@@ -1,0 +1,88 @@
+"""Issue 24, second hardening round: the geometry causes (CSG rows and volumes, mesh walls).
+
+Every expected value here is derived independently of the code under test:
+lattice points filtered coordinate by coordinate, volumes by a second
+construction or on a grid, shell volumes from the formula of a ball.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+
+import numpy as np
+import pytest
+
+import ase_sph
+from ase_sph import Box, Rectangle, Union
+from brute import lattice_candidates, named_nets
+
+
+# --- cause 8: Box - Box with the lattice on a face of the subtrahend -----------
+
+
+def _box_minus_box_by_coordinates(a_lo, a_hi, b_lo, b_hi, atoms, origin, eps, dim=3):
+    """Lattice points in the closed box a and not strictly inside box b, by coordinates."""
+    _, points = lattice_candidates(Box(a_lo, a_hi) if dim == 3 else Rectangle(a_lo[:2], a_hi[:2]),
+                                   atoms, origin)
+    a_lo, a_hi, b_lo, b_hi = (np.asarray(v, float)[:dim] for v in (a_lo, a_hi, b_lo, b_hi))
+    xy = points[:, :dim]
+    in_a = ((xy >= a_lo - eps) & (xy <= a_hi + eps)).all(axis=1)
+    in_b = ((xy > b_lo + eps) & (xy < b_hi - eps)).all(axis=1)
+    if dim == 2:
+        in_a &= np.abs(points[:, 2]) <= eps
+    return points[in_a & ~in_b]
+
+
+# Subtrahends whose faces lie on lattice planes of a net at the origins below:
+# through the base, poking out of a face, flush with a face and at a corner.
+BOX_PAIRS = [
+    ([4, 3, 5], [1, -1, 1], [3, 2, 6]),
+    ([4, 4, 4], [1, 1, 1], [3, 3, 3]),
+    ([5, 5, 5], [0, 0, 0], [2, 2, 2]),
+    ([3, 3, 3], [0, 1, 1], [3, 2, 2]),
+    ([4, 4, 4], [1.3, 0.7, 2.1], [2.9, 3.3, 5]),
+]
+# On a corner, on an edge, on faces of the base; origins, not the boxes, move.
+ORIGINS = [[0, 0, 0], [0, 1.7, 2.3], [4, 0, 1.1], [0, 0, 2.5]]
+
+
+@pytest.mark.parametrize("net_name", ["fcc", "hcp", "cubic", "bcc", "rotated-fcc"])
+def test_box_minus_box_fills_the_lattice_points_by_coordinates(net_name):
+    """Issue 24, cause 8: fill(Box - Box) is the brute-force filter at origins on faces."""
+    atoms = named_nets()[net_name]()
+    eps = 1e-6 * 1.0  # the default tol times the spacing, 1
+    for (a_hi, b_lo, b_hi), origin in itertools.product(BOX_PAIRS, ORIGINS):
+        domain = Box([0, 0, 0], a_hi) - Box(b_lo, b_hi)
+        ps = ase_sph.fill(domain, atoms, density=1.0, origin=origin)
+        want = _box_minus_box_by_coordinates([0, 0, 0], a_hi, b_lo, b_hi, atoms,
+                                             np.asarray(origin, float), eps)
+        assert len(ps) == len(want), (a_hi, b_lo, b_hi, origin)
+        got = ps.positions[np.lexsort(ps.positions.T[::-1])]
+        np.testing.assert_allclose(got, want[np.lexsort(want.T[::-1])], rtol=0, atol=1e-9)
+
+
+def test_rectangle_minus_rectangle_fills_the_lattice_points_by_coordinates():
+    """Cause 8 in the plane: a 2D difference whose subtrahend's edges hold lattice rows."""
+    for name in ("square", "hexagonal", "triangular"):
+        atoms = ase_sph.net(name, spacing=1.0)
+        for origin in ([0, 0, 0], [4, 0, 0], [0, 3, 0]):
+            domain = Rectangle([0, 0], [4, 3]) - Rectangle([1, -1], [3, 2])
+            ps = ase_sph.fill(domain, atoms, density=1.0, origin=origin)
+            want = _box_minus_box_by_coordinates([0, 0, 0], [4, 3, 0], [1, -1, 0], [3, 2, 0],
+                                                 atoms, np.asarray(origin, float), 1e-6, dim=2)
+            assert len(ps) == len(want), (name, origin)
+
+
+def test_a_difference_removes_the_interior_of_its_subtrahend_only():
+    """The row in a subtrahend's face keeps its points; the row just inside loses them."""
+    domain = Box([0, 0, 0], [4, 4, 4]) - Box([1, 1, 1], [3, 3, 3])
+    origins = np.array([[1.0, 2.0, 0.0], [1.5, 2.0, 0.0]])
+    row, t_lo, t_hi = domain.intervals(origins, np.array([0.0, 0.0, 1.0]), 2e-6)
+    # Row 0 lies in the face x = 1: one stretch, the whole height.
+    assert row.tolist() == [0, 1, 1]
+    np.testing.assert_allclose([t_lo[0], t_hi[0]], [-2e-6, 4 + 2e-6], atol=1e-12)
+    # Row 1 is cut at the faces z = 1 and z = 3, shrunk by the pad.
+    np.testing.assert_allclose(t_hi[1], 1 + 2e-6, atol=1e-12)
+    np.testing.assert_allclose(t_lo[2], 3 - 2e-6, atol=1e-12)
