@@ -86,3 +86,88 @@ def test_a_difference_removes_the_interior_of_its_subtrahend_only():
     # Row 1 is cut at the faces z = 1 and z = 3, shrunk by the pad.
     np.testing.assert_allclose(t_hi[1], 1 + 2e-6, atol=1e-12)
     np.testing.assert_allclose(t_lo[2], 3 - 2e-6, atol=1e-12)
+
+
+# --- cause 10: the exact volume of a union of boxes in polynomial time ---------
+
+
+def _inclusion_exclusion(boxes):
+    """Union volume of boxes (lo, hi) over every subset: the second construction, small n."""
+    total = 0.0
+    for size in range(1, len(boxes) + 1):
+        for chosen in itertools.combinations(boxes, size):
+            lo = np.max([b[0] for b in chosen], axis=0)
+            hi = np.min([b[1] for b in chosen], axis=0)
+            if (hi > lo).all():
+                total += (-1) ** (size + 1) * float(np.prod(hi - lo))
+    return total
+
+
+def _random_boxes(rng, n, integer=False):
+    lo = rng.integers(0, 16, (n, 3)) if integer else rng.uniform(0, 4, (n, 3))
+    size = rng.integers(1, 8, (n, 3)) if integer else rng.uniform(0.3, 2.5, (n, 3))
+    return [(np.asarray(a, float), np.asarray(a + s, float)) for a, s in zip(lo, size)]
+
+
+def test_a_union_of_a_few_boxes_has_the_inclusion_exclusion_volume():
+    rng = np.random.default_rng(24)
+    for n in (2, 3, 5, 8):
+        boxes = _random_boxes(rng, n)
+        union = Union(*(Box(lo, hi) for lo, hi in boxes))
+        assert union.volume == pytest.approx(_inclusion_exclusion(boxes), rel=1e-12)
+        assert union.volume_rel_error == 0.0
+
+
+@pytest.mark.parametrize("n", [24, 60])
+def test_a_union_of_many_integer_boxes_is_fast_and_counts_its_unit_cells(n):
+    """Issue 24, cause 10: 24 boxes took about 5 minutes (every subset); now well under 1 s."""
+    boxes = _random_boxes(np.random.default_rng(n), n, integer=True)
+    # Integer corners: the union is a set of unit cells, counted on a grid.
+    grid = np.zeros((24, 24, 24), dtype=bool)
+    for lo, hi in boxes:
+        grid[int(lo[0]):int(hi[0]), int(lo[1]):int(hi[1]), int(lo[2]):int(hi[2])] = True
+    union = Union(*(Box(lo, hi) for lo, hi in boxes))
+    start = time.perf_counter()
+    volume = union.volume
+    assert time.perf_counter() - start < 1.0
+    assert volume == float(grid.sum())
+
+
+def test_a_staircase_of_boxes_has_its_triangular_number_of_unit_cells():
+    """Step j of 200 boxes [0, j + 1] x [0, n - j] x [0, 1]: area n (n + 1) / 2."""
+    n = 200
+    union = Union(*(Box([0, 0, 0], [j + 1, n - j, 1]) for j in range(n)))
+    start = time.perf_counter()
+    assert union.volume == pytest.approx(n * (n + 1) / 2, rel=1e-12)
+    assert time.perf_counter() - start < 1.0
+
+
+def test_a_union_of_rectangles_has_its_area():
+    """Two dimensions: the x-y area of rectangles, checked against inclusion and exclusion."""
+    rng = np.random.default_rng(5)
+    corners = rng.uniform(0, 3, (6, 2))
+    sizes = rng.uniform(0.5, 2.0, (6, 2))
+    union = Union(*(Rectangle(c, c + s) for c, s in zip(corners, sizes)))
+    boxes = [(np.append(c, 0.0)[:2], (c + s)[:2]) for c, s in zip(corners, sizes)]
+    assert union.volume == pytest.approx(_inclusion_exclusion(boxes), rel=1e-12)
+
+
+def test_a_union_of_boxes_too_fine_for_its_grid_is_refused_before_allocating(monkeypatch):
+    from ase_sph.domains import csg
+
+    monkeypatch.setattr(csg, "UNION_GRID_CELLS", 50)
+    boxes = _random_boxes(np.random.default_rng(1), 12)
+    with pytest.raises(ase_sph.MemoryLimitError, match="union of 12 boxes needs"):
+        Union(*(Box(lo, hi) for lo, hi in boxes)).volume
+
+
+def test_a_union_counted_a_slab_at_a_time_has_the_same_volume(monkeypatch):
+    """A grid held a few slabs at a time (a small cap) gives the volume the unit cells do."""
+    from ase_sph.domains import csg
+
+    boxes = _random_boxes(np.random.default_rng(7), 30, integer=True)
+    grid = np.zeros((24, 24, 24), dtype=bool)
+    for lo, hi in boxes:
+        grid[int(lo[0]):int(hi[0]), int(lo[1]):int(hi[1]), int(lo[2]):int(hi[2])] = True
+    monkeypatch.setattr(csg, "UNION_GRID_CELLS", 3 * 24 * 24)
+    assert Union(*(Box(lo, hi) for lo, hi in boxes)).volume == float(grid.sum())

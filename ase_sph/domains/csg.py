@@ -45,7 +45,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import DomainError
+from ..errors import DomainError, MemoryLimitError
 from .intervals import combine_intervals, merge_intervals
 from .protocol import (AxisBoxDomain, DescribedDomain, DistanceDomain, InteriorRowDomain,
                        RowDomain, domain_dim, is_convex, validate_domain)
@@ -321,14 +321,15 @@ class Union(_Combination):
         return merge_intervals(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
 
     def _compute_volume(self) -> tuple[float, float]:
+        boxes = [_exact_box(p) for p in self.parts]
+        if all(b is not None for b in boxes):
+            # Boxes first: exact whether they overlap or not, and no pair loop.
+            return _union_of_boxes(boxes, self.dim), 0.0  # type: ignore[arg-type]
         total = sum(float(getattr(p, "volume")) for p in self.parts)
         pairs = list(itertools.combinations(range(len(self.parts)), 2))
         exact = [_pair_intersection(self.parts[i], self.parts[j]) for i, j in pairs]
         if all(v == 0.0 for v in exact):
             return total, self._parts_error()
-        boxes = [_exact_box(p) for p in self.parts]
-        if all(b is not None for b in boxes):
-            return _union_of_boxes(boxes, self.dim), 0.0  # type: ignore[arg-type]
         if len(self.parts) == 2 and exact[0] is not None:
             return total - exact[0], self._parts_error()
         # Integrate the excess cover (count - 1 where several parts hold x)
@@ -347,14 +348,67 @@ class Union(_Combination):
         return total - overlap, math.hypot(error, self._parts_error())
 
 
+#: Cells of the union-of-boxes grid counted at once (int32: 16 MiB).
+UNION_GRID_CELLS = 1 << 22
+
+
 def _union_of_boxes(boxes: Sequence[tuple[FloatArray, FloatArray]], dim: int = 3) -> float:
-    """Exact volume (area for dim 2) of a union of boxes by inclusion and exclusion."""
+    """Exact volume (area for dim 2) of a union of axis boxes, in polynomial time.
+
+    The boxes' distinct edges cut each axis into intervals, and so space into
+    at most ``(2 n - 1) ** dim`` cells, each inside a box or outside them all.
+    Each box adds one to the cells it covers through a difference array
+    (``2 ** dim`` corner updates, summed back with ``cumsum`` along each
+    axis); the covered cells' volumes add up to the union's. Slabs of cells
+    along the first axis are counted a block at a time, so memory stays
+    within :data:`UNION_GRID_CELLS` cells whatever ``n``.
+
+    Raises
+    ------
+    MemoryLimitError
+        Where one slab of cells alone exceeds :data:`UNION_GRID_CELLS`.
+    """
+    lo = np.array([b[0][:dim] for b in boxes], dtype=np.float64).reshape(-1, dim)
+    hi = np.array([b[1][:dim] for b in boxes], dtype=np.float64).reshape(-1, dim)
+    keep = (hi > lo).all(axis=1)
+    lo, hi = lo[keep], hi[keep]
+    if lo.shape[0] == 0:
+        return 0.0
+    edges = [np.unique(np.concatenate([lo[:, k], hi[:, k]])) for k in range(dim)]
+    widths = [np.diff(e) for e in edges]
+    first = np.stack([np.searchsorted(edges[k], lo[:, k]) for k in range(dim)], axis=1)
+    last = np.stack([np.searchsorted(edges[k], hi[:, k]) for k in range(dim)], axis=1)
+    across = [w.size for w in widths[1:]]
+    slab_cells = math.prod(c + 1 for c in across)
+    if slab_cells > UNION_GRID_CELLS:
+        raise MemoryLimitError(
+            f"the exact volume of a union of {lo.shape[0]} boxes needs {slab_cells} grid cells "
+            f"a slab, more than {UNION_GRID_CELLS}")
+    block = max(1, UNION_GRID_CELLS // slab_cells - 1)
+    # Cross-section areas of the cells across the first axis, (across...) float64.
+    section = np.ones(())
+    for w in widths[1:]:
+        section = np.multiply.outer(section, w)
     volume = 0.0
-    for size in range(1, len(boxes) + 1):
-        for chosen in itertools.combinations(boxes, size):
-            overlap = _box_overlap(list(chosen), dim)
-            if overlap is not None:
-                volume += (-1) ** (size + 1) * _measure(overlap[0], overlap[1], dim)
+    for start in range(0, widths[0].size, block):
+        stop = min(start + block, widths[0].size)
+        a = np.clip(first[:, 0], start, stop) - start
+        b = np.clip(last[:, 0], start, stop) - start
+        live = np.flatnonzero(b > a)
+        if live.size == 0:
+            continue
+        count = np.zeros((stop - start + 1, *(c + 1 for c in across)), dtype=np.int32)
+        ends = [np.stack([a[live], b[live]])] + [np.stack([first[live, k], last[live, k]])
+                                                 for k in range(1, dim)]
+        for corner in itertools.product((0, 1), repeat=dim):
+            index = tuple(ends[k][corner[k]] for k in range(dim))
+            np.add.at(count, index, (-1) ** sum(corner))
+        for k in range(dim):
+            np.cumsum(count, axis=k, out=count)
+        covered = count[(slice(0, stop - start), *(slice(0, c) for c in across))] > 0
+        # Per slab, the covered cross-section times the slab's width.
+        areas = (covered * section).reshape(stop - start, -1).sum(axis=1)
+        volume += float(areas @ widths[0][start:stop])
     return volume
 
 
