@@ -171,3 +171,60 @@ def test_a_union_counted_a_slab_at_a_time_has_the_same_volume(monkeypatch):
         grid[int(lo[0]):int(hi[0]), int(lo[1]):int(hi[1]), int(lo[2]):int(hi[2])] = True
     monkeypatch.setattr(csg, "UNION_GRID_CELLS", 3 * 24 * 24)
     assert Union(*(Box(lo, hi) for lo, hi in boxes)).volume == float(grid.sum())
+
+
+# --- cause 6: walls around a mesh thicker than its distance band ---------------
+
+
+@pytest.fixture(scope="module")
+def icosphere():
+    """An r = 1 icosphere (trimesh) and the Mesh of it: band 2% of its extent, 0.04."""
+    trimesh = pytest.importorskip("trimesh")
+    pytest.importorskip("igl")
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
+    return sphere, ase_sph.Mesh(np.asarray(sphere.vertices), np.asarray(sphere.faces))
+
+
+def _steiner_shell(polyhedron, t):
+    """Volume within ``t`` of a convex polyhedron, outside it: A t + M t^2 + 4 pi t^3 / 3.
+
+    ``M`` is half the sum over edges of length times the angle between the
+    two faces' normals (Steiner's formula).
+    """
+    v = np.asarray(polyhedron.vertices)
+    edges = np.asarray(polyhedron.face_adjacency_edges)
+    lengths = np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1)
+    m = 0.5 * float((lengths * np.asarray(polyhedron.face_adjacency_angles)).sum())
+    return float(polyhedron.area) * t + m * t * t + 4.0 / 3.0 * math.pi * t**3
+
+
+@pytest.mark.parametrize("net_name", ["fcc", "bcc"])
+def test_walls_around_a_mesh_are_as_thick_as_asked_beyond_its_band(icosphere, net_name):
+    """Issue 24, cause 6: 0.3 thick walls around an r = 1 mesh sphere (band 0.04) went
+    out to r = 2.2 (the bounding box); now to 1.3, with the shell's count of points."""
+    sphere, mesh = icosphere
+    assert mesh.band < 0.3
+    atoms = ase_sph.net(net_name, spacing=0.1)
+    wall = ase_sph.walls(mesh, atoms, density=1.0, thickness=0.3, normals=False)
+    radius = np.linalg.norm(wall.positions, axis=1)
+    # The polyhedron lies in the unit ball: no wall point is beyond 1 + 0.3.
+    assert radius.max() <= 1.3 + 1e-6
+    # ... nor inside the polyhedron's inscribed ball (its faces' nearest points).
+    face_centres = np.asarray(sphere.triangles_center)
+    inradius = float(np.min(np.abs(np.einsum("ij,ij->i", face_centres,
+                                             np.asarray(sphere.face_normals)))))
+    assert radius.min() >= inradius - 1e-9
+    expected = _steiner_shell(sphere, 0.3) / ase_sph.volume_per_particle(atoms)
+    assert len(wall) == pytest.approx(expected, rel=0.015)
+
+
+def test_walls_beyond_the_band_of_a_combination_with_a_mesh_are_refused(icosphere):
+    """A union with a mesh offsets the mesh's clipped distance: refused, naming both."""
+    _, mesh = icosphere
+    domain = mesh | ase_sph.Sphere([3.0, 0.0, 0.0], 0.5)
+    with pytest.raises(ase_sph.DomainError, match=r"thickness 0\.3 .* beyond 0\.04"):
+        ase_sph.walls(domain, ase_sph.net("fcc", spacing=0.1), density=1.0, thickness=0.3)
+    # Within the band the union's walls are made.
+    wall = ase_sph.walls(domain, ase_sph.net("fcc", spacing=0.05), density=1.0,
+                         thickness=0.03, normals=False)
+    assert len(wall) > 0

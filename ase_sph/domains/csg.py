@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 from ..errors import DomainError, MemoryLimitError
 from .intervals import combine_intervals, merge_intervals
 from .protocol import (AxisBoxDomain, DescribedDomain, DistanceDomain, InteriorRowDomain,
-                       RowDomain, domain_dim, is_convex, validate_domain)
+                       RowDomain, distance_reach, domain_dim, is_convex, validate_domain)
 
 __all__ = [
     "CSGOperators",
@@ -237,6 +237,12 @@ class _Combination(CSGOperators):
             missing = next(type(p).__name__ for p in self.parts if not isinstance(p, needs[name]))
             raise AttributeError(f"{type(self).__name__} has no {name}(): part {missing} lacks it")
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    @property
+    def distance_reach(self) -> float:
+        """How far from the boundary the signed distance is measured: the parts' least
+        (see BandedDistanceDomain; ``inf`` where no part clips its distance)."""
+        return min(distance_reach(p) for p in self.parts)
 
     @property
     def volume(self) -> float:

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..errors import DomainError, InputError, validate_positive
 from ._geometry import box_distance, points_array
-from .protocol import AxisBoxDomain, GrowableDomain, Grown, vector3
+from .protocol import AxisBoxDomain, GrowableDomain, Grown, distance_reach, vector3
 
 __all__ = ["BOX_SIDES", "box_sides", "checked_open_sides", "checked_thickness", "grown_box",
            "grown_offset"]
@@ -160,8 +160,18 @@ def grown_offset(domain: Any, thickness: float, shell_volume: float | None = Non
     ------
     InputError
         For a thickness that is not a positive finite length.
+    DomainError
+        Where the domain's signed distance is clipped within the thickness
+        (:func:`~.protocol.distance_reach`): beyond its band every point
+        would seem to lie within the wall.
     """
     thickness = checked_thickness(thickness)
+    reach = distance_reach(domain)
+    if not reach > thickness:
+        raise DomainError(
+            f"a wall of thickness {thickness!r} around {domain!r} reaches beyond "
+            f"{reach!r}, the band within which its signed distance is measured; "
+            "give the domain a wider band or the wall a smaller thickness")
     lo, hi = (np.asarray(v, dtype=np.float64) for v in getattr(domain, "bounds"))
 
     def signed_distance(points: np.ndarray) -> np.ndarray:

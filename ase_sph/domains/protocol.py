@@ -12,6 +12,9 @@ concrete class, so a user's shape gains a fast path by offering the method:
   subtrahend's surface stays in it).
 - :class:`DistanceDomain`: ``signed_distance`` (negative inside), for walls,
   interior tests and lattice-aware statistics.
+- :class:`BandedDistanceDomain`: ``distance_reach``, how far from the
+  boundary ``signed_distance`` is measured before it is clipped (a Mesh's
+  band); walls offset the distance no further (:func:`distance_reach`).
 - :class:`CentredDomain`: a ``center``; a fill puts a particle there.
 - :class:`AxisBoxDomain`: the domain *is* an axis-aligned box; fills by an
   axis-aligned cell take exact per-axis ranges, and periodic sets need it.
@@ -35,6 +38,7 @@ Lengths in any consistent unit; volumes in that unit cubed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable, Protocol, runtime_checkable
 
@@ -52,8 +56,10 @@ __all__ = [
     "Domain",
     "GrowableDomain",
     "Grown",
+    "BandedDistanceDomain",
     "InteriorRowDomain",
     "RowDomain",
+    "distance_reach",
     "domain_dim",
     "is_convex",
     "validate_domain",
@@ -131,6 +137,27 @@ class DistanceDomain(Protocol):
     def signed_distance(self, points: FloatArray) -> FloatArray:
         """Distance of each (n, 3) point to the boundary, negative inside, (n,) float64."""
         ...
+
+
+@runtime_checkable
+class BandedDistanceDomain(Protocol):
+    """A distance domain whose ``signed_distance`` is measured within a band only."""
+
+    @property
+    def distance_reach(self) -> float:
+        """Distance from the boundary (length unit) within which ``signed_distance`` is
+        measured; beyond it the answer is ``+-distance_reach``, which says only "at least"."""
+        ...
+
+
+def distance_reach(domain: object) -> float:
+    """How far from its boundary ``domain.signed_distance`` may be trusted (length unit).
+
+    ``inf`` unless the domain states a band (:class:`BandedDistanceDomain`).
+    """
+    if isinstance(domain, BandedDistanceDomain):
+        return float(domain.distance_reach)
+    return math.inf
 
 
 @runtime_checkable

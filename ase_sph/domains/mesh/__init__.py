@@ -104,6 +104,8 @@ from numpy.typing import NDArray
 
 from ...errors import DomainError, InputError, validate_positive
 from ..csg import CSGOperators
+from ..growth import checked_open_sides, checked_thickness
+from ..protocol import Grown
 from .classify import _CHUNK, _Classification
 from .cleaning import _boundary_loops, _cap_reach, _caps, _Caps, _clean, _points, _readonly, _require
 from .rows import _Rows
@@ -377,6 +379,43 @@ class Mesh(_Rows, _Classification, CSGOperators):
             clipped = np.minimum(distance, band)
             result[near] = np.where(inside, -clipped, clipped)
         return result
+
+    @property
+    def distance_reach(self) -> float:
+        """:attr:`band`: :meth:`signed_distance` is clipped beyond it (see
+        BandedDistanceDomain)."""
+        return self.band
+
+    # --- walls (the GrowableDomain capability) ----------------------------------
+
+    @property
+    def wall_sides(self) -> tuple[str, ...]:
+        """None: a wall around a mesh is closed (see GrowableDomain)."""
+        return ()
+
+    def grown(self, thickness: float, open_sides: tuple[str, ...] = ()) -> Grown:
+        """The points within ``thickness`` (length unit) of the mesh, at any thickness.
+
+        :meth:`signed_distance` is clipped at :attr:`band`; the grown
+        boundary's distance measures (libigl's AABB tree, exact at any
+        range) the points it clips outside, so that a wall thicker than the
+        band is as thick as asked. The shell's volume is not known exactly.
+        """
+        thickness = checked_thickness(thickness)
+        checked_open_sides(self, open_sides)
+        lo, hi = self.bounds
+
+        def signed_distance(points: np.ndarray) -> np.ndarray:
+            points = _points(points)
+            distance = np.asarray(self.signed_distance(points), dtype=np.float64)
+            # Outside and clipped: only "at least band" is known; measure it.
+            clipped = np.flatnonzero(distance >= self.band)
+            for start in range(0, clipped.size, _CHUNK):
+                pick = clipped[start:start + _CHUNK]
+                distance[pick] = np.maximum(self._distance(points[pick])[0], self.band)
+            return distance - thickness
+
+        return Grown(signed_distance, lo - thickness, hi + thickness, None)
 
     # --- rows (the machinery: rows.py) -------------------------------------------
 
