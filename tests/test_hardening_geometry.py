@@ -228,3 +228,46 @@ def test_walls_beyond_the_band_of_a_combination_with_a_mesh_are_refused(icospher
     wall = ase_sph.walls(domain, ase_sph.net("fcc", spacing=0.05), density=1.0,
                          thickness=0.03, normals=False)
     assert len(wall) > 0
+
+
+# --- a user's intervals() that leaves rows holding points empty ----------------
+
+
+class _UserRowBall:
+    """A user's ball with intervals(): exact chords, or with every other row dropped."""
+
+    def __init__(self, radius, skip_odd_rows):
+        self.r, self.skip = float(radius), skip_odd_rows
+
+    volume = property(lambda self: 4.0 / 3.0 * math.pi * self.r**3)
+    bounds = property(lambda self: (np.full(3, -self.r), np.full(3, self.r)))
+
+    def contains(self, points):
+        return (np.asarray(points) ** 2).sum(axis=1) <= self.r**2
+
+    def intervals(self, origins, direction, pad=0.0):
+        # |o + t d|^2 = (r + pad)^2, solved for t.
+        a = float(direction @ direction)
+        b = origins @ direction
+        c = (origins**2).sum(axis=1) - (self.r + pad) ** 2
+        disc = b * b - a * c
+        rows = np.flatnonzero(disc >= 0)
+        if self.skip:
+            rows = rows[rows % 2 == 0]
+        root = np.sqrt(disc[rows])
+        return rows, (-b[rows] - root) / a, (-b[rows] + root) / a
+
+
+def test_a_user_intervals_that_skips_rows_is_refused_by_name():
+    atoms = ase_sph.net("fcc", spacing=0.2)
+    with pytest.raises(ase_sph.DomainError, match=r"_UserRowBall\.intervals\(\) gives no stretch"):
+        ase_sph.fill(_UserRowBall(1.0, skip_odd_rows=True), atoms, density=1.0)
+
+
+def test_a_user_intervals_that_is_right_fills_the_lattice_points_of_its_ball():
+    atoms = ase_sph.net("fcc", spacing=0.2)
+    ps = ase_sph.fill(_UserRowBall(1.0, skip_odd_rows=False), atoms, density=1.0,
+                      origin=[0.01, 0.02, 0.03])
+    _, points = lattice_candidates(ase_sph.Sphere([0, 0, 0], 1.0), atoms,
+                                   np.array([0.01, 0.02, 0.03]))
+    assert len(ps) == int(((points**2).sum(axis=1) <= 1.0).sum())

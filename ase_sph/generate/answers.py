@@ -23,7 +23,7 @@ from ..domains.protocol import CoredRowDomain
 from ..errors import DomainError
 from .bounds import is_exact_convex
 
-__all__ = ["SLACK", "checked_distance", "checked_intervals", "checked_sure", "checked_triple",
+__all__ = ["SLACK", "check_empty_rows", "checked_distance", "checked_intervals", "checked_sure", "checked_triple",
            "describe", "has_cores", "inside_by_rule", "missed_points"]
 
 # Steps of slack beyond each interval a RowDomain returns: its promise is
@@ -51,7 +51,70 @@ def describe(value: np.ndarray) -> str:
 
 def checked_intervals(domain: RowDomain, bases: np.ndarray, direction: np.ndarray,
                        pad: float):
-    return checked_triple(domain, bases, domain.intervals(bases, direction, pad))
+    """A row domain's intervals, checked; a user's rows left empty sampled against contains.
+
+    ``pad`` is twice the boundary rule's reach (the fill's pad).
+    """
+    triple = checked_triple(domain, bases, domain.intervals(bases, direction, pad))
+    if _user_made(domain):
+        check_empty_rows(domain, bases, direction, triple[0], 0.5 * pad)
+    return triple
+
+
+#: Rows sampled among those a user's intervals() leaves empty, and lattice
+#: points tested on each: a bounded cost (at most their product per call).
+EMPTY_ROWS_SAMPLED = 16
+EMPTY_ROW_POINTS = 64
+
+
+def _user_made(domain: object) -> bool:
+    """Whether the domain, or a part of a combination, is defined outside ase_sph.
+
+    The shipped shapes' intervals are tested by the suite; a user's are
+    sampled at every fill.
+    """
+    if not type(domain).__module__.startswith("ase_sph."):
+        return True
+    return any(_user_made(part) for part in getattr(domain, "parts", ()))
+
+
+def check_empty_rows(domain: object, bases: np.ndarray, direction: np.ndarray,
+                     rows: np.ndarray, eps: float) -> None:
+    """Refuse intervals that leave empty a row holding points of the domain.
+
+    Of the rows ``bases[i] + n * direction`` (n integer) with no interval,
+    :data:`EMPTY_ROWS_SAMPLED` spread evenly are tested at
+    :data:`EMPTY_ROW_POINTS` lattice points each, spread over the part of
+    the row within the domain's bounds, by the fill's rule (``eps``, length
+    unit). A sample: intervals wrong on few rows may pass.
+
+    Raises
+    ------
+    DomainError
+        Naming the domain, the row and the point found inside.
+    """
+    empty = np.ones(len(bases), dtype=bool)
+    empty[rows] = False
+    where = np.flatnonzero(empty)
+    if where.size == 0:
+        return
+    pick = where[np.unique(np.linspace(0, where.size - 1, EMPTY_ROWS_SAMPLED).astype(np.int64))]
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in getattr(domain, "bounds"))
+    corners = np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(3, -1).T
+    d = np.asarray(direction, dtype=np.float64)
+    # The steps n of each row between the projections of the bounds' corners.
+    t = ((corners[None, :, :] - bases[pick][:, None, :]) @ d) / float(d @ d)
+    first, last = np.floor(t.min(axis=1)), np.ceil(t.max(axis=1))
+    fraction = np.linspace(0.0, 1.0, EMPTY_ROW_POINTS)
+    steps = np.round(first[:, None] + fraction[None, :] * (last - first)[:, None])
+    points = (bases[pick][:, None, :] + steps[:, :, None] * d).reshape(-1, 3)
+    inside = inside_by_rule(domain, points, eps)
+    if inside.any():
+        k = int(np.argmax(inside))
+        raise DomainError(
+            f"{type(domain).__name__}.intervals() gives no stretch for a row that holds "
+            f"points of the domain (row {int(pick[k // EMPTY_ROW_POINTS])}, point "
+            f"{points[k].tolist()}); it misses particles")
 
 
 def has_cores(domain: object) -> bool:
