@@ -7,7 +7,10 @@ domains. Every combination is closed, like its parts: a point on the
 boundary of the subtrahend belongs to a difference.
 
 Capabilities follow the parts: a combination has ``intervals`` when every
-part has (the rows' stretches combine per row, vectorised), a
+part has (the rows' stretches combine per row, vectorised; a difference
+takes away its subtrahends' interiors, see
+:class:`~ase_sph.domains.protocol.InteriorRowDomain`, so that a row in a
+subtrahend's surface keeps its points), a
 ``signed_distance`` when every part has, and a ``spec()`` when every part
 has. The signed distance of a combination is ``min(a, b)``, ``max(a, b)``
 and ``max(a, -b)``: its sign is exact, its magnitude a lower bound of the
@@ -42,10 +45,10 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import DomainError
+from ..errors import DomainError, MemoryLimitError
 from .intervals import combine_intervals, merge_intervals
-from .protocol import (AxisBoxDomain, DescribedDomain, DistanceDomain, RowDomain, domain_dim,
-                       is_convex, validate_domain)
+from .protocol import (AxisBoxDomain, DescribedDomain, DistanceDomain, InteriorRowDomain,
+                       RowDomain, distance_reach, domain_dim, is_convex, validate_domain)
 
 __all__ = [
     "CSGOperators",
@@ -226,14 +229,20 @@ class _Combination(CSGOperators):
     def __getattr__(self, name: str) -> Any:
         # Capabilities are offered only when every part has them, so that
         # isinstance(x, RowDomain) and friends tell the truth.
-        needs = {"intervals": RowDomain, "signed_distance": DistanceDomain,
-                 "spec": DescribedDomain}
+        needs = {"intervals": RowDomain, "inner_intervals": InteriorRowDomain,
+                 "signed_distance": DistanceDomain, "spec": DescribedDomain}
         if name in needs and name != "parts" and "parts" in self.__dict__:
             if all(isinstance(p, needs[name]) for p in self.parts):
                 return getattr(self, f"_{name}")
             missing = next(type(p).__name__ for p in self.parts if not isinstance(p, needs[name]))
             raise AttributeError(f"{type(self).__name__} has no {name}(): part {missing} lacks it")
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    @property
+    def distance_reach(self) -> float:
+        """How far from the boundary the signed distance is measured: the parts' least
+        (see BandedDistanceDomain; ``inf`` where no part clips its distance)."""
+        return min(distance_reach(p) for p in self.parts)
 
     @property
     def volume(self) -> float:
@@ -311,15 +320,22 @@ class Union(_Combination):
         parts = [getattr(p, "intervals")(origins, direction, pad) for p in self.parts]
         return merge_intervals(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
 
+    def _inner_intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float):
+        # The parts' interiors: within the union's (a face two parts share is
+        # lost, so a difference removes less; its candidates are tested).
+        parts = [getattr(p, "inner_intervals")(origins, direction, pad) for p in self.parts]
+        return merge_intervals(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
+
     def _compute_volume(self) -> tuple[float, float]:
+        boxes = [_exact_box(p) for p in self.parts]
+        if all(b is not None for b in boxes):
+            # Boxes first: exact whether they overlap or not, and no pair loop.
+            return _union_of_boxes(boxes, self.dim), 0.0  # type: ignore[arg-type]
         total = sum(float(getattr(p, "volume")) for p in self.parts)
         pairs = list(itertools.combinations(range(len(self.parts)), 2))
         exact = [_pair_intersection(self.parts[i], self.parts[j]) for i, j in pairs]
         if all(v == 0.0 for v in exact):
             return total, self._parts_error()
-        boxes = [_exact_box(p) for p in self.parts]
-        if all(b is not None for b in boxes):
-            return _union_of_boxes(boxes, self.dim), 0.0  # type: ignore[arg-type]
         if len(self.parts) == 2 and exact[0] is not None:
             return total - exact[0], self._parts_error()
         # Integrate the excess cover (count - 1 where several parts hold x)
@@ -338,14 +354,67 @@ class Union(_Combination):
         return total - overlap, math.hypot(error, self._parts_error())
 
 
+#: Cells of the union-of-boxes grid counted at once (int32: 16 MiB).
+UNION_GRID_CELLS = 1 << 22
+
+
 def _union_of_boxes(boxes: Sequence[tuple[FloatArray, FloatArray]], dim: int = 3) -> float:
-    """Exact volume (area for dim 2) of a union of boxes by inclusion and exclusion."""
+    """Exact volume (area for dim 2) of a union of axis boxes, in polynomial time.
+
+    The boxes' distinct edges cut each axis into intervals, and so space into
+    at most ``(2 n - 1) ** dim`` cells, each inside a box or outside them all.
+    Each box adds one to the cells it covers through a difference array
+    (``2 ** dim`` corner updates, summed back with ``cumsum`` along each
+    axis); the covered cells' volumes add up to the union's. Slabs of cells
+    along the first axis are counted a block at a time, so memory stays
+    within :data:`UNION_GRID_CELLS` cells whatever ``n``.
+
+    Raises
+    ------
+    MemoryLimitError
+        Where one slab of cells alone exceeds :data:`UNION_GRID_CELLS`.
+    """
+    lo = np.array([b[0][:dim] for b in boxes], dtype=np.float64).reshape(-1, dim)
+    hi = np.array([b[1][:dim] for b in boxes], dtype=np.float64).reshape(-1, dim)
+    keep = (hi > lo).all(axis=1)
+    lo, hi = lo[keep], hi[keep]
+    if lo.shape[0] == 0:
+        return 0.0
+    edges = [np.unique(np.concatenate([lo[:, k], hi[:, k]])) for k in range(dim)]
+    widths = [np.diff(e) for e in edges]
+    first = np.stack([np.searchsorted(edges[k], lo[:, k]) for k in range(dim)], axis=1)
+    last = np.stack([np.searchsorted(edges[k], hi[:, k]) for k in range(dim)], axis=1)
+    across = [w.size for w in widths[1:]]
+    slab_cells = math.prod(c + 1 for c in across)
+    if slab_cells > UNION_GRID_CELLS:
+        raise MemoryLimitError(
+            f"the exact volume of a union of {lo.shape[0]} boxes needs {slab_cells} grid cells "
+            f"a slab, more than {UNION_GRID_CELLS}")
+    block = max(1, UNION_GRID_CELLS // slab_cells - 1)
+    # Cross-section areas of the cells across the first axis, (across...) float64.
+    section = np.ones(())
+    for w in widths[1:]:
+        section = np.multiply.outer(section, w)
     volume = 0.0
-    for size in range(1, len(boxes) + 1):
-        for chosen in itertools.combinations(boxes, size):
-            overlap = _box_overlap(list(chosen), dim)
-            if overlap is not None:
-                volume += (-1) ** (size + 1) * _measure(overlap[0], overlap[1], dim)
+    for start in range(0, widths[0].size, block):
+        stop = min(start + block, widths[0].size)
+        a = np.clip(first[:, 0], start, stop) - start
+        b = np.clip(last[:, 0], start, stop) - start
+        live = np.flatnonzero(b > a)
+        if live.size == 0:
+            continue
+        count = np.zeros((stop - start + 1, *(c + 1 for c in across)), dtype=np.int32)
+        ends = [np.stack([a[live], b[live]])] + [np.stack([first[live, k], last[live, k]])
+                                                 for k in range(1, dim)]
+        for corner in itertools.product((0, 1), repeat=dim):
+            index = tuple(ends[k][corner[k]] for k in range(dim))
+            np.add.at(count, index, (-1) ** sum(corner))
+        for k in range(dim):
+            np.cumsum(count, axis=k, out=count)
+        covered = count[(slice(0, stop - start), *(slice(0, c) for c in across))] > 0
+        # Per slab, the covered cross-section times the slab's width.
+        areas = (covered * section).reshape(stop - start, -1).sum(axis=1)
+        volume += float(areas @ widths[0][start:stop])
     return volume
 
 
@@ -396,6 +465,12 @@ class Intersection(_Combination):
 
     def _intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         parts = [getattr(p, "intervals")(origins, direction, pad) for p in self.parts]
+        count = len(parts)
+        return combine_intervals(parts, lambda cover: cover.sum(axis=1) == count)
+
+    def _inner_intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float):
+        # Inside every part by more than pad: inside the intersection by more.
+        parts = [getattr(p, "inner_intervals")(origins, direction, pad) for p in self.parts]
         count = len(parts)
         return combine_intervals(parts, lambda cover: cover.sum(axis=1) == count)
 
@@ -454,20 +529,18 @@ class Difference(_Combination):
         return distance
 
     def _intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
-        # The minuend grown by pad, less the subtrahends as they are.
+        # The minuend grown by pad, less the subtrahends' interiors shrunk by
+        # pad: a subtrahend's surface belongs to the difference, so a row
+        # lying in it (a lattice plane on a box's face) keeps its points.
         parts = [getattr(self.parts[0], "intervals")(origins, direction, pad)]
-        parts += [getattr(p, "intervals")(origins, direction, 0.0) for p in self.parts[1:]]
+        parts += [_removed(p, origins, direction, pad) for p in self.parts[1:]]
+        return combine_intervals(parts, _outside_subtrahends)
 
-        def rule(cover: NDArray[np.int64]) -> NDArray[np.bool_]:
-            # In the base, and not inside a subtrahend; the subtrahends'
-            # end points (cover just dropped to 0) belong to the difference.
-            return (cover[:, 0] > 0) & (cover[:, 1:].sum(axis=1) == 0)
-
-        row, t_lo, t_hi = combine_intervals(parts, rule)
-        # combine_intervals keeps closed ends of the base; the subtrahends'
-        # closed ends are in the difference too, which the sweep gives as
-        # the event that empties them: already in t_lo / t_hi.
-        return row, t_lo, t_hi
+    def _inner_intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float):
+        # Inside the minuend by more than pad and beyond every subtrahend by more.
+        parts = [getattr(self.parts[0], "inner_intervals")(origins, direction, pad)]
+        parts += [getattr(p, "intervals")(origins, direction, pad) for p in self.parts[1:]]
+        return combine_intervals(parts, _outside_subtrahends)
 
     def _compute_volume(self) -> tuple[float, float]:
         base = self.parts[0]
@@ -485,6 +558,22 @@ class Difference(_Combination):
         estimate, error = _qmc(lambda p: self.contains(p).astype(float), lo, hi, seed=3,
                                dim=self.dim)
         return estimate, math.hypot(error, self._parts_error())
+
+
+def _removed(part: object, origins: np.ndarray, direction: np.ndarray, pad: float):
+    """The stretches a difference may take away for the subtrahend ``part``.
+
+    Its interior shrunk by ``pad`` where it gives one (InteriorRowDomain);
+    else its closed stretches, which lose the rows lying in its surface.
+    """
+    if isinstance(part, InteriorRowDomain):
+        return part.inner_intervals(origins, direction, pad)
+    return getattr(part, "intervals")(origins, direction, 0.0)
+
+
+def _outside_subtrahends(cover: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """In the minuend (part 0) and in no subtrahend: the sweep's closed ends stay."""
+    return (cover[:, 0] > 0) & (cover[:, 1:].sum(axis=1) == 0)
 
 
 def union(*domains: object) -> Union:

@@ -7,8 +7,14 @@ concrete class, so a user's shape gains a fast path by offering the method:
 
 - :class:`RowDomain`: ``intervals`` along a lattice row, so that a fill makes
   each row's inside stretch directly instead of filtering a bounding box.
+- :class:`InteriorRowDomain`: ``inner_intervals``, a row's stretches inside
+  the domain by more than a pad, what a difference may take away (its
+  subtrahend's surface stays in it).
 - :class:`DistanceDomain`: ``signed_distance`` (negative inside), for walls,
   interior tests and lattice-aware statistics.
+- :class:`BandedDistanceDomain`: ``distance_reach``, how far from the
+  boundary ``signed_distance`` is measured before it is clipped (a Mesh's
+  band); walls offset the distance no further (:func:`distance_reach`).
 - :class:`CentredDomain`: a ``center``; a fill puts a particle there.
 - :class:`AxisBoxDomain`: the domain *is* an axis-aligned box; fills by an
   axis-aligned cell take exact per-axis ranges, and periodic sets need it.
@@ -32,6 +38,7 @@ Lengths in any consistent unit; volumes in that unit cubed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable, Protocol, runtime_checkable
 
@@ -49,7 +56,10 @@ __all__ = [
     "Domain",
     "GrowableDomain",
     "Grown",
+    "BandedDistanceDomain",
+    "InteriorRowDomain",
     "RowDomain",
+    "distance_reach",
     "domain_dim",
     "is_convex",
     "validate_domain",
@@ -127,6 +137,27 @@ class DistanceDomain(Protocol):
     def signed_distance(self, points: FloatArray) -> FloatArray:
         """Distance of each (n, 3) point to the boundary, negative inside, (n,) float64."""
         ...
+
+
+@runtime_checkable
+class BandedDistanceDomain(Protocol):
+    """A distance domain whose ``signed_distance`` is measured within a band only."""
+
+    @property
+    def distance_reach(self) -> float:
+        """Distance from the boundary (length unit) within which ``signed_distance`` is
+        measured; beyond it the answer is ``+-distance_reach``, which says only "at least"."""
+        ...
+
+
+def distance_reach(domain: object) -> float:
+    """How far from its boundary ``domain.signed_distance`` may be trusted (length unit).
+
+    ``inf`` unless the domain states a band (:class:`BandedDistanceDomain`).
+    """
+    if isinstance(domain, BandedDistanceDomain):
+        return float(domain.distance_reach)
+    return math.inf
 
 
 @runtime_checkable
@@ -311,6 +342,30 @@ class CoredRowDomain(Protocol):
     def intervals_and_cores(self, origins: np.ndarray, direction: np.ndarray,
                             pad: float = 0.0) -> tuple:
         """(intervals, cores, sure): sure (one bool an interval) holds every point within pad."""
+        ...
+
+
+@runtime_checkable
+class InteriorRowDomain(Protocol):
+    """A row domain that also gives the stretches of its interior: what a difference removes.
+
+    A :class:`~ase_sph.domains.Difference` keeps the boundary of what it
+    subtracts, so it may remove from a row only the points inside a
+    subtrahend by more than the fill's reach. A row that lies in the
+    subtrahend's surface (a lattice plane on a box's face) is inside the
+    closed domain along its whole length, yet none of its points is removed:
+    the closed domain's :meth:`RowDomain.intervals` cannot say so, these can.
+    A subtrahend without them is taken as closed (its surface rows lost).
+    """
+
+    def inner_intervals(self, origins: np.ndarray, direction: np.ndarray,
+                        pad: float) -> tuple:
+        """Stretches ``(row, t_lo, t_hi)`` of the rows in the domain shrunk by ``pad >= 0``.
+
+        Every point of a stretch lies inside the domain by more than ``pad``
+        (length unit) but for one step of ``t`` at each end; a row within
+        ``pad`` of the boundary all along has none.
+        """
         ...
 
 
