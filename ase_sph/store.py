@@ -21,9 +21,19 @@ Layout of a store (a directory)::
     site/            (n,) int8
     masses/ h/ rho/ volume/
                      (n,) float64 of one value each: the array's fill value,
-                     so that no chunk is stored
+                     so that no chunk is stored (it must equal the value
+                     ``sph_uniform`` gives: a disagreement is refused)
     numbers/         (n,) int8 atomic numbers, for a net with species: a
                      fill value where every site has the same species
+    chunk_record/    (chunks, 1 + k) int64, written after every chunk: the
+                     particles of each chunk and the CRC-32 of each of its
+                     k written columns (named by its ``columns`` attribute)
+
+Every chunk of a written column is stored, an all-zero one too: a chunk
+missing from the store is an error, never the fill value. :func:`open_store`
+refuses a store whose chunks are not those of its count and record, and
+every read of a chunk checks its checksum (a lost, altered or corrupt chunk
+raises :class:`~ase_sph.errors.FormatError` naming the store and the chunk).
 
 A store is written under a hidden temporary name beside the target and
 renamed at the end, after the marker: an interrupted write (an exception,
@@ -38,6 +48,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import zlib
 import secrets
 import shutil
 import signal
@@ -50,6 +61,7 @@ from typing import Any, Callable, Iterator, Mapping
 import numpy as np
 
 from .particles.metadata import CELL_KEY, CHUNK_PARTICLES_KEY, COLUMNS_KEY, COMPLETE_KEY, COUNT_KEY, PROVENANCE_KEY, STORE_KEY, UNIFORM_KEY
+from .particles.metadata import FORMAT_KEY, METADATA_VERSION
 from .errors import EmptyDomainError, FileExistsInputError, FormatError, InputError
 from .errors import validate_positive_int
 from .extras import require
@@ -58,7 +70,7 @@ from .generate.fill import varying_species
 from .generate.request import fill_request
 from .sph.neighbours import lattice_neighbourhood
 from .particles import ParticleSet, uniform
-from .particles.metadata import decode_json
+from .particles.metadata import decode_json, decode_provenance
 from .particles.provenance import Provenance
 from .particles.schema import flat_names
 from .lattice.shells import DEFAULT_TOL
@@ -66,7 +78,11 @@ from .lattice.shells import DEFAULT_TOL
 __all__ = ["STORE_FORMAT", "StoredSet", "fill_to_store", "open_store", "write_h5part"]
 
 #: Value of the ``sph_store`` attribute: the layout's name and version.
-STORE_FORMAT = "ase_sph-zarr-1"
+#: Version 2 added the chunk record; a version-1 store cannot be checked whole.
+STORE_FORMAT = "ase_sph-zarr-2"
+
+#: The array of each chunk's count and checksums, written after every chunk.
+_RECORD = "chunk_record"
 
 _COMPLETE = COMPLETE_KEY
 _KEY_COLUMNS = ("positions", "cell_index", "site")
@@ -123,37 +139,57 @@ def _metadata_set(columns_first: Mapping[str, np.ndarray], cell, provenance: Pro
     return ParticleSet._adopt(dict(columns_first), cell=cell, provenance=provenance)
 
 
+def _checksum(block: np.ndarray) -> int:
+    """CRC-32 of a block's values, little-endian and C-ordered (the same on every machine)."""
+    ordered = np.ascontiguousarray(block, dtype=block.dtype.newbyteorder("<"))
+    return zlib.crc32(ordered.reshape(-1).view(np.uint8).data)
+
+
+#: Every chunk written, an all-zero one too (zarr skips those by default):
+#: a chunk missing from the store is then always a loss.
+_EVERY_CHUNK: Any = {"write_empty_chunks": True}  # zarr.ArrayConfigLike
+
+
 def _create_arrays(zarr, root, n: int, chunk: int, uniform_values: Mapping[str, float],
                    numbers_fill: int | None = None) -> None:
-    root.create_array("positions", shape=(n, 3), dtype="float64", chunks=(chunk, 3))
-    root.create_array("cell_index", shape=(n, 3), dtype="int32", chunks=(chunk, 3))
-    root.create_array("site", shape=(n,), dtype="int8", chunks=(chunk,))
+    every = _EVERY_CHUNK
+    root.create_array("positions", shape=(n, 3), dtype="float64", chunks=(chunk, 3), config=every)
+    root.create_array("cell_index", shape=(n, 3), dtype="int32", chunks=(chunk, 3), config=every)
+    root.create_array("site", shape=(n,), dtype="int8", chunks=(chunk,), config=every)
     for name, value in uniform_values.items():
         # One value: the fill value stands for every particle, no chunk is written.
         root.create_array(name, shape=(n,), dtype="float64", chunks=(chunk,), fill_value=value)
     if numbers_fill is not None:
         # One species: a fill value again; several: written chunk by chunk from the sites.
         root.create_array("numbers", shape=(n,), dtype="int8", chunks=(chunk,),
-                          fill_value=numbers_fill)
+                          fill_value=numbers_fill, config=every)
+
+
+def _written_columns(species: np.ndarray | None) -> tuple[str, ...]:
+    """The columns written chunk by chunk (the others are fill values)."""
+    return _KEY_COLUMNS + (("numbers",) if species is not None else ())
 
 
 def _write_chunk(path: str, task: ChunkTask,
-                 species: np.ndarray | None = None) -> tuple[int, int]:
-    """Make one chunk of a fill and write it at its place; (start, size).
+                 species: np.ndarray | None = None) -> tuple[int, int, tuple[int, ...]]:
+    """Make one chunk of a fill and write it at its place; (start, size, checksums).
 
     ``species`` (the atomic number of each site) is given where the sites'
-    species differ: the chunk's ``numbers`` are then written too.
+    species differ: the chunk's ``numbers`` are then written too. The
+    checksums are those of :func:`_written_columns`, in order.
     """
     import zarr
 
     chunk = task.run()
     stop = chunk.start + len(chunk)
-    for name in _KEY_COLUMNS:
-        array = zarr.open_array(f"{path}/{name}", mode="r+")
-        array[chunk.start : stop] = getattr(chunk, name)
+    values = {name: getattr(chunk, name) for name in _KEY_COLUMNS}
     if species is not None:
-        zarr.open_array(f"{path}/numbers", mode="r+")[chunk.start : stop] = species[chunk.site]
-    return chunk.start, len(chunk)
+        values["numbers"] = species[chunk.site]
+    for name, block in values.items():
+        # write_empty_chunks is not kept in the array's metadata: set on every open.
+        array = zarr.open_array(f"{path}/{name}", mode="r+").with_config(_EVERY_CHUNK)
+        array[chunk.start : stop] = block
+    return chunk.start, len(chunk), tuple(_checksum(block) for block in values.values())
 
 
 @contextlib.contextmanager
@@ -180,9 +216,13 @@ def _cluster(client: Any) -> Iterator[Any]:
 _SUBMIT = 16
 
 
-def _run_tasks(client: Any, path: str, tasks: list[ChunkTask], n: int,
-               species: np.ndarray | None = None) -> None:
-    """Every chunk written by the workers; refused unless they wrote exactly n particles."""
+def _run_tasks(client: Any, path: str, tasks: list[ChunkTask], n: int, chunk: int,
+               species: np.ndarray | None = None) -> np.ndarray:
+    """Every chunk written by the workers; refused unless they wrote exactly n particles.
+
+    Returns the chunk record: (chunks, 1 + k) int64 of each chunk's count
+    and the checksums of its k written columns.
+    """
     distributed = require("distributed", "fill_to_store", extra="scale")
     # Submitted a few at a time: each task carries the rows it spans, and one
     # graph of them all would be large.
@@ -192,16 +232,27 @@ def _run_tasks(client: Any, path: str, tasks: list[ChunkTask], n: int,
         futures += client.map(_write_chunk, [path] * len(part), part, [species] * len(part),
                               pure=False)
     written = 0
+    record = np.full((len(tasks), 1 + len(_written_columns(species))), -1, dtype=np.int64)
     try:
         for future in distributed.as_completed(futures):
-            _, size = future.result()
+            start, size, sums = future.result()
+            record[start // chunk] = (size, *sums)
             written += size
     except BaseException:
         client.cancel(futures)
         _wait_until_idle(client, {f.key for f in futures})
         raise
-    if written != n:
+    if written != n or (record[:, 0] < 0).any():
         raise RuntimeError(f"the workers wrote {written} particles, the plan counted {n}")
+    return record
+
+
+def _write_record(root: Any, record: np.ndarray, columns: tuple[str, ...]) -> None:
+    rows = max(1, min(len(record), 65536))
+    array = root.create_array(_RECORD, shape=record.shape, dtype="int64",
+                              chunks=(rows, record.shape[1]), config=_EVERY_CHUNK)
+    array[...] = record
+    array.attrs["columns"] = list(columns)
 
 
 # How long a failed write waits for the chunks still running to end (s).
@@ -342,7 +393,9 @@ def fill_to_store(
             root = zarr.open_group(str(temporary), mode="w-", zarr_format=3)
             _create_arrays(zarr, root, n, chunk, values, numbers_fill)
             with _cluster(client) as running:
-                _run_tasks(running, str(temporary), tasks, n, varying)
+                record = _run_tasks(running, str(temporary), tasks, n, chunk, varying)
+            # The record after every chunk, the attributes after the record.
+            _write_record(root, record, _written_columns(varying))
             root.attrs.update(attributes)
             # The marker last: only now is the store whole.
             root.attrs[_COMPLETE] = True
@@ -360,18 +413,147 @@ def _bad_store(path: str, why: str) -> FormatError:
     return FormatError(f"{path!r} is not a complete ase_sph store: {why}")
 
 
+def _stored_chunk_keys(array: Any) -> set[str]:
+    """The keys of the chunks of ``array`` that exist in its store (relative to the array)."""
+    from zarr.core.sync import sync
+
+    store, prefix = array.store_path.store, array.store_path.path
+
+    async def listed() -> list[str]:
+        return [key async for key in store.list_prefix(prefix)]
+
+    return {key[len(prefix):].lstrip("/") for key in sync(listed())}
+
+
+def _missing_chunks(array: Any) -> list[int]:
+    """Row-chunk numbers of ``array`` whose chunk is not in the store."""
+    if array.nchunks_initialized == array.nchunks:
+        return []
+    stored = _stored_chunk_keys(array)
+    tail = (0,) * (array.ndim - 1)
+    return [k for k in range(array.cdata_shape[0])
+            if array.metadata.encode_chunk_key((k, *tail)) not in stored]
+
+
+class _CheckedColumn:
+    """A written column read whole chunks at a time, each checked against the chunk record.
+
+    Zarr serves a missing chunk as its fill value; here a chunk whose
+    checksum is not the one written (lost, altered, a grown tail) or that
+    cannot be decoded raises FormatError naming the store, the column and
+    the chunk. Used as the source of the column's dask array.
+    """
+
+    def __init__(self, path: str, name: str, array: Any, chunk: int, sums: np.ndarray) -> None:
+        self.path, self.name, self.chunk = path, name, chunk
+        self.shape, self.dtype, self.ndim = tuple(array.shape), np.dtype(str(array.dtype)), array.ndim
+        self._sums = sums
+        self._array = array
+
+    def read_chunk(self, k: int) -> np.ndarray:
+        start = k * self.chunk
+        stop = min(start + self.chunk, self.shape[0])
+        where = f"chunk {k} of column {self.name!r} (particles {start} to {stop - 1})"
+        try:
+            block = np.asarray(self._array[start:stop])
+        except Exception as exc:  # a codec's error on a corrupt chunk
+            raise FormatError(f"{self.path!r}: {where} cannot be read "
+                              f"({type(exc).__name__}: {exc})") from None
+        if _checksum(block) != int(self._sums[k]):
+            raise FormatError(f"{self.path!r}: {where} is not the one written (its checksum "
+                              "differs: the chunk is lost, altered or the store was grown)")
+        return block
+
+    def __getitem__(self, key: Any) -> np.ndarray:
+        key = key if isinstance(key, tuple) else (key,)
+        rows, rest = key[0], key[1:]
+        n = self.shape[0]
+        if isinstance(rows, slice):
+            first, last, step = rows.indices(n)
+            if step != 1:
+                return self[slice(first, last)][(slice(None, None, step), *rest)]
+            if last <= first:
+                return np.empty((0, *self.shape[1:]), self.dtype)[(slice(None), *rest)]
+        else:
+            index = int(rows) + (n if int(rows) < 0 else 0)
+            return self[index : index + 1][(0, *rest)]
+        ks = range(first // self.chunk, (last - 1) // self.chunk + 1)
+        blocks = [self.read_chunk(k) for k in ks]
+        block = blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
+        offset = ks[0] * self.chunk
+        return block[(slice(first - offset, last - offset), *rest)]
+
+
+def _attribute(attributes: Mapping[str, Any], key: str, name: str) -> Any:
+    if key not in attributes:
+        raise _bad_store(name, f"it has no {key} attribute")
+    return attributes[key]
+
+
+def _open_checked_column(zarr, name: str, root: Any, column: str, shape: tuple, dtype: str) -> Any:
+    try:
+        array = root[column]
+    except KeyError:
+        raise _bad_store(name, f"column {column!r} is missing") from None
+    except Exception as exc:  # a corrupt zarr.json
+        raise _bad_store(name, f"column {column!r} cannot be opened "
+                               f"({type(exc).__name__}: {exc})") from None
+    if not isinstance(array, zarr.Array):
+        raise _bad_store(name, f"column {column!r} is not an array")
+    if tuple(array.shape) != shape or np.dtype(str(array.dtype)) != np.dtype(dtype):
+        raise _bad_store(name, f"column {column!r} has shape {tuple(array.shape)} dtype "
+                               f"{array.dtype}, expected {shape} {dtype}")
+    return array
+
+
+def _chunk_record(zarr, name: str, root: Any, n: int, chunk: int) -> tuple[np.ndarray, list]:
+    """The record the writer left, checked against the count: (record, its columns)."""
+    chunks = -(-n // chunk)
+    try:
+        array = root[_RECORD]
+        record = np.asarray(array[...])
+        written = list(array.attrs["columns"])
+    except KeyError:
+        raise _bad_store(name, f"it has no {_RECORD} (the chunks cannot be checked)") from None
+    except Exception as exc:
+        raise _bad_store(name, f"its {_RECORD} cannot be read ({type(exc).__name__}: {exc})"
+                         ) from None
+    if record.dtype != np.int64 or record.shape != (chunks, 1 + len(written)):
+        raise _bad_store(name, f"its {_RECORD} has shape {record.shape}, expected "
+                               f"{(chunks, 1 + len(written))} for {n} particles in chunks "
+                               f"of {chunk}")
+    expected = np.full(chunks, chunk, dtype=np.int64)
+    if chunks:
+        expected[-1] = n - (chunks - 1) * chunk
+    wrong = np.flatnonzero(record[:, 0] != expected)
+    if wrong.size:
+        k = int(wrong[0])
+        raise _bad_store(name, f"chunk {k} was written with {int(record[k, 0])} particles, but "
+                               f"{COUNT_KEY}={n} in chunks of {chunk} gives it {int(expected[k])} "
+                               "(the count or the arrays were edited)")
+    return record, written
+
+
 def open_store(path: str | os.PathLike) -> "StoredSet":
     """Open a store that :func:`fill_to_store` wrote, as a :class:`StoredSet`.
+
+    Only the metadata and the chunk record are read: every chunk of a
+    written column must exist, and is checked against its checksum when it
+    is read.
 
     Raises
     ------
     FormatError
         If ``path`` is not a Zarr v3 group, lacks the completion marker (an
-        interrupted or unfinished write), or its arrays disagree with its
-        count; names the path.
+        interrupted or unfinished write), is of an unknown layout or
+        metadata version, lacks an attribute, a column or a chunk, or its
+        arrays, chunk record, count and uniform values disagree; names the
+        path (and the chunk).
     """
     zarr = require("zarr", "open_store")
     da = require("dask.array", "open_store")
+    from .io._columns import checked_metadata
+
     name = os.fspath(path)
     if not os.path.isdir(name):
         raise _bad_store(name, "no such directory")
@@ -380,28 +562,69 @@ def open_store(path: str | os.PathLike) -> "StoredSet":
         attributes = dict(root.attrs)
     except Exception as exc:  # zarr raises many kinds for a non-store
         raise _bad_store(name, f"not a Zarr v3 group ({type(exc).__name__}: {exc})") from None
-    if attributes.get(STORE_KEY) != STORE_FORMAT:
-        raise _bad_store(name, f"sph_store is {attributes.get(STORE_KEY)!r}, "
-                               f"not {STORE_FORMAT!r}")
+    layout = attributes.get(STORE_KEY)
+    if layout != STORE_FORMAT:
+        why = (f"it has no {STORE_KEY} attribute" if layout is None else
+               f"layout {layout!r} (before the chunk record) cannot be checked whole; write "
+               "it again" if layout == "ase_sph-zarr-1" else
+               f"{STORE_KEY} is {layout!r}, an unknown layout (this ase_sph reads {STORE_FORMAT!r})")
+        raise _bad_store(name, why)
     if attributes.get(_COMPLETE) is not True:
         raise _bad_store(name, "no completion marker (the write was interrupted or is "
                                "still running)")
-    n = attributes.get(COUNT_KEY)
-    if not isinstance(n, int) or isinstance(n, bool) or n < 0:
-        raise _bad_store(name, f"sph_count is {n!r}")
+    for key in (FORMAT_KEY, COUNT_KEY, CHUNK_PARTICLES_KEY, COLUMNS_KEY, UNIFORM_KEY,
+                PROVENANCE_KEY):
+        _attribute(attributes, key, name)
+    attributes = checked_metadata(attributes, name)
+    if attributes[FORMAT_KEY] != METADATA_VERSION:
+        raise _bad_store(name, f"{FORMAT_KEY} is {attributes[FORMAT_KEY]!r}, an unknown "
+                               f"metadata version (this ase_sph writes {METADATA_VERSION})")
+    n = int(attributes[COUNT_KEY])
+    chunk = attributes[CHUNK_PARTICLES_KEY]
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise _bad_store(name, f"{CHUNK_PARTICLES_KEY} is {chunk!r}")
     kinds = decode_json(str(attributes[COLUMNS_KEY]), name)
+    uniform_values = decode_json(str(attributes[UNIFORM_KEY]), name)
+    record, written = _chunk_record(zarr, name, root, n, chunk)
+    unknown = sorted(set(written) - set(kinds))
+    if unknown:
+        raise _bad_store(name, f"its {_RECORD} names columns {unknown} that it does not list")
     columns = {}
     for column, (dtype, width) in kinds.items():
-        try:
-            array = root[column]
-        except KeyError:
-            raise _bad_store(name, f"column {column!r} is missing") from None
         shape = (n,) if width == 1 else (n, width)
-        if tuple(array.shape) != shape or np.dtype(str(array.dtype)) != np.dtype(dtype):
-            raise _bad_store(name, f"column {column!r} has shape {tuple(array.shape)} dtype "
-                                   f"{array.dtype}, expected {shape} {dtype}")
+        array = _open_checked_column(zarr, name, root, column, shape, dtype)
+        if tuple(array.chunks) != ((chunk,) if width == 1 else (chunk, width)):
+            raise _bad_store(name, f"column {column!r} has chunks {tuple(array.chunks)}, "
+                                   f"expected {chunk} particles each")
+        if column in written:
+            missing = _missing_chunks(array)
+            if missing:
+                k = missing[0]
+                raise _bad_store(name, f"chunk {k} of column {column!r} (particles {k * chunk} "
+                                       f"to {min((k + 1) * chunk, n) - 1}) is missing"
+                                       + (f", and {len(missing) - 1} more" if len(missing) > 1
+                                          else ""))
+            source = _CheckedColumn(name, column, array, chunk, record[:, 1 + written.index(column)])
+            columns[column] = da.from_array(source, chunks=array.chunks, fancy=False,
+                                            name=f"stored-{column}-{secrets.token_hex(8)}")
+            continue
+        # A fill value stands for the column: no chunk may hold anything else, and a
+        # uniform column's fill value is the value of sph_uniform (the one source read).
+        if array.nchunks_initialized:
+            raise _bad_store(name, f"column {column!r} is a fill value but has "
+                                   f"{array.nchunks_initialized} stored chunks")
+        if column in uniform_values:
+            value, fill = float(uniform_values[column]), array.fill_value
+            if np.float64(fill).tobytes() != np.float64(value).tobytes():
+                raise _bad_store(name, f"column {column!r}: its fill value {float(fill)!r} is "
+                                       f"not its {UNIFORM_KEY} value {value!r}")
+        elif np.dtype(dtype).kind == "f":
+            raise _bad_store(name, f"column {column!r} is neither written nor in {UNIFORM_KEY}")
         columns[column] = da.from_zarr(array)
-    provenance = Provenance.from_dict(decode_json(str(attributes[PROVENANCE_KEY]), name))
+    stray = sorted(set(uniform_values) - {c for c in kinds if c not in written})
+    if stray:
+        raise _bad_store(name, f"{UNIFORM_KEY} names {stray}, which are not fill-value columns")
+    provenance = decode_provenance(attributes, name)
     cell = attributes.get(CELL_KEY)
     return StoredSet(
         path=name, columns=MappingProxyType(columns), provenance=provenance,
@@ -527,11 +750,14 @@ class StoredSet:
         """Yield ``(start, {column: numpy block})`` chunk by chunk, in order.
 
         Uniform columns come as read-only broadcast views of their value.
-        """
-        import zarr
+        The others are read here, each chunk checked as the columns' are.
 
+        Raises
+        ------
+        FormatError
+            If a chunk is lost, altered or corrupt; names the store and the chunk.
+        """
         names = tuple(self.columns) if names is None else names
-        root = zarr.open_group(self.path, mode="r", zarr_format=3)
         chunk, n = self.chunk_particles, len(self)
         for start in range(0, n, chunk):
             stop = min(start + chunk, n)
@@ -539,7 +765,8 @@ class StoredSet:
             for name in names:
                 value = self.uniform_value(name)
                 out[name] = (uniform(value, stop - start) if value is not None
-                             else np.asarray(root[name][start:stop]))  # type: ignore[index]
+                             else np.asarray(self.columns[name][start:stop]
+                                             .compute(scheduler="synchronous")))
             yield start, out
 
     def compute(self) -> ParticleSet:

@@ -25,7 +25,7 @@ distributed = optional("distributed")
 optional("zarr")
 optional("h5py")
 
-from ase_sph.store import fill_to_store, open_store, write_h5part  # noqa: E402
+from ase_sph.store import STORE_FORMAT, fill_to_store, open_store, write_h5part  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -253,7 +253,7 @@ def test_open_store_refuses_what_is_not_a_complete_store(tmp_path):
     with pytest.raises(FormatError, match="not a complete ase_sph store"):
         open_store(tmp_path / "plain")
     root = zarr.open_group(str(tmp_path / "other.zarr"), mode="w", zarr_format=3)
-    root.attrs["sph_store"] = "ase_sph-zarr-1"
+    root.attrs["sph_store"] = STORE_FORMAT
     with pytest.raises(FormatError, match="completion marker"):
         open_store(tmp_path / "other.zarr")
 
