@@ -65,7 +65,7 @@ from .particles.metadata import FORMAT_KEY, METADATA_VERSION
 from .errors import EmptyDomainError, FileExistsInputError, FormatError, InputError
 from .errors import validate_positive_int
 from .extras import require
-from .generate.plan import DEFAULT_CHUNK_PARTICLES, ChunkTask, plan_from_setup
+from .generate.plan import DEFAULT_CHUNK_PARTICLES, ChunkTask, check_chunk_particles, plan_from_setup
 from .generate.fill import varying_species
 from .generate.request import fill_request
 from .sph.neighbours import lattice_neighbourhood
@@ -357,7 +357,7 @@ def fill_to_store(
     target = Path(os.fspath(path))
     if os.path.lexists(target) and not force:
         raise FileExistsInputError(f"{str(target)!r} exists; pass force=True to replace it")
-    chunk = validate_positive_int("chunk_particles", chunk_particles)
+    validate_positive_int("chunk_particles", chunk_particles)
     # The checks of fill() in fill()'s order; no budget: no process holds the set.
     request = fill_request(domain, net, density=density, mass=mass, h=h, h_factor=h_factor,
                            origin=origin, periodic=periodic, tol=tol)
@@ -368,6 +368,8 @@ def fill_to_store(
     if n == 0:
         raise EmptyDomainError(f"{domain!r} holds no particle of the {net_value.name} net at "
                                f"spacing {net_value.spacing:.6g}")
+    # No chunk (nor zarr chunk) larger than the set, nor than a worker can hold.
+    chunk = check_chunk_particles(chunk_particles, n)
     nominal, consistent = request.masses(n)
     chosen = request.chosen_mass(nominal, consistent)
     body = request.body(nominal, consistent)

@@ -16,7 +16,7 @@ import pytest
 from conftest import optional
 
 import ase_sph
-from ase_sph import FormatError, fill
+from ase_sph import FormatError, InputError, MemoryLimitError, fill
 from ase_sph.domains import Box, Sphere
 
 distributed = optional("distributed")
@@ -159,3 +159,23 @@ def test_lying_versions_are_refused_by_name(client, tmp_path, key, value, messag
     zarr.open_group(str(tmp_path / "v.zarr"), mode="r+").attrs[key] = value
     with pytest.raises(FormatError, match=message):
         open_store(tmp_path / "v.zarr")
+
+
+def test_chunk_particles_is_clamped_to_the_count(client, tmp_path):
+    # 10**12 particles a chunk made a worker allocate a zarr chunk of 21.8 TiB.
+    stored = _store(client, tmp_path / "k.zarr", chunk_particles=10**12)
+    assert stored.chunk_particles == len(stored)
+    assert stored.columns["positions"].chunks[0] == (len(stored),)
+    expected = fill(_domain(), _net(), density=7.0)
+    assert stored.compute().positions.tobytes() == expected.positions.tobytes()
+
+
+def test_a_chunk_larger_than_memory_is_refused_before_writing(client, tmp_path, monkeypatch):
+    from ase_sph.generate import budget
+
+    monkeypatch.setattr(budget, "_physical_memory", lambda: 1_000)
+    with pytest.raises(MemoryLimitError, match=r"chunk_particles=100 makes chunks of 100 particles"):
+        _store(client, tmp_path / "m.zarr")
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(InputError, match="chunk_particles"):
+        _store(client, tmp_path / "m.zarr", chunk_particles=0)

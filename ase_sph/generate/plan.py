@@ -29,23 +29,50 @@ from ase import Atoms
 
 from ..domains import AxisBoxDomain, domain_dim, validate_domain
 from ..domains.protocol import vector3
-from ..errors import DomainError, InputError, validate_positive_int
+from ..errors import DomainError, InputError, MemoryLimitError, validate_positive_int
 from ..errors import validate_tol
 from ..lattice.nets import as_atoms
 from ..particles.provenance import Net
 from ..lattice.shells import DEFAULT_TOL
-from .budget import check_count, estimate_count
+from . import budget
+from .budget import BYTES_PER_PARTICLE, check_count, estimate_count
 from .origin import check_commensurate, default_origin
 from .paths import Path, make_path
 from .points import LatticePoints, rebatch
 
-__all__ = ["Chunk", "FillPlan", "FillSetup", "count", "iter_chunks", "plan_fill", "prepare"]
+__all__ = ["Chunk", "FillPlan", "FillSetup", "check_chunk_particles", "count", "iter_chunks",
+           "plan_fill", "prepare"]
 
 #: Particles per chunk unless told otherwise: 37 MB of positions and keys.
 DEFAULT_CHUNK_PARTICLES = 1_000_000
 
 
 # --- checking what a fill is asked ------------------------------------------
+
+
+def check_chunk_particles(chunk_particles: object, total: int) -> int:
+    """``chunk_particles`` clamped to the ``total`` count, refused if a chunk outgrows memory.
+
+    A chunk is made whole in one process (37 bytes a particle, and a Zarr
+    chunk of the same rows): larger than the set it would only allocate
+    rows that do not exist.
+
+    Raises
+    ------
+    InputError
+        If ``chunk_particles`` is not a whole number of at least 1.
+    MemoryLimitError
+        If a chunk of the clamped size would take more than 0.8 of this
+        machine's memory; names the size.
+    """
+    chunk = min(validate_positive_int("chunk_particles", chunk_particles), max(int(total), 1))
+    memory = budget._physical_memory()
+    if memory is not None and chunk * BYTES_PER_PARTICLE > 0.8 * memory:
+        raise MemoryLimitError(
+            f"chunk_particles={chunk_particles!r} makes chunks of {chunk} particles "
+            f"({chunk * BYTES_PER_PARTICLE / 2**30:.3g} GiB each), more than this machine's "
+            f"memory ({memory / 2**30:.3g} GiB) can hold; pass a smaller chunk_particles")
+    return chunk
 
 
 # Digits a float64 holds, and how many must be left between neighbours.
