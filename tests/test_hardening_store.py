@@ -132,6 +132,25 @@ def test_a_corrupt_chunk_is_refused_naming_the_store_and_chunk(client, tmp_path)
         stored.compute()
 
 
+def test_the_cli_answers_a_broken_store_with_one_line_and_exit_2(client, tmp_path, capsys):
+    from ase_sph.cli import main
+
+    _store(client, tmp_path / "c.zarr")
+    (tmp_path / "c.zarr" / "positions" / "c" / "1" / "0").unlink()
+    assert main(["info", str(tmp_path / "c.zarr")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "chunk 1 of column 'positions'" in err
+
+
+def test_cli_info_of_a_store_opens_it_as_a_store(client, tmp_path, capsys):
+    from ase_sph.cli import main
+
+    stored = _store(client, tmp_path / "i.zarr")
+    assert main(["info", str(tmp_path / "i.zarr")]) == 0
+    out = capsys.readouterr().out
+    assert str(len(stored)) in out and "fcc" in out and "bundletrajectory" not in out
+
+
 def test_uniform_values_disagreeing_are_refused(client, tmp_path):
     stored = _store(client, tmp_path / "u.zarr")
     h = stored.uniform_value("h")

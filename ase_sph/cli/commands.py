@@ -289,7 +289,36 @@ def _make_and_write(make, output: str | None, fmt: str | None, force: bool,
     return 0
 
 
+def _is_store(path: str) -> bool:
+    """A Zarr store's path: a ``.zarr`` name or a directory with a ``zarr.json``."""
+    return path.rstrip("/").endswith(".zarr") or (Path(path) / "zarr.json").is_file()
+
+
+def _info_store(args: argparse.Namespace) -> int:
+    """info of a store: what open_store found, without loading the set."""
+    from ..store import open_store
+
+    stored = open_store(args.file)
+    body = stored.provenance.single
+    info = {"store": args.file, "particles": len(stored), "chunk_particles": stored.chunk_particles,
+            "lattice": stored.lattice, "spacing": stored.spacing,
+            "domain": None if body is None else body.domain_text,
+            **{name: stored.uniform_value(name) for name in ("masses", "h", "rho")}}
+    # neighbour_statistics serves a StoredSet chunk by chunk.
+    stats = (neighbour_statistics(stored, kernel=args.kernel)  # type: ignore[arg-type]
+             if args.neighbours else None)
+    if args.json:
+        _print_json({"summary": info, "neighbours": None if stats is None else stats.as_dict()})
+        return 0
+    print("\n".join(f"{key:<20} {value}" for key, value in info.items()))
+    if stats is not None:
+        print(stats)
+    return 0
+
+
 def run_info(args: argparse.Namespace) -> int:
+    if args.format is None and _is_store(args.file):
+        return _info_store(args)
     ps = read_set(args.file, format=args.format)
     summary = ps.summary(kernel=args.kernel)
     stats = neighbour_statistics(ps, kernel=args.kernel) if args.neighbours else None
