@@ -192,9 +192,34 @@ def test_chunk_particles_is_clamped_to_the_count(client, tmp_path):
 def test_a_chunk_larger_than_memory_is_refused_before_writing(client, tmp_path, monkeypatch):
     from ase_sph.generate import budget
 
-    monkeypatch.setattr(budget, "_physical_memory", lambda: 1_000)
-    with pytest.raises(MemoryLimitError, match=r"chunk_particles=100 makes chunks of 100 particles"):
-        _store(client, tmp_path / "m.zarr")
+    # 10 MiB: room for the plan of a ball of 1.3e6 particles, not for a chunk of 1e6 (37 MB).
+    monkeypatch.setattr(budget, "_physical_memory", lambda: 10 * 2**20)
+    with pytest.raises(MemoryLimitError, match=r"chunk_particles=1000000 makes chunks of 1000000 "
+                                               r"particles \(0\.0345 GiB each\)"):
+        fill_to_store(Sphere([0.1, 0.2, 0.3], 60.0), _net(), tmp_path / "m.zarr", density=7.0,
+                      client=client, chunk_particles=10**6)
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(InputError, match="chunk_particles"):
         _store(client, tmp_path / "m.zarr", chunk_particles=0)
+
+
+def test_a_chunk_plan_larger_than_memory_is_refused_before_it_is_made(monkeypatch):
+    # The plan of a row path holds every lattice row: 0.9 GB for a ball of 5.9e9
+    # particles, a MemoryError at 1.6e11. Here a ball of 5.9e6 and 10 MB of memory.
+    from ase_sph.generate import budget
+    from ase_sph.generate.plan import plan_fill
+
+    ball = Sphere([0.1, 0.2, 0.3], 100.0)
+    made = []
+    monkeypatch.setattr("ase_sph.generate.plan.make_path",
+                        lambda *a, **k: made.append(1) or pytest.fail("the plan was made"))
+    monkeypatch.setattr(budget, "_physical_memory", lambda: 10 * 2**20)
+    with pytest.raises(MemoryLimitError, match=r"about 5\.92e\+06 particles\) would make a chunk "
+                                               r"plan of up to .* lattice rows"):
+        plan_fill(ball, _net())
+    assert made == []
+    # A box of an aligned cell holds no row table: planned whatever its size.
+    monkeypatch.undo()
+    monkeypatch.setattr(budget, "_physical_memory", lambda: 10 * 2**20)
+    plan = plan_fill(Box([0, 0, 0], [300.0, 300.0, 300.0]), ase_sph.net("cubic", spacing=1.0))
+    assert plan.total == 300**3  # one point per unit cell, the default origin at its centre

@@ -27,7 +27,7 @@ from typing import Iterator
 import numpy as np
 from ase import Atoms
 
-from ..domains import AxisBoxDomain, domain_dim, validate_domain
+from ..domains import AxisBoxDomain, RowDomain, domain_dim, validate_domain
 from ..domains.protocol import vector3
 from ..errors import DomainError, InputError, MemoryLimitError, validate_positive_int
 from ..errors import validate_tol
@@ -37,8 +37,8 @@ from ..lattice.shells import DEFAULT_TOL
 from . import budget
 from .budget import BYTES_PER_PARTICLE, check_count, estimate_count
 from .origin import check_commensurate, default_origin
-from .paths import Path, make_path
-from .points import LatticePoints, rebatch
+from .paths import Path, _is_axis_aligned, make_path
+from .points import LatticePoints, index_ranges, rebatch
 
 __all__ = ["Chunk", "FillPlan", "FillSetup", "check_chunk_particles", "count", "iter_chunks",
            "plan_fill", "prepare"]
@@ -365,7 +365,46 @@ def plan_fill(domain: object, net: object, *, origin: object = None, periodic: b
     return plan_from_setup(setup)
 
 
+#: Bytes a row path's plan holds at its peak per candidate lattice row (its
+#: stretches, their counts and running sums, the tasks' parts): measured
+#: 137-139 B per segment for balls of 7.4e5 to 4.7e7 fcc particles, rounded up.
+PLAN_BYTES_PER_ROW = 160
+
+
+def check_plan_memory(setup: FillSetup) -> None:
+    """Refuse, before making it, a plan whose rows would not fit in memory.
+
+    A row path (a domain walked row by row along the net's third vector)
+    holds every lattice row that meets the domain: about ``n**(2/3)``
+    rows for a ball of ``n`` particles (0.9 GB at 5.9e9). Their number is
+    bounded above by the rows of the domain's bounding box, found without
+    making any. An aligned box or a filtered domain holds no such table.
+
+    Raises
+    ------
+    MemoryLimitError
+        If those rows would take more than 0.8 of this machine's memory;
+        names the estimated count of particles and rows.
+    """
+    cell = np.asarray(setup.atoms.cell[:], dtype=np.float64)
+    if not (isinstance(setup.domain, RowDomain) and setup.atoms.pbc[2]):
+        return
+    if isinstance(setup.domain, AxisBoxDomain) and _is_axis_aligned(cell):
+        return  # make_path's own test: an aligned path
+    low, high = index_ranges(cell, setup.origin, setup.lo, setup.hi)
+    rows = float(len(setup.atoms)) * float(high[0] - low[0]) * float(high[1] - low[1])
+    memory = budget._physical_memory()
+    if memory is not None and rows * PLAN_BYTES_PER_ROW > 0.8 * memory:
+        estimate = estimate_count(setup.volume, setup.net.volume_per_particle)
+        raise MemoryLimitError(
+            f"{setup.what} (about {estimate:.3g} particles) would make a chunk plan of up to "
+            f"{rows:.3g} lattice rows ({rows * PLAN_BYTES_PER_ROW / 2**30:.3g} GiB), more than "
+            f"this machine's memory ({memory / 2**30:.3g} GiB) can hold")
+
+
 def plan_from_setup(setup: FillSetup) -> FillPlan:
+    """The plan of a checked request; its memory bounded first (:func:`check_plan_memory`)."""
+    check_plan_memory(setup)
     cut_hi = None
     if setup.periodic:
         cut_hi = np.array(getattr(setup.domain, "axis_box")()[1], dtype=np.float64)
