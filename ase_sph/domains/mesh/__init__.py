@@ -242,11 +242,19 @@ class Mesh(_Rows, _Classification, CSGOperators):
         except OSError as exc:
             raise InputError(f"cannot read mesh file {text!r}: {exc.strerror or exc}") from None
         try:
-            loaded = trimesh.load(text, force="mesh", process=True)
+            # Unprocessed: trimesh's processing drops the faces of NaN or infinite
+            # vertices without a word; the cleaning merges and refuses instead.
+            with np.errstate(invalid="ignore"):  # those vertices' normals: refused below
+                loaded = trimesh.load(text, force="mesh", process=False)
         except Exception as exc:  # trimesh raises many kinds for a bad file
             raise InputError(f"cannot read a mesh from {text!r}: {exc}") from None
         if not hasattr(loaded, "faces") or len(loaded.faces) == 0:
             raise InputError(f"{text!r} holds no triangles")
+        finite = np.isfinite(np.asarray(loaded.vertices, dtype=np.float64)).all(axis=1)
+        bad = ~finite[np.asarray(loaded.faces)].all(axis=1)
+        if bad.any():
+            raise InputError(f"{text!r}: {int(bad.sum())} of its {bad.size} triangles have NaN "
+                             f"or infinite vertices (the first, triangle {int(np.argmax(bad))})")
         mesh = cls(np.asarray(loaded.vertices) * scale, np.asarray(loaded.faces),
                    distance_band=distance_band)
         object.__setattr__(mesh, "source", text)

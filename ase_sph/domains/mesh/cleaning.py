@@ -54,14 +54,27 @@ def _readonly(array: np.ndarray) -> np.ndarray:
 
 
 def _clean(vertices: object, faces: object) -> tuple[FloatArray, NDArray[np.int64]]:
-    """Vertices and faces checked, duplicate vertices merged, degenerate faces dropped."""
+    """Vertices and faces checked, duplicate vertices merged, degenerate faces dropped.
+
+    trimesh merges vertices closer than its ``tol.merge`` (1e-8) and drops
+    faces lower than that, both absolute: a unit cube scaled by 1e-9 lost
+    every face, and at 1e11 the rounding to 1e-8 overflowed. The mesh is
+    cleaned scaled by a power of two to an extent in [0.5, 1) (exact: the
+    merged vertices, copies of scaled rows, scale back to the given
+    coordinates bit for bit), so that the tolerance is 1e-8 of its size.
+    """
     trimesh = _require("trimesh")
     try:
         v = np.array(vertices, dtype=np.float64)
     except (TypeError, ValueError):
         raise DomainError(f"vertices must be an (n, 3) array of numbers, got {vertices!r:.80}") from None
-    if v.ndim != 2 or v.shape[1] != 3 or not np.isfinite(v).all():
+    if v.ndim != 2 or v.shape[1] != 3:
         raise DomainError(f"vertices must be an (n, 3) array of finite numbers, got shape {v.shape}")
+    bad = ~np.isfinite(v).all(axis=1)
+    if bad.any():
+        raise DomainError(f"vertices must be finite: {int(bad.sum())} of {len(v)} vertices are "
+                          f"NaN or infinite (the first, vertex {int(np.argmax(bad))}: "
+                          f"{v[np.argmax(bad)].tolist()})")
     f = np.asarray(faces)
     if f.ndim != 2 or f.shape[1] != 3 or f.dtype.kind not in "iu":
         raise DomainError(f"faces must be an (m, 3) array of vertex indices, got shape {f.shape} "
@@ -69,12 +82,15 @@ def _clean(vertices: object, faces: object) -> tuple[FloatArray, NDArray[np.int6
     if f.size and (f.min() < 0 or f.max() >= len(v)):
         raise DomainError(f"faces index vertices 0..{len(v) - 1}, got indices "
                           f"{int(f.min())}..{int(f.max())}")
-    mesh = trimesh.Trimesh(v, f.astype(np.int64), process=True, validate=False)
+    extent = float(np.max(v.max(axis=0) - v.min(axis=0))) if len(v) else 0.0
+    # 2**-k with extent = m * 2**k, 0.5 <= m < 1; a flat or empty set of vertices keeps 1.
+    power = math.frexp(extent)[1] if extent > 0.0 else 0
+    mesh = trimesh.Trimesh(np.ldexp(v, -power), f.astype(np.int64), process=True, validate=False)
     mesh.update_faces(mesh.nondegenerate_faces())
     mesh.remove_unreferenced_vertices()
     if len(mesh.faces) < 4:
         raise DomainError(f"a mesh domain needs at least 4 non-degenerate faces, got {len(mesh.faces)}")
-    return (np.ascontiguousarray(mesh.vertices, dtype=np.float64),
+    return (np.ascontiguousarray(np.ldexp(np.asarray(mesh.vertices, dtype=np.float64), power)),
             np.ascontiguousarray(mesh.faces, dtype=np.int64))
 
 

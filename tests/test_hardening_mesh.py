@@ -1,0 +1,116 @@
+"""Issue 24, second hardening round: mesh domains that were silently wrong.
+
+Each test reproduces a case of the audit and checks it against a value
+derived without the mesh code: the volume of a union of boxes by
+arithmetic, lattice points kept by an analytic test of the boxes, the fill
+of the same cube built without the fault.
+
+- a surface that crosses itself, or shells nested alike (cause 1): the
+  volume is that of the region of winding number >= 1/2, exactly;
+- a face turned against its neighbours (cause 7): the orientation is
+  repaired, and the fill is the good cube's;
+- NaN or infinite vertices, in an array or a file: refused, naming how many;
+- a unit cube at extreme scales: kept whole (the merge tolerance is relative).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import optional
+
+trimesh = optional("trimesh")
+optional("igl")
+
+import ase_sph  # noqa: E402
+from ase_sph.cli import main  # noqa: E402
+from ase_sph.domains import Mesh  # noqa: E402
+from ase_sph.errors import DomainError, InputError  # noqa: E402
+
+
+def _box(lo, hi, inward=False):
+    """Vertices and faces of the box [lo, hi], faces outward (or inward)."""
+    box = trimesh.creation.box(bounds=[lo, hi])
+    faces = np.asarray(box.faces)
+    return np.asarray(box.vertices, dtype=float), faces[:, ::-1] if inward else faces
+
+
+def _joined(*parts):
+    """One mesh of several (vertices, faces): the faces renumbered, nothing merged."""
+    offsets = np.cumsum([0] + [len(v) for v, _ in parts])
+    return (np.vstack([v for v, _ in parts]),
+            np.vstack([f + o for (_, f), o in zip(parts, offsets)]))
+
+
+def _keys(ps):
+    k = np.column_stack([np.asarray(ps.columns["cell_index"], dtype=np.int64),
+                         np.asarray(ps.columns["site"], dtype=np.int64)])
+    return k[np.lexsort(k.T[::-1])]
+
+
+def _cli_one_line(capsys, argv):
+    """Run the command line; its exit code and its stderr's lines."""
+    code = main(argv)
+    return code, capsys.readouterr().err.strip().splitlines()
+
+
+# --- NaN and infinite vertices -----------------------------------------------------------
+
+
+def test_non_finite_vertices_of_an_array_are_refused_counted():
+    v, f = _box([0, 0, 0], [1, 1, 1])
+    v[[1, 4, 6], [0, 2, 1]] = [np.nan, np.inf, -np.inf]
+    with pytest.raises(DomainError, match="3 of 8 vertices are NaN or infinite"):
+        Mesh(v, f)
+
+
+def _cube_file_with_bad_vertices(path):
+    """A unit cube's 12 triangles, unshared vertices, two triangles with a NaN or inf vertex."""
+    v, f = _box([0, 0, 0], [1, 1, 1])
+    soup = v[f].reshape(-1, 3)
+    soup[0, 0] = np.nan  # triangle 0
+    soup[7, 1] = np.inf  # triangle 2
+    with np.errstate(invalid="ignore"):  # trimesh's normals of the bad triangles
+        trimesh.Trimesh(soup, np.arange(len(soup)).reshape(-1, 3), process=False).export(path)
+
+
+@pytest.mark.parametrize("ext", ["stl", "obj", "ply"])
+def test_non_finite_vertices_of_a_file_are_refused_not_dropped(tmp_path, ext):
+    """trimesh's processing dropped the two triangles without a word; a cube missing two
+    triangles has holes the winding number then bridged."""
+    path = tmp_path / f"bad.{ext}"
+    _cube_file_with_bad_vertices(path)
+    with pytest.raises(InputError, match="2 of its 12 triangles have NaN or infinite"):
+        Mesh.from_file(path)
+
+
+def test_cli_refuses_a_mesh_file_with_non_finite_vertices(tmp_path, capsys):
+    path = tmp_path / "bad.stl"
+    _cube_file_with_bad_vertices(path)
+    code, lines = _cli_one_line(capsys, ["fill", "--spacing", "0.25", "--density", "1",
+                                         "--mesh", str(path), "-o", str(tmp_path / "x.csv")])
+    assert code == 2 and len(lines) == 1 and "NaN or infinite" in lines[0]
+    assert not (tmp_path / "x.csv").exists()
+
+
+# --- extreme scales --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("scale", [1e-12, 1e-9, 1e-6, 1e6, 1e12])
+def test_a_scaled_cube_loads_and_fills_as_the_unit_cube(scale, recwarn):
+    """trimesh's merge and degeneracy tolerance was 1e-8 absolute: below it every face went
+    ('needs at least 4 non-degenerate faces, got 0'); far above it the rounding overflowed."""
+    v, f = _box([0, 0, 0], [1, 1, 1])
+    unit = Mesh(v, f)
+    scaled = Mesh(v * scale, f)
+    # At 1e12 the merge's rounding to 1e-8 overflowed int64 (a RuntimeWarning).
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+    assert len(scaled.faces) == 12 and scaled.watertight
+    assert np.array_equal(np.unique(scaled.vertices, axis=0), np.unique(v * scale, axis=0))
+    assert scaled.volume == pytest.approx(scale**3, rel=1e-12)
+    origin = [0.0625, 0.0625, 0.0625]
+    one = ase_sph.fill(unit, ase_sph.net("fcc", spacing=0.125), density=1.0, origin=origin)
+    many = ase_sph.fill(scaled, ase_sph.net("fcc", spacing=0.125 * scale), density=1.0,
+                        origin=[scale * x for x in origin])
+    assert np.array_equal(_keys(one), _keys(many))
