@@ -114,3 +114,57 @@ def test_a_scaled_cube_loads_and_fills_as_the_unit_cube(scale, recwarn):
     many = ase_sph.fill(scaled, ase_sph.net("fcc", spacing=0.125 * scale), density=1.0,
                         origin=[scale * x for x in origin])
     assert np.array_equal(_keys(one), _keys(many))
+
+
+# --- cause 7: a face turned against its neighbours --------------------------------------------
+
+
+@pytest.mark.parametrize("turned", [[3], [0, 7], list(range(1, 12, 2))])
+def test_faces_turned_against_their_neighbours_are_repaired(turned):
+    """A unit cube with one turned triangle filled 1,279 of 1,372 particles, and its volume
+    was a Monte Carlo 0.935: only its notes said why. Turned back, it fills as the good cube."""
+    v, f = _box([0, 0, 0], [1, 1, 1])
+    bad = f.copy()
+    bad[turned] = bad[turned, ::-1]
+    good_mesh, mended = Mesh(v, f), Mesh(v, bad)
+    assert mended.watertight and mended.volume_rel_error == 0.0
+    assert mended.volume == pytest.approx(1.0, rel=1e-14)
+    assert any(f"{len(turned)} faces turned" in note for note in mended.notes)
+    net = ase_sph.net("fcc", spacing=0.125)
+    good = ase_sph.fill(good_mesh, net, density=1.0)
+    fixed = ase_sph.fill(mended, net, density=1.0)
+    assert np.array_equal(_keys(good), _keys(fixed))
+
+
+def test_a_cavity_facing_inward_stays_a_cavity():
+    """The repair turns each patch to agree with most of its area: a shell given facing
+    inward (a cavity) is not turned outward, whatever one of its faces says."""
+    outer = _box([0, 0, 0], [1, 1, 1])
+    v, f = _box([0.25, 0.25, 0.25], [0.75, 0.75, 0.75], inward=True)
+    f = f.copy()
+    f[5] = f[5, ::-1]
+    mesh = Mesh(*_joined(outer, (v, f)))
+    assert mesh.volume == pytest.approx(1.0 - 0.125, rel=1e-14)
+    assert mesh.volume_rel_error == 0.0
+
+
+def _moebius(n=24, width=0.3):
+    """A Moebius strip of n quads (2n triangles): edge-manifold, one-sided."""
+    phi = 2 * np.pi * np.arange(n) / n
+    centre = np.column_stack([np.cos(phi), np.sin(phi), np.zeros(n)])
+    across = np.column_stack([np.cos(phi / 2) * np.cos(phi), np.cos(phi / 2) * np.sin(phi),
+                              np.sin(phi / 2)])
+    v = np.vstack([centre - width * across, centre + width * across])  # a_i = i, b_i = n + i
+    i = np.arange(n)
+    a, b = i, n + i
+    a1, b1 = (i + 1) % n, n + (i + 1) % n
+    # The last quad joins the strip to its start with the half-twist: a meets b.
+    a1[-1], b1[-1] = n, 0
+    faces = np.vstack([np.column_stack([a, b, a1]), np.column_stack([b, b1, a1])])
+    return v, faces
+
+
+def test_a_one_sided_surface_is_refused_naming_faces():
+    v, f = _moebius()
+    with pytest.raises(DomainError, match=r"cannot be oriented consistently.*at faces \["):
+        Mesh(v, f)

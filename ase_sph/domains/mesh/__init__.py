@@ -105,7 +105,8 @@ from numpy.typing import NDArray
 from ...errors import DomainError, InputError, validate_positive
 from ..csg import CSGOperators
 from .classify import _CHUNK, _Classification
-from .cleaning import _boundary_loops, _cap_reach, _caps, _Caps, _clean, _points, _readonly, _require
+from .cleaning import (_boundary_loops, _cap_reach, _caps, _Caps, _clean, _orient, _points,
+                       _readonly, _require)
 from .rows import _Rows
 from .voxels import _IN_BAND, _NEAR, _OUT_BAND, GRID_VOXELS
 
@@ -129,7 +130,8 @@ class Mesh(_Rows, _Classification, CSGOperators):
         Vertex positions (length unit).
     faces : (f, 3) int
         Vertex indices of each triangle, counter-clockwise seen from outside
-        (a mesh that is inside out as a whole is turned, and says so).
+        (a mesh that is inside out as a whole is turned, and faces turned
+        against their neighbours are turned back; :attr:`notes` says so).
     distance_band : float, optional
         :meth:`signed_distance` is clipped at this distance from the surface
         (length unit): exact within it, ``+-distance_band`` beyond. Default:
@@ -174,6 +176,9 @@ class Mesh(_Rows, _Classification, CSGOperators):
         notes: list[str] = []
         if len(faces) != given:
             notes.append(f"{given - len(faces)} degenerate faces dropped")
+        faces, turned = _orient(vertices, faces)
+        if turned:
+            notes.append(f"{turned} faces turned to agree with their neighbours")
         loops = _boundary_loops(faces)
         caps = _caps(vertices, faces, loops) if loops else None
         closed_volume = self._closed_volume(vertices, faces if caps is None else caps.faces,
@@ -185,8 +190,8 @@ class Mesh(_Rows, _Classification, CSGOperators):
             closed_volume = -closed_volume
             notes.append("faces were inside out: turned")
         if loops is None:
-            notes.append("not watertight, with touching holes or inconsistently oriented "
-                         "faces: every point decided by the winding number (slow)")
+            notes.append("not watertight, with touching holes or edges of three faces or "
+                         "more: every point decided by the winding number (slow)")
         elif loops:
             edges = sum(len(loop) for loop in loops)
             notes.append(f"not watertight ({edges} boundary edges in {len(loops)} holes): "

@@ -94,6 +94,81 @@ def _clean(vertices: object, faces: object) -> tuple[FloatArray, NDArray[np.int6
             np.ascontiguousarray(mesh.faces, dtype=np.int64))
 
 
+def _edge_uses(faces: NDArray[np.int64]):
+    """Each face's directed edges (ab, bc, ca of every face, (3f, 2)), the undirected edge
+    each is (index into the distinct edges), and how many faces use each distinct edge."""
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    _, inverse, counts = np.unique(np.sort(directed, axis=1), axis=0, return_inverse=True,
+                                   return_counts=True)
+    return directed, inverse.reshape(-1), counts
+
+
+def _misoriented_edges(faces: NDArray[np.int64]) -> NDArray[np.bool_] | None:
+    """Which distinct edges two faces run the same way; None if an edge has three faces or more.
+
+    The two faces of an inner edge of a consistently oriented mesh run it
+    in opposite directions.
+    """
+    directed, inverse, counts = _edge_uses(faces)
+    if (counts > 2).any():
+        return None
+    forward = np.where(directed[:, 0] < directed[:, 1], 1, -1)
+    return (np.bincount(inverse, weights=forward, minlength=counts.size) != 0) & (counts == 2)
+
+
+def _orient(vertices: FloatArray, faces: NDArray[np.int64]) -> tuple[NDArray[np.int64], int]:
+    """Faces turned to agree with their neighbours, and how many were turned.
+
+    A face turned against its neighbours made the mesh a soup whose winding
+    number drops a slab of the body near it (a unit cube with one turned
+    face lost 7 % of its volume, and said so only in its notes). Where
+    every edge has at most two faces, each patch of faces joined by edges is
+    oriented by libigl's breadth-first walk, then turned as a whole to
+    agree with the larger area of its faces as given: a few stray faces are
+    turned, a shell meant to face inward (a cavity) stays so. Meshes with
+    an edge of three faces or more are left to the winding number.
+
+    Raises
+    ------
+    DomainError
+        If a patch cannot be oriented (a one-sided surface, such as a
+        Moebius strip), naming its faces.
+    """
+    wrong = _misoriented_edges(faces)
+    if wrong is None or not wrong.any():
+        return faces, 0
+    igl = _require("igl")
+    oriented, patch = igl.bfs_orient(np.ascontiguousarray(faces))
+    oriented = np.asarray(oriented, dtype=np.int64)
+    patch = np.asarray(patch, dtype=np.int64).reshape(-1)
+    still = _misoriented_edges(oriented)
+    if still is not None and still.any():
+        directed, inverse, _ = _edge_uses(oriented)
+        bad = np.unique(np.flatnonzero(still[inverse]) % len(faces))
+        centres = vertices[faces[bad[:3]]].mean(axis=1)
+        raise DomainError(
+            f"the mesh's faces cannot be oriented consistently (a one-sided surface): "
+            f"{int(still.sum())} edges join faces that run them the same way, at faces "
+            f"{bad[:5].tolist()}{' ...' if bad.size > 5 else ''} of the cleaned mesh "
+            f"(centroids {np.round(centres, 6).tolist()})")
+
+    def kept(turned: NDArray[np.int64]) -> NDArray[np.bool_]:
+        # A face keeps its orientation where the vertex after turned[:, 0] in
+        # the given face is turned[:, 1].
+        at = np.argmax(faces == turned[:, :1], axis=1)
+        return faces[np.arange(len(faces)), (at + 1) % 3] == turned[:, 1]
+
+    same = kept(oriented)
+    tri = vertices[faces]
+    area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    n_patches = int(patch.max()) + 1
+    agree = np.bincount(patch, weights=area * same, minlength=n_patches)
+    disagree = np.bincount(patch, weights=area * ~same, minlength=n_patches)
+    back = (disagree > agree)[patch]
+    oriented[back] = oriented[back, ::-1]
+    return np.ascontiguousarray(oriented), int((~kept(oriented)).sum())
+
+
 def _boundary_loops(faces: NDArray[np.int64]) -> list[np.ndarray] | None:
     """Loops of boundary edges, each in the direction its faces run; None if not simple.
 
@@ -102,16 +177,11 @@ def _boundary_loops(faces: NDArray[np.int64]) -> list[np.ndarray] | None:
     than two faces or twice in the same direction: the fan caps would not
     close such a mesh.
     """
-    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    _, inverse, counts = np.unique(np.sort(directed, axis=1), axis=0, return_inverse=True,
-                                   return_counts=True)
-    if (counts > 2).any():
+    wrong = _misoriented_edges(faces)
+    if wrong is None or wrong.any():
         return None
-    # The two faces of an inner edge must run it in opposite directions.
-    forward = np.where(directed[:, 0] < directed[:, 1], 1, -1)
-    if np.bincount(inverse.reshape(-1), weights=forward)[counts == 2].any():
-        return None
-    edges = directed[counts[inverse.reshape(-1)] == 1]
+    directed, inverse, counts = _edge_uses(faces)
+    edges = directed[counts[inverse] == 1]
     if edges.size == 0:
         return []
     starts, first = np.unique(edges[:, 0], return_index=True)
