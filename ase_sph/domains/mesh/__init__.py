@@ -255,8 +255,8 @@ class Mesh(_Rows, _Classification, CSGOperators):
             raise InputError(f"cannot read a mesh from {text!r}: {exc}") from None
         if not hasattr(loaded, "faces") or len(loaded.faces) == 0:
             raise InputError(f"{text!r} holds no triangles")
-        finite = np.isfinite(np.asarray(loaded.vertices, dtype=np.float64)).all(axis=1)
-        bad = ~finite[np.asarray(loaded.faces)].all(axis=1)
+        finite = np.asarray(np.isfinite(np.asarray(loaded.vertices, dtype=np.float64)), dtype=bool)
+        bad = ~finite[np.asarray(loaded.faces)].all(axis=(1, 2))
         if bad.any():
             raise InputError(f"{text!r}: {int(bad.sum())} of its {bad.size} triangles have NaN "
                              f"or infinite vertices (the first, triangle {int(np.argmax(bad))})")
