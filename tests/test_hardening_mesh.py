@@ -168,3 +168,127 @@ def test_a_one_sided_surface_is_refused_naming_faces():
     v, f = _moebius()
     with pytest.raises(DomainError, match=r"cannot be oriented consistently.*at faces \["):
         Mesh(v, f)
+
+
+# --- cause 1: a surface that crosses itself, shells nested alike ---------------------------
+
+
+def _in_boxes(points, boxes, margin):
+    """Points at least ``margin`` inside one of the boxes (lo, hi), and those at least
+    ``margin`` outside all of them: the two sets the union test must get right."""
+    inside = np.zeros(len(points), dtype=bool)
+    near = np.zeros(len(points), dtype=bool)
+    for lo, hi in boxes:
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        inside |= ((points > lo + margin) & (points < hi - margin)).all(axis=1)
+        near |= ((points > lo - margin) & (points < hi + margin)).all(axis=1)
+    return inside, ~near
+
+
+TWO_BOXES = [([0, 0, 0], [1, 1, 1]), ([0.5, 0, 0], [1.5, 1, 1])]
+
+
+def test_two_overlapping_cubes_have_the_volume_of_their_union():
+    """Two overlapping unit cubes as one mesh reported 2.0 with volume_rel_error 0; the region
+    of winding number >= 1/2 is [0, 1.5] x [0, 1] x [0, 1], 1.5 (masses were 33 % high)."""
+    mesh = Mesh(*_joined(*(_box(lo, hi) for lo, hi in TWO_BOXES)))
+    assert mesh.volume == pytest.approx(1.5, rel=1e-14)
+    assert mesh.volume_rel_error == 0.0 and mesh.watertight
+    assert any("crosses itself" in note for note in mesh.notes)
+    # A cubic net of spacing 0.1 with its points at 0.05 + 0.1 k: 15 x 10 x 10 in the union.
+    ps = ase_sph.fill(mesh, ase_sph.net("cubic", spacing=0.1), density=2.0,
+                      origin=[0.05, 0.05, 0.05])
+    k = np.rint((np.asarray(ps.positions) - 0.05) / 0.1).astype(int)
+    expected = np.stack(np.meshgrid(np.arange(15), np.arange(10), np.arange(10),
+                                    indexing="ij"), axis=-1).reshape(-1, 3)
+    assert np.array_equal(np.unique(k, axis=0), expected) and len(ps) == 1500
+    assert ps.consistent_mass * len(ps) == pytest.approx(2.0 * 1.5, rel=1e-14)
+    assert float(np.sum(ps.masses)) == pytest.approx(2.0 * 1.5, rel=1e-12)
+
+
+def test_points_near_a_face_inside_the_other_cube_are_inside():
+    """Near a face that lies inside the other cube the pseudonormal's sign said 'outside'."""
+    mesh = Mesh(*_joined(*(_box(lo, hi) for lo, hi in TWO_BOXES)))
+    rng = np.random.default_rng(7)
+    points = rng.uniform([-0.1, -0.1, -0.1], [1.6, 1.1, 1.1], size=(20_000, 3))
+    # Crowd the faces that the other cube holds: x = 0.5 and x = 1.
+    points[:5000, 0] = rng.choice([0.5, 1.0], 5000) + rng.uniform(-0.02, 0.02, 5000)
+    inside, outside = _in_boxes(points, TWO_BOXES, 1e-9)
+    got = mesh.contains(points)
+    assert got[inside].all() and not got[outside].any()
+    d = mesh.signed_distance(points)
+    assert (d[inside] < 0).all() and (d[outside] > 0).all()
+
+
+def test_turned_overlapping_boxes_have_the_volume_of_their_union():
+    """A unit square and the same square turned 45 degrees about its centre overlap in a
+    regular octagon of area 2 (sqrt 2 - 1): as prisms of height 1 the union is 4 - 2 sqrt 2."""
+    a = trimesh.creation.box(extents=(1, 1, 1))
+    b = a.copy()
+    b.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 4, [0, 0, 1]))
+    mesh = Mesh(*_joined((a.vertices, a.faces), (b.vertices, b.faces)))
+    assert mesh.volume == pytest.approx(4.0 - 2.0 * np.sqrt(2.0), rel=1e-12)
+    assert mesh.volume_rel_error == 0.0
+
+
+def test_nested_outward_shells_have_the_volume_of_the_outer():
+    """A unit cube holding a cube of side 1/2, both facing outward, reported 1.125: inside the
+    inner the winding number is 2, and the region of winding number >= 1/2 is the outer cube."""
+    outer = _box([0, 0, 0], [1, 1, 1])
+    mesh = Mesh(*_joined(outer, _box([0.25, 0.25, 0.25], [0.75, 0.75, 0.75])))
+    assert mesh.volume == pytest.approx(1.0, rel=1e-14)
+    assert mesh.volume_rel_error == 0.0
+    assert any("nest" in note for note in mesh.notes)
+    net = ase_sph.net("fcc", spacing=0.125)
+    origin = [0.03, 0.05, 0.07]
+    alone = ase_sph.fill(Mesh(*outer), net, density=1.0, origin=origin)
+    nested = ase_sph.fill(mesh, net, density=1.0, origin=origin)
+    assert np.array_equal(_keys(alone), _keys(nested))
+    assert nested.consistent_mass == alone.consistent_mass
+
+
+@pytest.mark.parametrize("name", ["cavity", "two apart", "icosphere"])
+def test_simple_meshes_keep_their_exact_volume_and_faces(name):
+    """Where the winding number is 0 or 1 everywhere the divergence theorem's volume is the
+    region's: kept, with error 0, the faces as given."""
+    if name == "cavity":
+        v, f = _joined(_box([0, 0, 0], [1, 1, 1]),
+                       _box([0.25, 0.25, 0.25], [0.75, 0.75, 0.75], inward=True))
+        expected = 1.0 - 0.125
+    elif name == "two apart":
+        v, f = _joined(_box([0, 0, 0], [1, 1, 1]), _box([2, 0, 0], [2.5, 0.5, 0.5]))
+        expected = 1.125
+    else:
+        sphere = trimesh.creation.icosphere(subdivisions=3)
+        v, f = np.asarray(sphere.vertices), np.asarray(sphere.faces)
+        # The volume of the icosphere's triangles, by the tetrahedra from its centre.
+        expected = float(np.abs(np.einsum("ij,ij->i", v[f[:, 0]],
+                                          np.cross(v[f[:, 1]], v[f[:, 2]]))).sum() / 6.0)
+    mesh = Mesh(v, f)
+    assert mesh.volume == pytest.approx(expected, rel=1e-13)
+    assert mesh.volume_rel_error == 0.0 and mesh.notes == ()
+    assert len(mesh.faces) == len(f)
+
+
+# --- the command line ------------------------------------------------------------------------
+
+
+def test_cli_fills_overlapping_cubes_with_the_union_s_mass(tmp_path, capsys):
+    path = tmp_path / "two.stl"
+    trimesh.Trimesh(*_joined(*(_box(lo, hi) for lo, hi in TWO_BOXES)), process=False).export(path)
+    code = main(["fill", "--spacing", "0.1", "--density", "2", "--mesh", str(path),
+                 "-o", str(tmp_path / "x.csv")])
+    out = capsys.readouterr().out
+    assert code == 0
+    # The mass is density times the union's volume, 2 * 1.5.
+    total = [line for line in out.splitlines() if line.startswith("mass used")]
+    assert total and total[0].split("total")[1].split() == ["3"]
+
+
+def test_cli_refuses_a_one_sided_mesh_in_one_line(tmp_path, capsys):
+    path = tmp_path / "moebius.obj"
+    trimesh.Trimesh(*_moebius(), process=False).export(path)
+    code, lines = _cli_one_line(capsys, ["fill", "--spacing", "0.1", "--density", "1",
+                                         "--mesh", str(path), "-o", str(tmp_path / "x.csv")])
+    assert code == 2 and len(lines) == 1 and "cannot be oriented consistently" in lines[0]
+    assert not (tmp_path / "x.csv").exists()

@@ -4,8 +4,14 @@ A :class:`Mesh` is the region whose generalized winding number is at least
 1/2 (Jacobson et al. 2013): for a closed, consistently oriented mesh that is
 its inside; for a mesh with holes the holes are bridged by the winding
 number, which for a planar hole is exactly the region the capped mesh
-encloses. The answers come from three layers, so that most points cost a
-table look-up:
+encloses. A closed mesh whose winding number leaves 0 and 1 somewhere (a
+surface that crosses itself, shells nested with the same orientation) is
+replaced by the boundary of that region, libigl's exact self-union (CGAL):
+the divergence theorem's volume and the pseudonormals' signs hold only
+where the winding number is 0 or 1, and the given surface's volume counts
+each point by its winding number (two overlapping unit cubes: 2 for a
+region of 1.5). The answers come from three layers, so that most points
+cost a table look-up:
 
 1. A voxel grid over the bounds (about :data:`GRID_VOXELS` voxels). Voxels
    that a triangle may touch (found by sampling every triangle finer than
@@ -106,7 +112,7 @@ from ...errors import DomainError, InputError, validate_positive
 from ..csg import CSGOperators
 from .classify import _CHUNK, _Classification
 from .cleaning import (_boundary_loops, _cap_reach, _caps, _Caps, _clean, _orient, _points,
-                       _readonly, _require)
+                       _readonly, _require, _resolve, _winding_beyond_one)
 from .rows import _Rows
 from .voxels import _IN_BAND, _NEAR, _OUT_BAND, GRID_VOXELS
 
@@ -148,13 +154,25 @@ class Mesh(_Rows, _Classification, CSGOperators):
         filled by winding number), for the provenance.
     volume_rel_error : float
         Relative standard error of :attr:`volume`: 0 for a watertight mesh
-        (the divergence theorem), a Monte Carlo error near the holes otherwise.
+        (the divergence theorem, of the resolved surface where the given
+        one crosses itself), a Monte Carlo error near the holes otherwise.
 
     Notes
     -----
-    Vertices closer than trimesh's merge tolerance are merged and faces of
-    zero area dropped, so that an STL triangle soup becomes a connected
-    mesh; :attr:`vertices` and :attr:`faces` are the cleaned arrays.
+    Vertices closer than trimesh's merge tolerance (1e-8 of the mesh's
+    size) are merged and faces of zero area dropped, so that an STL
+    triangle soup becomes a connected mesh; faces turned against their
+    neighbours are turned back; a closed mesh that crosses itself or holds
+    shells nested alike is replaced by the boundary of the region of
+    winding number >= 1/2. :attr:`vertices` and :attr:`faces` are the
+    cleaned arrays, :attr:`notes` says what was done.
+
+    Raises
+    ------
+    DomainError
+        If the vertices are not finite (naming how many), the faces cannot
+        be oriented consistently (naming them), or the mesh encloses no
+        volume.
     """
 
     vertices: np.ndarray
@@ -189,6 +207,24 @@ class Mesh(_Rows, _Classification, CSGOperators):
             caps = _caps(vertices, faces, loops) if loops else None
             closed_volume = -closed_volume
             notes.append("faces were inside out: turned")
+        if loops == []:
+            reason = _winding_beyond_one(vertices, faces)
+            if reason is not None:
+                # The divergence theorem counts each point by its winding number
+                # (two overlapping unit cubes: 2.0 for a region of 1.5); the
+                # resolved surface bounds the region the fill keeps, once.
+                counted = closed_volume
+                vertices, faces = _resolve(vertices, faces)
+                if len(faces) < 4:
+                    raise DomainError(f"the mesh encloses no volume: {reason}, and no point "
+                                      "has winding number >= 1/2")
+                loops = _boundary_loops(faces)
+                caps = _caps(vertices, faces, loops) if loops else None
+                closed_volume = self._closed_volume(
+                    vertices, faces if caps is None else caps.faces, caps)
+                notes.append(f"{reason}: replaced by the boundary of the region of winding "
+                             f"number >= 1/2 ({len(faces)} faces, volume {closed_volume:.6g}; "
+                             f"the given surface's divergence volume {counted:.6g})")
         if loops is None:
             notes.append("not watertight, with touching holes or edges of three faces or "
                          "more: every point decided by the winding number (slow)")

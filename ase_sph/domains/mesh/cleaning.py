@@ -2,7 +2,11 @@
 
 Part of :mod:`ase_sph.domains.mesh`. The given vertices and faces are
 checked and cleaned by trimesh (duplicate vertices merged, faces of zero
-area dropped); the boundary loops of a mesh with holes are found and each
+area dropped, both relative to the mesh's size); faces turned against
+their neighbours are turned back (:func:`_orient`); a closed mesh whose
+winding number leaves 0 and 1 (:func:`_winding_beyond_one`) is replaced
+by the boundary of its region of winding number >= 1/2 (:func:`_resolve`);
+the boundary loops of a mesh with holes are found and each
 closed by a fan of triangles around its centroid (a *cap*), so that the
 capped mesh is watertight. Also the optional-dependency import the package
 shares (:func:`_require`) and :class:`_MeshData`, what the parts of
@@ -203,6 +207,89 @@ def _boundary_loops(faces: NDArray[np.int64]) -> list[np.ndarray] | None:
             vertex = following[vertex]
         loops.append(np.array(loop, dtype=np.int64))
     return loops
+
+
+def _solid_angles(points: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+    """Winding number of each triangle (a, b, c) about its point, (n,): solid angle / 4 pi.
+
+    Van Oosterom and Strackee's formula; a triangle with a corner at its
+    point adds 0 (atan2(0, 0)), as in libigl's sum.
+    """
+    a, b, c = a - points, b - points, c - points
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    det = np.einsum("ij,ij->i", a, np.cross(b, c))
+    dot = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la
+           + np.einsum("ij,ij->i", c, a) * lb)
+    return np.arctan2(det, dot) / (2.0 * np.pi)
+
+
+def _winding_beyond_one(vertices: FloatArray, faces: NDArray[np.int64]) -> str | None:
+    """Why a watertight mesh's winding number leaves {0, 1} somewhere, or None if it does not.
+
+    Where the winding number is 0 or 1 everywhere, the divergence theorem's
+    volume of the surface is the volume of the region it keeps (winding
+    number >= 1/2), and the signs of its pseudonormals are the winding
+    number's; elsewhere neither. It is so when the surface does not cross
+    itself (libigl's exact-predicate test of every pair of faces near each
+    other) and its closed components nest only as a body and its cavities
+    do: a component's side just outside it has the winding number of the
+    others at one of its vertices, an integer, and its side just inside
+    that plus its orientation (+1 outward, -1 inward), both 0 or 1.
+    """
+    predicates = _require("igl.predicates")
+    sparse = _require("scipy.sparse")
+    csgraph = _require("scipy.sparse.csgraph")
+    igl = _require("igl")
+    v, f = np.ascontiguousarray(vertices), np.ascontiguousarray(faces, dtype=np.int64)
+    if predicates.find_self_intersections(v, f, True)[0]:
+        return "the surface crosses itself"
+    n = len(v)
+    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]]])
+    graph = sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    count, label = csgraph.connected_components(graph, directed=False)
+    owner = label[f[:, 0]]
+    if count == 1:
+        return None
+    # One vertex of each component with faces (isolated vertices have none).
+    comps, first = np.unique(owner, return_index=True)
+    points = v[f[first, 0]]
+    centre = 0.5 * (v.min(axis=0) + v.max(axis=0))
+    tri = v[f] - centre
+    signed = np.bincount(owner, weights=np.einsum("ij,ij->i", tri[:, 0],
+                                                  np.cross(tri[:, 1], tri[:, 2])),
+                         minlength=count)[comps]
+    slot = np.searchsorted(comps, owner)
+    own = np.bincount(slot, weights=_solid_angles(points[slot], v[f[:, 0]], v[f[:, 1]],
+                                                  v[f[:, 2]]), minlength=comps.size)
+    # libigl's fast sum errs by about 1e-3 and is exact near the point: the others'
+    # share is an integer, and one further than a quarter from one is not trusted.
+    others = igl.fast_winding_number(v, f, np.ascontiguousarray(points)) - own
+    outside = np.rint(others)
+    inside = outside + np.sign(signed)
+    if (np.abs(others - outside) > 0.25).any() or (signed == 0.0).any():
+        return "its shells' winding numbers are not integers"
+    if ((outside < 0) | (outside > 1) | (inside < 0) | (inside > 1)).any():
+        return "shells nest with the same orientation (winding number beyond 0 and 1)"
+    return None
+
+
+def _resolve(vertices: FloatArray, faces: NDArray[np.int64]) -> tuple[FloatArray, NDArray[np.int64]]:
+    """The boundary of the region of winding number >= 1/2: libigl's exact self-union (CGAL).
+
+    The surface is cut where it crosses itself and the pieces whose two
+    sides are both kept or both left are dropped, in exact arithmetic; the
+    new vertices are rounded to the nearest doubles.
+    """
+    cgal = _require("igl.copyleft.cgal")
+    none_v, none_f = np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+    v, f, _ = cgal.mesh_boolean(np.ascontiguousarray(vertices),
+                                np.ascontiguousarray(faces, dtype=np.int64), none_v, none_f,
+                                "union")
+    v, f = np.asarray(v, dtype=np.float64), np.asarray(f, dtype=np.int64)
+    used = np.unique(f)
+    renumber = np.zeros(len(v), dtype=np.int64)
+    renumber[used] = np.arange(used.size)
+    return np.ascontiguousarray(v[used]), np.ascontiguousarray(renumber[f])
 
 
 class _Caps(NamedTuple):
