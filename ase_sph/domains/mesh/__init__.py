@@ -4,8 +4,14 @@ A :class:`Mesh` is the region whose generalized winding number is at least
 1/2 (Jacobson et al. 2013): for a closed, consistently oriented mesh that is
 its inside; for a mesh with holes the holes are bridged by the winding
 number, which for a planar hole is exactly the region the capped mesh
-encloses. The answers come from three layers, so that most points cost a
-table look-up:
+encloses. A closed mesh whose winding number leaves 0 and 1 somewhere (a
+surface that crosses itself, shells nested with the same orientation) is
+replaced by the boundary of that region, libigl's exact self-union (CGAL):
+the divergence theorem's volume and the pseudonormals' signs hold only
+where the winding number is 0 or 1, and the given surface's volume counts
+each point by its winding number (two overlapping unit cubes: 2 for a
+region of 1.5). The answers come from three layers, so that most points
+cost a table look-up:
 
 1. A voxel grid over the bounds (about :data:`GRID_VOXELS` voxels). Voxels
    that a triangle may touch (found by sampling every triangle finer than
@@ -107,7 +113,8 @@ from ..csg import CSGOperators
 from ..growth import checked_open_sides, checked_thickness
 from ..protocol import Grown
 from .classify import _CHUNK, _Classification
-from .cleaning import _boundary_loops, _cap_reach, _caps, _Caps, _clean, _points, _readonly, _require
+from .cleaning import (_boundary_loops, _cap_reach, _caps, _Caps, _clean, _orient, _points,
+                       _readonly, _require, _resolve, _winding_beyond_one)
 from .rows import _Rows
 from .voxels import _IN_BAND, _NEAR, _OUT_BAND, GRID_VOXELS
 
@@ -131,7 +138,8 @@ class Mesh(_Rows, _Classification, CSGOperators):
         Vertex positions (length unit).
     faces : (f, 3) int
         Vertex indices of each triangle, counter-clockwise seen from outside
-        (a mesh that is inside out as a whole is turned, and says so).
+        (a mesh that is inside out as a whole is turned, and faces turned
+        against their neighbours are turned back; :attr:`notes` says so).
     distance_band : float, optional
         :meth:`signed_distance` is clipped at this distance from the surface
         (length unit): exact within it, ``+-distance_band`` beyond. Default:
@@ -148,13 +156,25 @@ class Mesh(_Rows, _Classification, CSGOperators):
         filled by winding number), for the provenance.
     volume_rel_error : float
         Relative standard error of :attr:`volume`: 0 for a watertight mesh
-        (the divergence theorem), a Monte Carlo error near the holes otherwise.
+        (the divergence theorem, of the resolved surface where the given
+        one crosses itself), a Monte Carlo error near the holes otherwise.
 
     Notes
     -----
-    Vertices closer than trimesh's merge tolerance are merged and faces of
-    zero area dropped, so that an STL triangle soup becomes a connected
-    mesh; :attr:`vertices` and :attr:`faces` are the cleaned arrays.
+    Vertices closer than trimesh's merge tolerance (1e-8 of the mesh's
+    size) are merged and faces of zero area dropped, so that an STL
+    triangle soup becomes a connected mesh; faces turned against their
+    neighbours are turned back; a closed mesh that crosses itself or holds
+    shells nested alike is replaced by the boundary of the region of
+    winding number >= 1/2. :attr:`vertices` and :attr:`faces` are the
+    cleaned arrays, :attr:`notes` says what was done.
+
+    Raises
+    ------
+    DomainError
+        If the vertices are not finite (naming how many), the faces cannot
+        be oriented consistently (naming them), or the mesh encloses no
+        volume.
     """
 
     vertices: np.ndarray
@@ -176,6 +196,9 @@ class Mesh(_Rows, _Classification, CSGOperators):
         notes: list[str] = []
         if len(faces) != given:
             notes.append(f"{given - len(faces)} degenerate faces dropped")
+        faces, turned = _orient(vertices, faces)
+        if turned:
+            notes.append(f"{turned} faces turned to agree with their neighbours")
         loops = _boundary_loops(faces)
         caps = _caps(vertices, faces, loops) if loops else None
         closed_volume = self._closed_volume(vertices, faces if caps is None else caps.faces,
@@ -186,9 +209,27 @@ class Mesh(_Rows, _Classification, CSGOperators):
             caps = _caps(vertices, faces, loops) if loops else None
             closed_volume = -closed_volume
             notes.append("faces were inside out: turned")
+        if loops == []:
+            reason = _winding_beyond_one(vertices, faces)
+            if reason is not None:
+                # The divergence theorem counts each point by its winding number
+                # (two overlapping unit cubes: 2.0 for a region of 1.5); the
+                # resolved surface bounds the region the fill keeps, once.
+                counted = closed_volume
+                vertices, faces = _resolve(vertices, faces)
+                if len(faces) < 4:
+                    raise DomainError(f"the mesh encloses no volume: {reason}, and no point "
+                                      "has winding number >= 1/2")
+                loops = _boundary_loops(faces)
+                caps = _caps(vertices, faces, loops) if loops else None
+                closed_volume = self._closed_volume(
+                    vertices, faces if caps is None else caps.faces, caps)
+                notes.append(f"{reason}: replaced by the boundary of the region of winding "
+                             f"number >= 1/2 ({len(faces)} faces, volume {closed_volume:.6g}; "
+                             f"the given surface's divergence volume {counted:.6g})")
         if loops is None:
-            notes.append("not watertight, with touching holes or inconsistently oriented "
-                         "faces: every point decided by the winding number (slow)")
+            notes.append("not watertight, with touching holes or edges of three faces or "
+                         "more: every point decided by the winding number (slow)")
         elif loops:
             edges = sum(len(loop) for loop in loops)
             notes.append(f"not watertight ({edges} boundary edges in {len(loops)} holes): "
@@ -244,11 +285,19 @@ class Mesh(_Rows, _Classification, CSGOperators):
         except OSError as exc:
             raise InputError(f"cannot read mesh file {text!r}: {exc.strerror or exc}") from None
         try:
-            loaded = trimesh.load(text, force="mesh", process=True)
+            # Unprocessed: trimesh's processing drops the faces of NaN or infinite
+            # vertices without a word; the cleaning merges and refuses instead.
+            with np.errstate(invalid="ignore"):  # those vertices' normals: refused below
+                loaded = trimesh.load(text, force="mesh", process=False)
         except Exception as exc:  # trimesh raises many kinds for a bad file
             raise InputError(f"cannot read a mesh from {text!r}: {exc}") from None
         if not hasattr(loaded, "faces") or len(loaded.faces) == 0:
             raise InputError(f"{text!r} holds no triangles")
+        finite = np.asarray(np.isfinite(np.asarray(loaded.vertices, dtype=np.float64)), dtype=bool)
+        bad = ~finite[np.asarray(loaded.faces)].all(axis=(1, 2))
+        if bad.any():
+            raise InputError(f"{text!r}: {int(bad.sum())} of its {bad.size} triangles have NaN "
+                             f"or infinite vertices (the first, triangle {int(np.argmax(bad))})")
         mesh = cls(np.asarray(loaded.vertices) * scale, np.asarray(loaded.faces),
                    distance_band=distance_band)
         object.__setattr__(mesh, "source", text)
