@@ -208,17 +208,28 @@ def test_a_failing_writer_leaves_the_old_targets(tmp_path, force, failure):
 
 
 @pytest.mark.parametrize("mask", [0o077, 0o027, 0o002])
-@pytest.mark.parametrize("force", [True, False])
-def test_the_mode_follows_the_umask_at_write_time(tmp_path, mask, force):
+def test_a_new_files_mode_follows_the_umask_at_write_time(tmp_path, mask):
     target = tmp_path / "set.csv"
-    if force:
-        target.write_text("old")
     previous = os.umask(mask)
     try:
-        atomic_write(target, _writing("new"), force=force)
+        atomic_write(target, _writing("new"), force=False)
     finally:
         os.umask(previous)
     assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~mask
+
+
+@pytest.mark.parametrize("mask", [0o077, 0o027, 0o002])
+@pytest.mark.parametrize("mode", [0o600, 0o640, 0o664])
+def test_a_replaced_files_mode_is_kept_whatever_the_umask(tmp_path, mask, mode):
+    target = tmp_path / "set.csv"
+    target.write_text("old")
+    os.chmod(target, mode)
+    previous = os.umask(mask)
+    try:
+        atomic_write(target, _writing("new"), force=True)
+    finally:
+        os.umask(previous)
+    assert stat.S_IMODE(target.stat().st_mode) == mode
 
 
 # --------------------------------------------------------------------------

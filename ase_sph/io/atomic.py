@@ -17,6 +17,7 @@ there before (or nothing) and no temporary file:
 from __future__ import annotations
 
 import errno
+import hashlib
 import os
 import secrets
 import signal
@@ -31,7 +32,7 @@ from typing import Any, Callable, Iterator, Mapping, Union
 
 from ..errors import FileExistsInputError
 
-__all__ = ["FileExistsInputError", "atomic_write", "atomic_write_files"]
+__all__ = ["FileExistsInputError", "atomic_write", "atomic_write_files", "check_replaceable"]
 
 Writer = Callable[[str], None]
 _Handler = Union[Callable[[int, Union[FrameType, None]], Any], int, signal.Handlers, None]
@@ -65,8 +66,70 @@ def _refuse_existing(target: Path) -> None:
     raise FileExistsInputError(f"{str(target)!r} exists; pass --force (force=True) to replace it")
 
 
+_SPECIAL_KINDS = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+                  (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def _special_kind(status: os.stat_result) -> str | None:
+    """What a file that is neither regular nor a directory is, in words; else None."""
+    for test, kind in _SPECIAL_KINDS:
+        if test(status.st_mode):
+            return kind
+    return None
+
+
+def check_replaceable(target: str | os.PathLike) -> None:
+    """Refuse to replace ``target`` if it is a special file, or a symbolic link to one.
+
+    Only a regular file (or a link, which is replaced, not followed) may
+    give way to a written file, with force or without: a FIFO, a device or
+    a socket is someone's channel, not a file of ours, and replacing a
+    device node by a regular file breaks it for everyone.
+
+    Raises
+    ------
+    FileExistsInputError
+        If ``target`` is, or a symbolic link points to, a FIFO, a device or
+        a socket; the message names it and says what it is.
+    """
+    path = Path(target)
+    try:
+        status = os.lstat(path)
+    except FileNotFoundError:
+        return
+    via = ""
+    if stat.S_ISLNK(status.st_mode):
+        try:
+            status = os.stat(path)
+        except OSError:
+            return  # a dangling link (or a loop): replacing the link touches nothing else
+        via = ", through a symbolic link,"
+    kind = _special_kind(status)
+    if kind is not None:
+        raise FileExistsInputError(f"{str(path)!r} is{via} {kind}, not a regular file; "
+                                   "not replacing it, with force or without")
+
+
+def _name_max(directory: Path) -> int:
+    try:
+        return int(os.pathconf(directory, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return 255
+
+
 def _hidden_name(target: Path, kind: str) -> Path:
-    return target.with_name(f".{target.name}.{secrets.token_hex(4)}.{kind}")
+    """A random hidden name beside ``target`` ending in ``kind``, short enough to exist.
+
+    The name holds the target's name where it fits; a name near the file
+    system's limit is replaced by a digest of it, so that a target whose own
+    name fits always has a temporary too.
+    """
+    token = secrets.token_hex(4)
+    name = f".{target.name}.{token}.{kind}"
+    if len(os.fsencode(name)) > _name_max(target.parent):
+        digest = hashlib.sha256(os.fsencode(target.name)).hexdigest()[:16]
+        name = f".{digest}.{token}.{kind}"
+    return target.with_name(name)
 
 
 def _no_free_name(target: Path, kind: str) -> OSError:
@@ -126,6 +189,7 @@ def _back_up(target: Path) -> str | None:
         return None
     if stat.S_ISDIR(status.st_mode):
         raise IsADirectoryError(errno.EISDIR, "is a directory; not replacing it", str(target))
+    check_replaceable(target)
     for _ in range(_NAME_ATTEMPTS):
         backup = str(_hidden_name(target, "bak"))
         try:
@@ -158,9 +222,24 @@ class _Step:
     backup: str | None = None
 
 
+def _keep_mode(temporary: str, target: Path) -> None:
+    """Give the new file the permission bits of the regular file it replaces.
+
+    A file someone made private (0600) stays private when it is written
+    again; a link's target's bits are taken, as the link's are meaningless.
+    """
+    try:
+        status = os.stat(target)
+    except OSError:
+        return  # nothing there (any more), or a dangling link: the new file's own bits
+    if stat.S_ISREG(status.st_mode):
+        os.chmod(temporary, stat.S_IMODE(status.st_mode))
+
+
 def _publish(step: _Step, force: bool) -> None:
     if force:
         step.backup = _back_up(step.target)
+        _keep_mode(step.temporary, step.target)
         os.replace(step.temporary, step.target)
         return
     # link() fails if the target appeared meanwhile: no clobbering.
@@ -376,7 +455,8 @@ def atomic_write_files(writers: Mapping[str | os.PathLike, Writer], *, force: bo
     ------
     FileExistsInputError
         If a target exists and ``force`` is false (checked before writing,
-        and again when publishing).
+        and again when publishing); or, force or not, if a target is (or a
+        symbolic link to) a FIFO, a device or a socket.
     IsADirectoryError
         If ``force`` is true and a target is a directory.
     OSError
@@ -392,10 +472,10 @@ def atomic_write_files(writers: Mapping[str | os.PathLike, Writer], *, force: bo
     was before.
     """
     targets = [Path(t) for t in writers]
-    if not force:
-        for target in targets:
-            if os.path.lexists(target):
-                _refuse_existing(target)
+    for target in targets:
+        check_replaceable(target)
+        if not force and os.path.lexists(target):
+            _refuse_existing(target)
     with _signal_session() as session:
         temporaries: list[str] = []
         try:
