@@ -21,7 +21,7 @@ Example (lengths in m, density in kg/m^3)::
     max_particles = 50000000
 
     [output]                 # optional
-    path = "block.extxyz"    # relative to the case file
+    path = "block.extxyz"    # relative to the case file, and inside its folder
     format = "extxyz"
     force = false
 
@@ -45,6 +45,13 @@ others). TOML wants each inline table on one line; arrays may span lines::
     ]
 
 ``[domain]`` holds exactly one such key; so does a body (or its ``walls``).
+
+Every file a case names, the structure, a mesh, the output, is relative to
+the case file and must stay in its folder: an absolute path, ``..`` or a
+symbolic link leading out is refused (a case file shared with a simulation
+must not read or replace files elsewhere); ``-o`` on the command line may
+name any output. What a case reads must be a regular file: a FIFO or a
+device is refused before it is opened.
 
 A whole case replaces ``[domain]`` and ``[material]`` with named bodies
 (type 0, 1, ... in the order written), all on the one net and origin::
@@ -71,6 +78,8 @@ Read with the standard library's ``tomllib``; every error names the key.
 from __future__ import annotations
 
 import math
+import os
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -84,7 +93,7 @@ from .generate.fill import DEFAULT_MAX_PARTICLES, fill
 from .generate.origin import default_origin
 from .particles import ParticleSet
 
-__all__ = ["Case", "CaseError", "load_case"]
+__all__ = ["Case", "CaseError", "load_case", "regular_input"]
 
 
 def _number(key: str, value: Any) -> float:
@@ -160,6 +169,65 @@ def _matrix(key: str, value: Any) -> list[list[float]]:
         raise CaseError(f"{key} must be a 3 x 3 matrix [[...], [...], [...]], got {value!r}")
     return [[_number(f"{key}[{i}][{j}]", v) for j, v in enumerate(row)]
             for i, row in enumerate(value)]
+
+
+# --- paths: a case file's own folder holds what it reads and writes ---------
+
+
+def _kind_of(mode: int) -> str:
+    if stat.S_ISDIR(mode):
+        return "a directory"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def regular_input(path: str | os.PathLike, what: str) -> Path:
+    """``path`` if it is a regular file (a link to one counts), checked before any open.
+
+    A FIFO would block the reader forever and a device such as /dev/zero be
+    read until memory runs out: neither is opened.
+
+    Raises
+    ------
+    InputError
+        If ``path`` is missing, unreadable, or not a regular file; the
+        message names ``what`` and the path.
+    """
+    try:
+        status = os.stat(path)
+    except OSError as exc:
+        raise InputError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(status.st_mode):
+        raise InputError(f"{what} {str(path)!r} is {_kind_of(status.st_mode)}; "
+                         "a regular file is needed") from None
+    return Path(path)
+
+
+def _within(folder: Path, name: str, key: str, where: Path) -> Path:
+    """``folder / name``, if it stays in ``folder`` once every link is followed.
+
+    Raises
+    ------
+    CaseError
+        If the path is absolute or leaves the folder by ``..`` or a symbolic
+        link; the message names ``key`` and the path.
+    """
+    path = folder / name
+    base = folder.resolve()
+    try:
+        resolved = path.resolve()
+    except (OSError, RuntimeError) as exc:  # a loop of links
+        raise CaseError(f"{str(where)!r}: {key} {name!r}: {exc}") from None
+    if not resolved.is_relative_to(base):
+        raise CaseError(f"{str(where)!r}: {key} {name!r} leads outside the case file's folder "
+                        f"{str(base)!r} (to {str(resolved)!r}); keep it there, or name the "
+                        "file on the command line")
+    return path
 
 
 # --- domains: one key naming the kind, its fields those of domains.from_spec ---
@@ -285,9 +353,9 @@ class Case:
 
         structure = self.get("net", "structure")
         if structure is not None:
+            path = self.input_path("[net] structure", structure, "structure file")
             try:
-                atoms = net(read_net(self.path.parent / structure),
-                            spacing=self.get("net", "spacing"))
+                atoms = net(read_net(path), spacing=self.get("net", "spacing"))
             except InputError as exc:
                 raise CaseError(f"{str(self.path)!r}: [net] structure: {exc}") from None
         else:
@@ -328,15 +396,14 @@ class Case:
         if kind in _COMBINATIONS:  # each part named by its own key; built first
             parts = [self._build(f"{key}.domains[{i}].{k}", k, v)
                      for i, part in enumerate(value["domains"]) for k, v in part.items()]
+        if kind == "mesh":  # relative to the case file, like every path in it
+            value = {**value, "path": str(self.input_path(key, value["path"], "mesh file"))}
         try:
             if kind in _COMBINATIONS:
                 return getattr(csg, kind)(*parts)
             if isinstance(value, list):
                 return from_flat(kind, value)
-            spec = {"kind": kind, **value}
-            if kind == "mesh":  # relative to the case file, like every path in it
-                spec["path"] = str(self.path.parent / value["path"])
-            return from_spec(spec)
+            return from_spec({"kind": kind, **value})
         except InputError as exc:
             raise CaseError(f"{str(self.path)!r}: {key}: {exc}") from None
 
@@ -392,10 +459,35 @@ class Case:
         return bodies(**{name: self._make_body(name, table, net, origin)
                          for name, table in self.bodies.items()})
 
+    def input_path(self, key: str, name: str, what: str) -> Path:
+        """The file ``key`` names: in the case file's folder, and a regular file.
+
+        Raises
+        ------
+        CaseError
+            If it leaves the folder (``..``, an absolute path, a symbolic
+            link), or is missing or not a regular file (a FIFO, a device),
+            checked before it is opened; the message names ``key``.
+        """
+        path = _within(self.path.parent, name, key, self.path)
+        try:
+            return regular_input(path, what)
+        except InputError as exc:
+            raise CaseError(f"{str(self.path)!r}: {key}: {exc}") from None
+
     @property
     def output(self) -> Path | None:
+        """Where ``[output] path`` writes: in the case file's folder (``-o`` goes anywhere).
+
+        Raises
+        ------
+        CaseError
+            If the path leaves the folder by ``..``, an absolute path or a
+            symbolic link.
+        """
         path = self.get("output", "path")
-        return None if path is None else self.path.parent / path
+        return None if path is None else _within(self.path.parent, path, "[output] path",
+                                                 self.path)
 
     def fill(self) -> ParticleSet:
         """Fill the case's domain with its net, or make every body of a whole case."""
@@ -424,6 +516,9 @@ def load_case(path: str | Path) -> Case:
         missing or of the wrong type; the message names it.
     """
     path = Path(path)
+    if os.path.exists(path) and not os.path.isfile(path):  # a FIFO would block the open
+        raise CaseError(f"case file {str(path)!r} is {_kind_of(os.stat(path).st_mode)}; "
+                        "a regular file is needed")
     try:
         with open(path, "rb") as handle:
             raw = tomllib.load(handle)

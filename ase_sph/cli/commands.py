@@ -14,12 +14,12 @@ from typing import Any
 
 from ase import Atoms
 
-from ..case import Case, load_case
+from ..case import Case, load_case, regular_input
 from .usage import UsageError
 from ..domains import from_flat
 from ..errors import InputError, validate_positive
 from ..generate.fill import DEFAULT_MAX_PARTICLES, fill
-from ..io.atomic import atomic_write
+from ..io.atomic import atomic_write, check_replaceable
 from ..io.registry import read as read_set
 from ..io.registry import writer_for
 from ..lattice.nets import net, read_net
@@ -37,7 +37,8 @@ def _net_from_args(args: argparse.Namespace) -> Atoms:
             raise UsageError("--spacing is required with a named net (--lattice)")
         return _oriented(net(args.lattice or "fcc", spacing=spacing), args)
     # Scaled to --spacing where one is given; else the structure's own size.
-    return _oriented(net(read_net(args.structure), spacing=args.spacing), args)
+    structure = regular_input(args.structure, "structure file")  # a FIFO would block the read
+    return _oriented(net(read_net(structure), spacing=args.spacing), args)
 
 
 def _oriented(atoms: Atoms, args: argparse.Namespace) -> Atoms:
@@ -170,8 +171,8 @@ def _domain_from_args(args: argparse.Namespace):
     if getattr(args, "mesh", None) is not None:
         from ..domains import Mesh
 
-        return Mesh.from_file(args.mesh, unit_scale=validate_positive("--unit-scale",
-                                                                      args.unit_scale))
+        scale = validate_positive("--unit-scale", args.unit_scale)
+        return Mesh.from_file(regular_input(args.mesh, "mesh file"), unit_scale=scale)
     raise UsageError(f"one of the arguments {_SHAPE_FLAGS} is required (or --case)")
 
 
@@ -269,6 +270,7 @@ def _make_and_write(make, output: str | None, fmt: str | None, force: bool,
         options = {} if args.kernel is None or fmt_takes_no_kernel(output, fmt) else {
             "kernel": args.kernel}
         fmt, writer = writer_for(output, fmt, **options)
+        check_replaceable(output)  # a FIFO or a device: refused before the work, not after
         if Path(output).exists() and not force:
             raise InputError(f"{output!r} exists; pass --force to replace it")
     with progress_bar():
@@ -336,6 +338,7 @@ def run_plot(args: argparse.Namespace) -> int:
 
     image_format = _figure_format(args.output)
     _check_dpi(args.dpi)
+    check_replaceable(args.output)
     if Path(args.output).exists() and not args.force:
         raise InputError(f"{args.output!r} exists; pass --force to replace it")
     if args.plot == "shells":
