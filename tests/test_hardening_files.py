@@ -312,3 +312,220 @@ def test_case_file_that_is_a_fifo_is_refused_unopened(tmp_path, capsys, monkeypa
     assert main(["case", str(fifo)]) == 2
     line = _one_error_line(capsys)
     assert str(fifo) in line and "a FIFO" in line
+
+
+# --------------------------------------------------------------------------
+# Cause 3: reading a set rebuilt its domain from the recorded mesh path
+
+FORMAT_NEEDS = {"sph-vtu": "meshio", "sph-h5part": "h5py", "swift-ic": "h5py",
+                "phantom": "sarracen", "pysph-hdf5": "h5py"}
+
+
+def _format_target(tmp_path: Path, name: str) -> Path:
+    from conftest import optional
+    from ase_sph.io import registry
+
+    if name in FORMAT_NEEDS:
+        optional(FORMAT_NEEDS[name])
+    return tmp_path / f"set.{registry.FORMATS[name].extensions[0]}"
+
+
+def _format_names():
+    from ase_sph.io import registry
+
+    return registry.format_names()
+
+
+def _with_mesh_record(record: dict):
+    """A small fill whose one body records ``record`` as its domain, as a mesh fill's would."""
+    from dataclasses import replace
+
+    from ase_sph import Box, fill, net
+    from ase_sph.particles import ParticleSet
+    from ase_sph.particles.provenance import Provenance
+
+    ps = fill(Box([0, 0, 0], [0.004, 0.004, 0.004]), net("fcc", spacing=1e-3), density=1000.0)
+    body = replace(ps.provenance.single, domain=None, domain_spec=record,
+                   domain_text=f"Mesh({record.get('path', record.get('file'))!r})")
+    return ParticleSet(dict(ps.columns), cell=ps.cell, provenance=Provenance((body,)))
+
+
+def _assert_same_columns(a, b) -> None:
+    import numpy as np
+
+    assert list(a.columns) == list(b.columns)
+    for name, column in a.columns.items():
+        assert column.dtype == b.columns[name].dtype, name
+        np.testing.assert_array_equal(column, b.columns[name], err_msg=name)
+
+
+@pytest.fixture
+def no_file_opening_for(monkeypatch):
+    """Fail the test if anything opens (or stats for opening) one of the registered paths."""
+    import builtins
+
+    watched: set[str] = set()
+    real_open = builtins.open
+
+    def guarded(file, *args, **kwargs):
+        if isinstance(file, (str, os.PathLike)) and os.fspath(file) in watched:
+            raise AssertionError(f"{file!r} was opened")
+        return real_open(file, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "open", guarded)
+    return watched
+
+
+@pytest.mark.parametrize("name", _format_names())
+def test_a_set_whose_mesh_file_is_gone_reads_back_bit_for_bit(tmp_path, no_mesh_loading, name):
+    # Format 2 files recorded the mesh by its path: once it is moved, deleted, or
+    # the path relative and the reader elsewhere, every format refused the set.
+    from ase_sph.domains.spec import MeshDescription
+    from ase_sph.particles import ParticleSet
+
+    gone = tmp_path / "parts" / "block.stl"
+    record = {"kind": "mesh", "path": str(gone), "unit_scale": 0.001, "sha256": "ab" * 32}
+    ps = _with_mesh_record(record)
+    target = _format_target(tmp_path, name)
+    ps.write(target)
+    back = ParticleSet.read(target)
+    _assert_same_columns(ps, back)
+    domain = back.domain
+    assert isinstance(domain, MeshDescription)
+    assert domain.file == "block.stl" and domain.sha256 == "ab" * 32
+    assert back.provenance.single.domain_spec == record  # the old path kept as text
+    assert "block.stl" in repr(domain) and "not rebuilt" in repr(domain)
+
+
+@pytest.mark.parametrize("forged", ["/dev/zero", "/etc/passwd", "relative/../../x.stl"])
+def test_a_forged_mesh_path_is_read_without_opening_it(tmp_path, no_mesh_loading,
+                                                      no_file_opening_for, forged):
+    from ase_sph.particles import ParticleSet
+
+    no_file_opening_for.add(forged)
+    ps = _with_mesh_record({"kind": "mesh", "path": forged})
+    target = tmp_path / "set.extxyz"
+    ps.write(target)
+    back = ParticleSet.read(target)
+    _assert_same_columns(ps, back)
+    assert back.domain.file == Path(forged).name
+
+
+@pytest.mark.parametrize("written", ["before", "now"])
+def test_a_set_read_with_a_mesh_description_says_it_has_no_geometry(tmp_path, capsys,
+                                                                   no_mesh_loading, written):
+    from ase_sph.domains.spec import describe
+    from ase_sph.errors import DomainError
+    from ase_sph.particles import ParticleSet
+
+    record = ({"kind": "mesh", "path": str(tmp_path / "gone.stl")} if written == "before"
+              else describe(_FileMesh(str(tmp_path / "gone.stl"))))
+    ps = _with_mesh_record(record)
+    target = tmp_path / "set.extxyz"
+    ps.write(target)
+    back = ParticleSet.read(target)
+    with pytest.raises(DomainError, match="no geometry"):
+        back.domain.contains([[0.0, 0.0, 0.0]])
+    # What needs no geometry still works: the summary, neighbour statistics.
+    assert main(["info", str(target), "--neighbours"]) == 0
+    capsys.readouterr()
+    # What needs it says so, in one line.
+    assert main(["symmetry", str(target), "--expected"]) == 2
+    assert "no geometry" in _one_error_line(capsys)
+
+
+class _FileMesh:
+    """Stands for a Mesh read from a file: the attributes describe() reads (no trimesh here)."""
+
+    def __init__(self, path: str, shift: float = 0.0):
+        import numpy as np
+
+        self.vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float) + shift
+        self.faces = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+        self.bounds = (self.vertices.min(axis=0), self.vertices.max(axis=0))
+        self.volume, self.watertight = 1.0 / 6.0, True
+        self.source, self.unit_scale, self.source_sha256 = path, 1.0, "cd" * 32
+
+    def spec(self):
+        return {"kind": "mesh", "path": self.source, "unit_scale": self.unit_scale,
+                "sha256": self.source_sha256}
+
+
+class _Union:
+    def __init__(self, *parts):
+        self.parts = parts
+
+    def spec(self):
+        return {"kind": "union", "domains": [p.spec() for p in self.parts]}
+
+
+def test_a_mesh_is_described_by_what_it_was_never_by_its_path(tmp_path):
+    from ase_sph.domains.spec import (MeshDescription, RecordedDomain, describe, from_record,
+                                      geometry_sha256)
+    from ase_sph.errors import DomainError
+
+    mesh = _FileMesh(str(tmp_path / "deep" / "tetra.stl"))
+    spec = describe(mesh)
+    assert "path" not in spec and str(tmp_path) not in str(spec)
+    assert spec["file"] == "tetra.stl" and spec["sha256"] == "cd" * 32
+    assert spec["geometry_sha256"] == geometry_sha256(mesh.vertices, mesh.faces)
+    assert spec["face_count"] == 4 and spec["volume"] == pytest.approx(1 / 6)
+    assert spec["bounds"] == [[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]
+    described = from_record(spec)
+    assert isinstance(described, MeshDescription) and described.face_count == 4
+    assert described.verify(mesh) is mesh
+    other = _FileMesh(str(tmp_path / "tetra.stl"), shift=0.5)
+    other.source_sha256 = "ef" * 32
+    with pytest.raises(DomainError, match="not the mesh"):
+        described.verify(other)
+    # Inside a combination too.
+    union = describe(_Union(_FileMesh("a/b.stl"), _FileMesh("c.stl", shift=2.0)))
+    assert [part["file"] for part in union["domains"]] == ["b.stl", "c.stl"]
+    assert "path" not in str(union)
+    assert isinstance(from_record(union), RecordedDomain)
+
+
+def test_provenance_gives_a_described_mesh_its_geometry_back_once_checked(tmp_path,
+                                                                         no_mesh_loading):
+    from ase_sph.domains.spec import describe
+    from ase_sph.errors import DomainError
+    from ase_sph.particles import ParticleSet
+
+    mesh = _FileMesh(str(tmp_path / "tetra.stl"))
+    ps = _with_mesh_record(describe(mesh))
+    target = tmp_path / "set.extxyz"
+    ps.write(target)
+    back = ParticleSet.read(target)
+    restored = back.provenance.with_domain(mesh)
+    assert restored.single.domain is mesh
+    edited = _FileMesh(str(tmp_path / "tetra.stl"), shift=1.0)
+    edited.source_sha256 = "ef" * 32  # the file was edited since
+    with pytest.raises(DomainError, match="not the mesh"):
+        back.provenance.with_domain(edited)
+
+
+def test_a_real_mesh_fill_reads_back_after_its_file_moved(tmp_path, monkeypatch):
+    from conftest import optional
+
+    optional("trimesh")
+    import shutil
+
+    from ase_sph import fill, net
+    from ase_sph.domains import Mesh
+    from ase_sph.particles import ParticleSet
+
+    stl = tmp_path / "block.stl"
+    shutil.copy(DATA / "angle_block.STL", stl)
+    mesh = Mesh.from_file(stl, unit_scale=0.001)
+    ps = fill(mesh, net("fcc", spacing=1.5e-4), density=1000.0)
+    target = tmp_path / "set.extxyz"
+    ps.write(target)
+    moved = tmp_path / "elsewhere.stl"
+    stl.rename(moved)
+    monkeypatch.setattr(Mesh, "from_file", classmethod(_never("a mesh file")))
+    back = ParticleSet.read(target)
+    _assert_same_columns(ps, back)
+    assert back.domain.file == "block.stl" and back.domain.face_count == len(mesh.faces)
+    monkeypatch.undo()
+    again = Mesh.from_file(moved, unit_scale=0.001)
+    assert back.provenance.with_domain(again).single.domain is again

@@ -3,11 +3,22 @@
 One parser serves the command line, case files and file metadata, so that a
 set read back from a file knows the domain it was cut from wherever the
 domain can describe itself (:class:`~ase_sph.domains.DescribedDomain`).
+
+A mesh read from a file is described for a particle file by what it was,
+never by a path to follow: its file's name (as text), the file's sha256,
+a sha256 of the cleaned vertices and faces, its bounds, volume and face
+count. Reading a set never opens a mesh file (:func:`from_record`): the
+domain is then a :class:`MeshDescription`, which states what the mesh was
+and has no geometry until the mesh is given again and checked against it
+(:meth:`MeshDescription.verify`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+import ntpath
+from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -18,7 +29,8 @@ from .mesh import Mesh
 from .planar import Disc, Polygon, Rectangle
 from .shapes import Box, Cylinder, Sphere
 
-__all__ = ["DOMAIN_KINDS", "describe", "from_flat", "from_spec"]
+__all__ = ["DOMAIN_KINDS", "MeshDescription", "RecordedDomain", "describe", "from_flat",
+           "from_record", "from_spec", "geometry_sha256", "mesh_description"]
 
 
 def _numbers(kind: str, key: str, value: Any, count: int | None) -> np.ndarray:
@@ -149,6 +161,257 @@ def from_flat(kind: str, values: Sequence[float]) -> object:
 
 
 def describe(domain: object) -> dict[str, Any] | None:
-    """The domain's description, or None when it cannot describe itself."""
+    """The domain's description for a file, or None when it cannot describe itself.
+
+    A mesh read from a file is described by what it was (see
+    :func:`mesh_description`), not by its path: a file that names another
+    file would make reading it depend on, and follow, that path.
+    """
     spec = getattr(domain, "spec", None)
-    return dict(spec()) if callable(spec) else None
+    return _described(domain, dict(spec())) if callable(spec) else None
+
+
+def _described(domain: object, spec: dict[str, Any]) -> dict[str, Any]:
+    """``spec`` with every mesh that names its file replaced by its description."""
+    if spec.get("kind") == "mesh" and "path" in spec:
+        return mesh_description(domain, spec)
+    parts, specs = getattr(domain, "parts", None), spec.get("domains")
+    if isinstance(parts, (list, tuple)) and isinstance(specs, list) and len(parts) == len(specs):
+        return {**spec, "domains": [_described(part, dict(part_spec)) if isinstance(part_spec, Mapping)
+                                    else part_spec for part, part_spec in zip(parts, specs)]}
+    return spec
+
+
+def geometry_sha256(vertices: object, faces: object) -> str:
+    """sha256 of a mesh's vertices (float64) and faces (int64), shapes included."""
+    v = np.ascontiguousarray(vertices, dtype="<f8")
+    f = np.ascontiguousarray(faces, dtype="<i8")
+    digest = hashlib.sha256()
+    for array in (v, f):
+        digest.update(np.asarray(array.shape, dtype="<i8").tobytes())
+        digest.update(array.tobytes())
+    return digest.hexdigest()
+
+
+def _file_name(text: object) -> str | None:
+    """The last component of a path written on any system, as text."""
+    if not isinstance(text, str) or not text:
+        return None
+    return ntpath.basename(text.rstrip("/\\")) or text
+
+
+def mesh_description(mesh: Any, spec: Mapping[str, Any]) -> dict[str, Any]:
+    """What a particle file keeps of a mesh read from a file: no path, a description.
+
+    ``{"kind": "mesh", "file": NAME, "unit_scale", "sha256" (of the file's
+    bytes), "geometry_sha256" (of the cleaned vertices and faces), "bounds",
+    "volume", "face_count", "vertex_count", "watertight"}`` and, as the
+    mesh's spec had them, ``distance_band`` and ``notes``.
+    """
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in mesh.bounds)
+    described: dict[str, Any] = {
+        "kind": "mesh",
+        "file": _file_name(spec.get("path")),
+        "unit_scale": spec.get("unit_scale", 1.0),
+        "sha256": spec.get("sha256"),
+        "geometry_sha256": geometry_sha256(mesh.vertices, mesh.faces),
+        "bounds": [lo.tolist(), hi.tolist()],
+        "volume": float(mesh.volume),
+        "face_count": int(len(mesh.faces)),
+        "vertex_count": int(len(mesh.vertices)),
+        "watertight": bool(mesh.watertight),
+    }
+    for key in ("distance_band", "notes"):
+        if key in spec:
+            described[key] = spec[key]
+    return described
+
+
+def _names_a_file(spec: object) -> bool:
+    """Whether a recorded spec holds a mesh kept by its file rather than inline."""
+    if not isinstance(spec, Mapping):
+        return False
+    if spec.get("kind") == "mesh":
+        return not ("vertices" in spec and "faces" in spec)
+    parts = spec.get("domains")
+    return isinstance(parts, (list, tuple)) and any(_names_a_file(p) for p in parts)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class RecordedDomain:
+    """A domain a file described, that reading does not rebuild: it names a mesh file.
+
+    It states what it was (:meth:`spec`, :attr:`text`) and has no geometry:
+    :meth:`contains` and :meth:`signed_distance` raise a DomainError that
+    says so. Give the domain again to get its geometry back.
+    """
+
+    record: Mapping[str, Any]
+    text: str = field(default="")
+
+    dim = 3
+
+    def spec(self) -> dict[str, Any]:
+        """The description as the file holds it (written again unchanged)."""
+        return dict(self.record)
+
+    def _no_geometry(self, what: str) -> DomainError:
+        return DomainError(
+            f"{self!r} was read from a particle file and has no geometry ({what} needs it): "
+            "a file never makes reading open the mesh it names; pass the mesh itself "
+            "(Mesh.from_file) and Provenance.with_domain checks it against the description")
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        raise self._no_geometry("contains")
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        raise self._no_geometry("signed_distance")
+
+    def verify(self, domain: object) -> object:
+        """``domain`` if its description is the recorded one, else DomainError."""
+        given = describe(domain)
+        if given != _json_plain(self.record):
+            raise DomainError(f"{domain!r} is not the domain {self!r} describes")
+        return domain
+
+    def __repr__(self) -> str:
+        return f"RecordedDomain({self.record.get('kind')!r}, not rebuilt: it names a mesh file)"
+
+
+def _json_plain(value: object) -> object:
+    """``value`` as JSON would give it back (tuples as lists)."""
+    if isinstance(value, Mapping):
+        return {str(k): _json_plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_plain(v) for v in value]
+    return value
+
+
+def _recorded_number(spec: Mapping[str, Any], key: str) -> float | None:
+    value = spec.get(key)
+    if value is None:
+        return None
+    return float(_numbers("mesh", key, value, None)[0])
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class MeshDescription(RecordedDomain):
+    """A mesh as a particle file describes it: what it was, not its geometry.
+
+    Attributes
+    ----------
+    file : str or None
+        The mesh file's name when the set was made, as text (never opened).
+    sha256 : str or None
+        sha256 of that file's bytes.
+    geometry_sha256 : str or None
+        sha256 of the cleaned vertices and faces (see :func:`geometry_sha256`).
+    bounds : (lo, hi) of (3,) float64
+    volume : float
+        As recorded; a file written before recorded neither, and asking for
+        them raises the DomainError that says the description has no
+        geometry.
+    face_count : int or None
+    """
+
+    def __post_init__(self) -> None:
+        bounds = self.record.get("bounds")
+        if bounds is not None:
+            if not isinstance(bounds, (list, tuple)) or len(bounds) != 2:
+                raise DomainError(f"mesh bounds must be [lo, hi], got {bounds!r:.80}")
+            _numbers("mesh", "bounds lo", bounds[0], 3)
+            _numbers("mesh", "bounds hi", bounds[1], 3)
+        for key in ("volume", "unit_scale"):
+            _recorded_number(self.record, key)
+        count = self.record.get("face_count")
+        if count is not None and (isinstance(count, bool) or not isinstance(count, int)):
+            raise DomainError(f"mesh face_count must be a whole number, got {count!r:.80}")
+
+    @property
+    def file(self) -> str | None:
+        # Files written before kept a "path": kept as text, never followed.
+        return _file_name(self.record.get("file", self.record.get("path")))
+
+    @property
+    def sha256(self) -> str | None:
+        value = self.record.get("sha256")
+        return value if isinstance(value, str) else None
+
+    @property
+    def geometry_sha256(self) -> str | None:
+        value = self.record.get("geometry_sha256")
+        return value if isinstance(value, str) else None
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The recorded bounds; DomainError (no geometry) where none were recorded."""
+        bounds = self.record.get("bounds")
+        if bounds is None:
+            raise self._no_geometry("its bounds, not recorded,")
+        return (np.array(bounds[0], dtype=np.float64), np.array(bounds[1], dtype=np.float64))
+
+    @property
+    def volume(self) -> float:
+        """The recorded volume; DomainError (no geometry) where none was recorded."""
+        volume = _recorded_number(self.record, "volume")
+        if volume is None:
+            raise self._no_geometry("its volume, not recorded,")
+        return volume
+
+    @property
+    def face_count(self) -> int | None:
+        return self.record.get("face_count")
+
+    def verify(self, domain: object) -> object:
+        """``domain`` if it is the mesh described: same vertices and faces, or same file.
+
+        Raises
+        ------
+        DomainError
+            If ``domain`` is not a mesh, or neither its geometry's nor its
+            file's sha256 (at the same unit scale) is the recorded one.
+        """
+        vertices, faces = getattr(domain, "vertices", None), getattr(domain, "faces", None)
+        if vertices is None or faces is None:
+            raise DomainError(f"{domain!r} is not a mesh; {self!r} describes one")
+        if self.geometry_sha256 is not None and \
+                geometry_sha256(vertices, faces) == self.geometry_sha256:
+            return domain
+        scale = _recorded_number(self.record, "unit_scale") or 1.0
+        same_file = (self.sha256 is not None
+                     and getattr(domain, "source_sha256", None) == self.sha256
+                     and getattr(domain, "unit_scale", None) == scale)
+        if same_file:
+            return domain
+        raise DomainError(f"{domain!r} is not the mesh {self!r} describes (its sha256 differs)")
+
+    def __repr__(self) -> str:
+        parts = [repr(self.file) if self.file else "a mesh file"]
+        if self.face_count is not None:
+            parts.append(f"{self.face_count} faces")
+        volume = _recorded_number(self.record, "volume")
+        if volume is not None:
+            parts.append(f"volume {volume:.6g}")
+        if self.sha256:
+            parts.append(f"sha256 {self.sha256[:12]}")
+        return f"MeshDescription({', '.join(parts)}; not rebuilt)"
+
+
+def from_record(spec: Mapping[str, Any], text: str = "") -> object:
+    """The domain a particle file describes, built without opening any file.
+
+    Shapes and inline meshes are built again (:func:`from_spec`); a mesh
+    kept by its file (described, or a path written by an earlier version)
+    becomes a :class:`MeshDescription`, a combination holding one a
+    :class:`RecordedDomain`: the path, if any, is kept as text.
+
+    Raises
+    ------
+    DomainError
+        For an unknown kind or a bad value.
+    """
+    if not _names_a_file(spec):
+        return from_spec(spec)
+    if spec.get("kind") == "mesh":
+        return MeshDescription(spec, text)
+    return RecordedDomain(spec, text)

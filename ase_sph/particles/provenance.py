@@ -177,8 +177,10 @@ class Body:
     net : Net or None
         The net that made it (None for a finite cluster).
     domain : object or None
-        The domain object it was cut from (None when unknown or not
-        rebuilt from a file).
+        The domain object it was cut from (None when unknown). Read from a
+        file, a mesh kept by its file is a
+        :class:`~ase_sph.domains.spec.MeshDescription`: reading never opens
+        the file it names (see :meth:`Provenance.with_domain`).
     domain_spec : dict or None
         The domain's description (see :func:`ase_sph.domains.from_spec`).
     domain_text : str
@@ -236,17 +238,19 @@ class Body:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Body":
-        from ..domains.spec import from_spec
+        from ..domains.spec import from_record
 
         spec = data.get("domain")
         net = data.get("net")
+        text = str(data.get("domain_text", "unknown"))
         return cls(
             name=str(data.get("name", "body")),
             type=int(data.get("type", 0)),
             net=None if net is None else Net.from_dict(net),
-            domain=None if spec is None else from_spec(spec),
+            # Never from a file the description names: a mesh stays a description.
+            domain=None if spec is None else from_record(spec, text),
             domain_spec=spec,
-            domain_text=str(data.get("domain_text", "unknown")),
+            domain_text=text,
             domain_volume=_optional_float(data.get("domain_volume")),
             origin=data.get("origin"),
             density=_optional_float(data.get("density")),
@@ -258,6 +262,27 @@ class Body:
 
     def with_type(self, type: int) -> "Body":
         return replace(self, type=int(type))
+
+    def with_domain(self, domain: object) -> "Body":
+        """This body with its domain given again, checked against the one recorded.
+
+        A set read from a file keeps a mesh as a description; the mesh
+        itself (``Mesh.from_file(...)``) gives back its geometry, for point
+        groups and lattice statistics, once its sha256 is the recorded one.
+
+        Raises
+        ------
+        DomainError
+            If the body recorded no rebuildable description (its domain is
+            not a description), or ``domain`` is not the one described.
+        """
+        from ..errors import DomainError
+
+        verify = getattr(self.domain, "verify", None)
+        if not callable(verify):
+            raise DomainError(f"body {self.name!r} keeps its domain {self.domain_text}; "
+                              "only a domain read as a description is given again")
+        return replace(self, domain=verify(domain))
 
 
 def _optional_float(value: object) -> float | None:
@@ -285,6 +310,29 @@ class Provenance:
 
     def as_dict(self) -> dict[str, Any]:
         return {"bodies": [b.as_dict() for b in self.bodies]}
+
+    def with_domain(self, domain: object, body: str | None = None) -> "Provenance":
+        """The bodies, with the one named (default: the only one) given its domain again.
+
+        See :meth:`Body.with_domain`; e.g. ``ParticleSet(ps.columns,
+        cell=ps.cell, provenance=ps.provenance.with_domain(Mesh.from_file(f)))``.
+
+        Raises
+        ------
+        DomainError
+            If there is no such body, or as :meth:`Body.with_domain`.
+        """
+        from ..errors import DomainError
+
+        names = [b.name for b in self.bodies]
+        if body is None and len(self.bodies) != 1:
+            raise DomainError(f"name the body to give its domain: the set has bodies {names}")
+        index = 0 if body is None else next((k for k, n in enumerate(names) if n == body), -1)
+        if index < 0:
+            raise DomainError(f"no body {body!r}; the set has bodies {names}")
+        bodies = list(self.bodies)
+        bodies[index] = bodies[index].with_domain(domain)
+        return Provenance(tuple(bodies))
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Provenance":
