@@ -47,6 +47,7 @@ Units: as the set's (lengths of the net and the domain, masses of the density).
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import zlib
 import secrets
@@ -64,6 +65,7 @@ from .particles.metadata import CELL_KEY, CHUNK_PARTICLES_KEY, COLUMNS_KEY, COMP
 from .particles.metadata import FORMAT_KEY, METADATA_VERSION
 from .errors import EmptyDomainError, FileExistsInputError, FormatError, InputError
 from .errors import validate_positive_int
+from .io.atomic import check_replaceable
 from .extras import require
 from .generate.plan import DEFAULT_CHUNK_PARTICLES, ChunkTask, check_chunk_particles, plan_from_setup
 from .generate.fill import varying_species
@@ -80,6 +82,9 @@ __all__ = ["STORE_FORMAT", "StoredSet", "fill_to_store", "open_store", "write_h5
 #: Value of the ``sph_store`` attribute: the layout's name and version.
 #: Version 2 added the chunk record; a version-1 store cannot be checked whole.
 STORE_FORMAT = "ase_sph-zarr-2"
+
+# A store's group metadata is a few kB; a larger zarr.json is not ours to parse.
+_GROUP_BYTES = 1 << 24
 
 #: The array of each chunk's count and checksums, written after every chunk.
 _RECORD = "chunk_record"
@@ -281,16 +286,40 @@ def _wait_until_idle(client: Any, keys: set) -> None:
         time.sleep(0.05)
 
 
+def _is_a_store(target: Path) -> bool:
+    """Whether the folder ``target`` is a store of ase_sph's: its group names a layout.
+
+    A folder with a ``zarr.json`` of someone else's (or a corrupt one) is not:
+    force replaces only what ase_sph wrote.
+    """
+    group = target / "zarr.json"
+    try:
+        if not group.is_file() or group.stat().st_size > _GROUP_BYTES:
+            return False
+        attributes = json.loads(group.read_text()).get("attributes", {})
+    except (OSError, ValueError, AttributeError):
+        return False
+    layout = attributes.get(STORE_KEY) if isinstance(attributes, dict) else None
+    return isinstance(layout, str) and layout.startswith("ase_sph-zarr-")
+
+
 def _publish(temporary: Path, target: Path, force: bool) -> None:
-    """Rename the finished store to its name; an old store is replaced only with ``force``."""
+    """Rename the finished store to its name; an old store is replaced only with ``force``.
+
+    With ``force`` the old name may hold a store of ase_sph's, an empty folder,
+    or a regular file (or a link); never a special file, nor a folder of
+    anything else.
+    """
     if not os.path.lexists(target):
         os.rename(temporary, target)
         return
     if not force:
         raise FileExistsInputError(f"{str(target)!r} exists; pass force=True to replace it")
-    if not (target / "zarr.json").is_file() and target.is_dir() and any(target.iterdir()):
-        raise FileExistsInputError(f"{str(target)!r} is a directory that is not a store; "
-                                   "not replacing it")
+    check_replaceable(target)
+    folder = target.is_dir() and not target.is_symlink()
+    if folder and any(target.iterdir()) and not _is_a_store(target):
+        raise FileExistsInputError(f"{str(target)!r} is a directory that is not a store of "
+                                   "ase_sph's; not replacing it")
     old = _hidden_beside(target, "old")
     os.rename(target, old)
     try:
@@ -298,7 +327,13 @@ def _publish(temporary: Path, target: Path, force: bool) -> None:
     except BaseException:
         os.rename(old, target)
         raise
-    shutil.rmtree(old, ignore_errors=True)
+    # The old name held a folder or a file (or a link): each goes its own way,
+    # so that nothing is left beside the new store.
+    if folder:
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(old)
 
 
 def fill_to_store(

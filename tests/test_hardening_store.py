@@ -223,3 +223,45 @@ def test_a_chunk_plan_larger_than_memory_is_refused_before_it_is_made(monkeypatc
     monkeypatch.setattr(budget, "_physical_memory", lambda: 10 * 2**20)
     plan = plan_fill(Box([0, 0, 0], [300.0, 300.0, 300.0]), ase_sph.net("cubic", spacing=1.0))
     assert plan.total == 300**3  # one point per unit cell, the default origin at its centre
+
+
+# --- replacing with force: only what ase_sph wrote, nothing left beside it ----------------
+
+
+def test_force_over_a_regular_file_leaves_nothing_beside_the_store(client, tmp_path):
+    """A store forced over a file left '.NAME.XXXX.old' (rmtree fails quietly on a file)."""
+    target = tmp_path / "out.zarr"
+    target.write_text("an older export")
+    _store(client, target, force=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.zarr"]
+    assert open_store(target).n == fill(_domain(), _net(), density=7.0).n
+
+
+def test_force_replaces_an_older_store_of_ase_sph_and_leaves_nothing(client, tmp_path):
+    target = tmp_path / "out.zarr"
+    _store(client, target)
+    _store(client, target, force=True, chunk_particles=2 * CHUNK)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.zarr"]
+    assert open_store(target).chunk_particles == 2 * CHUNK
+
+
+@pytest.mark.parametrize("attributes", [{}, {"sph_store": 7}, {"other": "ase_sph-zarr-2"}])
+def test_force_keeps_a_folder_whose_zarr_json_is_not_ase_sph_s(client, tmp_path, attributes):
+    """Any folder with a zarr.json counted as a store and was replaced, whatever it held."""
+    target = tmp_path / "out.zarr"
+    target.mkdir()
+    (target / "zarr.json").write_text(json.dumps({"zarr_format": 3, "node_type": "group",
+                                                  "attributes": attributes}))
+    (target / "precious.txt").write_text("not a particle")
+    with pytest.raises(ase_sph.FileExistsInputError, match="not a store of ase_sph's"):
+        _store(client, target, force=True)
+    assert (target / "precious.txt").read_text() == "not a particle"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.zarr"]
+
+
+def test_force_keeps_a_fifo_in_the_store_s_place(client, tmp_path):
+    target = tmp_path / "out.zarr"
+    os.mkfifo(target)
+    with pytest.raises(ase_sph.FileExistsInputError, match="FIFO"):
+        _store(client, target, force=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.zarr"]
