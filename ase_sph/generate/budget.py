@@ -9,12 +9,18 @@ import numpy as np
 
 from ..errors import MemoryLimitError
 
-__all__ = ["BYTES_PER_PARTICLE", "check_count", "estimate_count"]
+__all__ = ["BYTES_PER_PARTICLE", "PLAN_BYTES_PER_ROW", "check_count", "check_rows",
+           "estimate_count"]
 
 #: Memory a filled set takes per particle: positions, (n, 3) float64, the
 #: cell index, (n, 3) int32, and the site, int8. The other per-particle
 #: arrays of a filled set are broadcast views of scalars.
 BYTES_PER_PARTICLE = 24 + 12 + 1
+
+#: Bytes a row path's plan holds at its peak per candidate lattice row (its
+#: stretches, their counts and running sums, the tasks' parts): measured
+#: 137-139 B per segment for balls of 7.4e5 to 4.7e7 fcc particles, rounded up.
+PLAN_BYTES_PER_ROW = 160
 
 
 def estimate_count(volume: float, volume_per_particle: float) -> float:
@@ -51,3 +57,24 @@ def check_count(count: float, max_particles: int, what: str, *, exact: bool) -> 
             f"{what} would make {size} particles ({gib:.3g} GiB), more than this "
             f"machine's memory ({memory / 2**30:.3g} GiB) can hold"
         )
+
+
+def check_rows(rows: float, what: str, *, upper: bool = False,
+               plan: str = "a row path") -> None:
+    """Refuse ``plan`` of ``rows`` lattice rows that would not fit in memory.
+
+    ``rows`` is counted before any row is made (``upper``: a bound from
+    the bounding box, named "up to"); each takes :data:`PLAN_BYTES_PER_ROW`.
+
+    Raises
+    ------
+    MemoryLimitError
+        If the rows would take more than 0.8 of this machine's memory;
+        names their number and memory.
+    """
+    memory = _physical_memory()
+    if memory is not None and rows * PLAN_BYTES_PER_ROW > 0.8 * memory:
+        raise MemoryLimitError(
+            f"{what} would make {plan} of {'up to ' if upper else ''}{rows:.3g} lattice "
+            f"rows ({rows * PLAN_BYTES_PER_ROW / 2**30:.3g} GiB), more than this machine's "
+            f"memory ({memory / 2**30:.3g} GiB) can hold")

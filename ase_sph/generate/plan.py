@@ -35,7 +35,7 @@ from ..lattice.nets import as_atoms
 from ..particles.provenance import Net
 from ..lattice.shells import DEFAULT_TOL
 from . import budget
-from .budget import BYTES_PER_PARTICLE, check_count, estimate_count
+from .budget import BYTES_PER_PARTICLE, check_count, check_rows, estimate_count
 from .origin import check_commensurate, default_origin
 from .paths import Path, _is_axis_aligned, make_path
 from .points import LatticePoints, index_ranges, rebatch
@@ -365,12 +365,6 @@ def plan_fill(domain: object, net: object, *, origin: object = None, periodic: b
     return plan_from_setup(setup)
 
 
-#: Bytes a row path's plan holds at its peak per candidate lattice row (its
-#: stretches, their counts and running sums, the tasks' parts): measured
-#: 137-139 B per segment for balls of 7.4e5 to 4.7e7 fcc particles, rounded up.
-PLAN_BYTES_PER_ROW = 160
-
-
 def check_plan_memory(setup: FillSetup) -> None:
     """Refuse, before making it, a plan whose rows would not fit in memory.
 
@@ -378,7 +372,10 @@ def check_plan_memory(setup: FillSetup) -> None:
     holds every lattice row that meets the domain: about ``n**(2/3)``
     rows for a ball of ``n`` particles (0.9 GB at 5.9e9). Their number is
     bounded above by the rows of the domain's bounding box, found without
-    making any. An aligned box or a filtered domain holds no such table.
+    making any (:data:`~.budget.PLAN_BYTES_PER_ROW` each; the row path
+    bounds its own rows again before making them, from those that may
+    meet the domain). An aligned box or a filtered domain holds no such
+    table.
 
     Raises
     ------
@@ -393,13 +390,9 @@ def check_plan_memory(setup: FillSetup) -> None:
         return  # make_path's own test: an aligned path
     low, high = index_ranges(cell, setup.origin, setup.lo, setup.hi)
     rows = float(len(setup.atoms)) * float(high[0] - low[0]) * float(high[1] - low[1])
-    memory = budget._physical_memory()
-    if memory is not None and rows * PLAN_BYTES_PER_ROW > 0.8 * memory:
-        estimate = estimate_count(setup.volume, setup.net.volume_per_particle)
-        raise MemoryLimitError(
-            f"{setup.what} (about {estimate:.3g} particles) would make a chunk plan of up to "
-            f"{rows:.3g} lattice rows ({rows * PLAN_BYTES_PER_ROW / 2**30:.3g} GiB), more than "
-            f"this machine's memory ({memory / 2**30:.3g} GiB) can hold")
+    estimate = estimate_count(setup.volume, setup.net.volume_per_particle)
+    check_rows(rows, f"{setup.what} (about {estimate:.3g} particles)", upper=True,
+               plan="a chunk plan")
 
 
 def plan_from_setup(setup: FillSetup) -> FillPlan:
