@@ -346,21 +346,24 @@ def test_pruned_rows_are_every_row_that_meets_the_shape(domain_name, net_name):
     assert np.maximum(hi - lo + 1, 0).sum() < n1.size * n0.size
     # And the ragged rows are the box's rows, bit for bit.
     width = np.maximum(hi - lo + 1, 0)
-    chunks = rows.RowBlocks(cell, fractions, setup.origin, n0, n1,
-                                  rows.ragged_rows(cell, fractions, setup.origin, n0, lo,
-                                                         width))
-    ragged, ragged_keys = chunks.take(np.arange(len(chunks.ragged[0])))
+    chunks = rows.RowBlocks(cell, fractions, setup.origin, n0, n1, (lo, width))
+    ragged_all = rows.ragged_rows(cell, fractions, setup.origin, n0, lo, width)[0]
+    # Made block by block, the ragged rows are those made at once, bit for bit.
+    made = [(block, offset) for block, offset in chunks]
+    assert [offset for _, offset in made] == list(range(0, chunks.rows, rows._STRETCH_ROWS))
+    ragged = np.concatenate([block for block, _ in made])
+    assert chunks.rows == len(ragged_all) and ragged.tobytes() == ragged_all.tobytes()
+    ragged_keys = rows.RowKeys(chunks.keys, np.arange(chunks.rows))
     ragged_keys = np.asarray(ragged_keys)  # made when read
     index = ((ragged_keys[:, 0] - n0[0]) * n1.size + (ragged_keys[:, 1] - n1[0])) * len(
         fractions) + ragged_keys[:, 2]
     assert ragged.tobytes() == bases[index].tobytes()
-    # Rows of the box, numbered as _row_bases numbers them and taken from its chunks.
+    # Rows of the box, numbered as _row_bases numbers them and made in its chunks.
     box = rows.RowBlocks(cell, fractions, setup.origin, n0, n1)
-    assert sum(len(chunk) for chunk, _ in box) == len(bases)
+    again = np.concatenate([chunk for chunk, _ in box])
+    assert again.tobytes() == bases.tobytes()
     some = np.arange(0, len(bases), 7)
-    again, again_keys = box.take(some)
-    assert again.tobytes() == bases[some].tobytes()
-    assert np.array_equal(again_keys, rows.row_keys(n0, n1, len(fractions), some))
+    assert np.array_equal(box.keys(some), rows.row_keys(n0, n1, len(fractions), some))
 
 
 @pytest.mark.parametrize("shape", [

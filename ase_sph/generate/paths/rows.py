@@ -14,10 +14,11 @@ import numpy as np
 from ...domains.mesh.crossings import frame_across
 from ..answers import SLACK, checked_intervals, checked_sure, checked_triple, has_cores, missed_points
 from ..bounds import cell_reach, is_exact_convex
+from ..budget import check_rows
 from ..points import SLAB_POINTS
 
 __all__ = ["BoxKeys", "RaggedKeys", "RowBlocks", "RowKeys", "Stretches", "check_row_ends",
-           "n1_ranges", "ragged_rows", "row_bases", "row_candidates", "row_keys",
+           "n1_ranges", "pair_bases", "ragged_rows", "row_bases", "row_candidates", "row_keys",
            "row_points_at", "row_stretches", "stretch_groups"]
 
 def _merge_row_intervals(row, first, last, sure, span):
@@ -89,16 +90,30 @@ class RowKeys:
 
 
 class RaggedKeys:
-    """Keys of the ragged rows (:func:`ragged_rows`) by number: (n0, n1) of each pair, site."""
+    """Keys of the ragged rows (:func:`ragged_rows`) by number, from each n0's n1 range.
 
-    def __init__(self, n0_r: np.ndarray, n1_r: np.ndarray, n_sites: int):
-        self.n0_r, self.n1_r, self.n_sites = n0_r, n1_r, n_sites
+    Rows (n0[i], n1_first[i] + j, site), j < width[i], numbered in that
+    order: a row's (n0, n1) pair is found among the n0s' running widths,
+    so that no table of every row's keys is held.
+    """
+
+    def __init__(self, n0: np.ndarray, n1_first: np.ndarray, width: np.ndarray, n_sites: int):
+        self.n0, self.n1_first, self.n_sites = n0, n1_first, n_sites
+        self.ends = np.cumsum(width)  # pairs up to and with each n0's
+        self.starts = self.ends - width
+
+    def pairs(self, numbers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(n0, n1), int64, of the (n0, n1) pairs numbered ``numbers``."""
+        # n0s of no pair share their end with the one before: "right" passes them.
+        at = np.searchsorted(self.ends, numbers, "right")
+        return self.n0[at], self.n1_first[at] + (numbers - self.starts[at])
 
     def __call__(self, rows: np.ndarray) -> np.ndarray:
         pair, site = np.divmod(rows, self.n_sites)
+        n0_r, n1_r = self.pairs(pair)
         # Column writes: faster than column_stack's copies.
         keys = np.empty((rows.size, 3), dtype=np.int64)
-        keys[:, 0], keys[:, 1], keys[:, 2] = self.n0_r[pair], self.n1_r[pair], site
+        keys[:, 0], keys[:, 1], keys[:, 2] = n0_r, n1_r, site
         return keys
 
 
@@ -135,32 +150,42 @@ _STRETCH_ROWS = 1 << 14
 
 
 def row_stretches(cell, fractions, origin, domain, start, stop, eps: float,
-                   inner_pad: float | None = None) -> Stretches:
-    """Intervals of every row, block by block of n0, so memory follows the rows that meet it.
+                   inner_pad: float | None = None, *, what: str = "this fill") -> Stretches:
+    """Intervals of every row, block by block of rows, so memory follows the rows that meet it.
 
     With ``inner_pad`` (an exact convex shape, see :func:`inner_pad`), each
     stretch's core is the candidates of its chord at that pad: all of them
-    kept by the fill's rule.
+    kept by the fill's rule. The rows are counted before any is made
+    (:func:`~ase_sph.generate.budget.check_rows`); ``what`` names the
+    fill in the refusal.
+
+    Raises
+    ------
+    MemoryLimitError
+        If the rows would not fit in memory.
     """
-    blocks = RowBlocks.of(cell, fractions, origin, domain, start, stop, 2.0 * eps)
+    blocks = RowBlocks.of(cell, fractions, origin, domain, start, stop, 2.0 * eps, what)
     # Steps are clipped to the bounding box's, widened by the slack.
     steps = (start[2] - SLACK, stop[2] + SLACK)
-    if inner_pad is not None:
-        fields = [_convex_stretches(domain, bases, offset, cell[2], eps, inner_pad, steps)
-                 for bases, offset in blocks]
-    else:
-        fields = [_domain_stretches(domain, bases, offset, cell[2], eps, steps)
-                 for bases, offset in blocks]
+    fields, bases = [], []
+    for block, offset in blocks:
+        if inner_pad is not None:
+            part = _convex_stretches(domain, block, offset, cell[2], eps, inner_pad, steps)
+        else:
+            part = _domain_stretches(domain, block, offset, cell[2], eps, steps)
+        fields.append(part)
+        # The kept rows' bases, gathered from their block (np.take: faster than indexing).
+        bases.append(np.take(block, part[0] - offset, axis=0))
     if not fields:
         empty, flags = np.empty(0, dtype=np.int64), np.empty(0, dtype=bool)
         return Stretches(np.empty((0, 3)), np.empty((0, 3), dtype=np.int64), empty, empty, flags,
                      flags, empty, empty)
     if len(fields) == 1:
-        joined = list(fields[0])
+        joined, joined_bases = list(fields[0]), bases[0]
     else:
         joined = [np.concatenate([p[k] for p in fields]) for k in range(7)]
-    # The kept rows' bases and keys, gathered once from the rows made.
-    return Stretches(*blocks.take(joined[0]), *joined[1:])
+        joined_bases = np.concatenate(bases)
+    return Stretches(joined_bases, RowKeys(blocks.keys, joined[0]), *joined[1:])
 
 
 def _steps(t: np.ndarray, steps: tuple[int, int], rounding: np.ufunc) -> np.ndarray:
@@ -235,68 +260,70 @@ def _domain_stretches(domain, bases, offset: int, direction, eps: float,
 
 
 class RowBlocks:
-    """The rows to cut, in (n0, n1, site) order, a block of a few thousand at a time.
+    """The rows to cut, in (n0, n1, site) order, made a block of rows at a time.
 
-    Iterating gives ``(bases, offset)``: the bases of a chunk of rows
-    numbered from ``offset``; :meth:`take` gives the bases and keys of rows
-    by number. An exact convex shape tells how far it reaches across the
-    rows (``support``): of each n0's rows, only the n1 whose rows can come
-    within ``pad`` of it are made (:func:`n1_ranges`), all at once, and
-    cut in blocks of about ``_STRETCH_ROWS`` (a shape's temporaries stay in
-    the cache). Other domains get every row of the bounding box, made
-    block by block of ``SLAB_POINTS`` rows (a mesh cuts its rows per call).
+    Iterating gives ``(bases, offset)``: the bases of a block of rows
+    numbered from ``offset``, made when it is reached (no block is kept);
+    :attr:`keys` makes the keys of rows by number. An exact convex shape
+    tells how far it reaches across the rows (``support``): of each n0's
+    rows, only the n1 whose rows can come within ``pad`` of it are made
+    (:func:`n1_ranges`), in blocks of ``_STRETCH_ROWS`` (a shape's
+    temporaries stay in the cache). Other domains get every row of the
+    bounding box, in blocks of whole n0s of about ``SLAB_POINTS`` rows (a
+    mesh cuts its rows per call).
     """
 
-    def __init__(self, cell, fractions, origin, n0, n1, ragged=None):
+    def __init__(self, cell, fractions, origin, n0, n1, ranges=None):
+        """``ranges``: (n1_first, width) of each n0's rows; None for the bounding box's."""
         self.cell, self.fractions, self.origin = cell, fractions, origin
         self.n0, self.n1, self.n_sites = n0, n1, len(fractions)
-        self.ragged = ragged  # (bases, n0 per pair, n1 per pair) of the ragged rows, or None
-        self._made: list[tuple[int, np.ndarray]] = []  # (offset, bases) of the box's blocks
+        box = ranges is None
+        if box:
+            # The bounding box: every n0 has every n1.
+            ranges = (np.full(n0.size, n1[0] if n1.size else 0, dtype=np.int64),
+                      np.full(n0.size, n1.size, dtype=np.int64))
+        # The rows' numbering (their pairs' n0 and n1), kept in place of the rows.
+        self.layout = RaggedKeys(n0, ranges[0], ranges[1], self.n_sites)
+        self.rows = int(self.layout.ends[-1]) * self.n_sites if n0.size else 0
+        self.keys: Callable[[np.ndarray], np.ndarray]
+        if box:
+            # Blocks of whole n0s; keys from the box's grid (:func:`row_keys`).
+            per_n0 = max(1, n1.size * self.n_sites)
+            self.block_rows = max(1, SLAB_POINTS // per_n0) * per_n0
+            self.keys = BoxKeys(n0, n1, self.n_sites)
+        else:
+            self.block_rows = _STRETCH_ROWS
+            self.keys = self.layout
 
     @classmethod
-    def of(cls, cell, fractions, origin, domain, start, stop, pad: float) -> "RowBlocks":
+    def of(cls, cell, fractions, origin, domain, start, stop, pad: float,
+           what: str = "this fill") -> "RowBlocks":
+        """The rows of ``domain``'s bounding box that may meet it, counted before any is made.
+
+        Raises
+        ------
+        MemoryLimitError
+            If the rows would not fit in memory (:func:`~ase_sph.generate.budget.check_rows`).
+        """
         n0 = np.arange(start[0], stop[0] + 1)
         n1 = np.arange(start[1], stop[1] + 1)
         if not is_exact_convex(domain):
-            return cls(cell, fractions, origin, n0, n1)
-        lo, hi = n1_ranges(cell, fractions, origin, domain, n0, n1, pad)
-        width = np.maximum(hi - lo + 1, 0)
-        return cls(cell, fractions, origin, n0, n1,
-                   ragged_rows(cell, fractions, origin, n0, lo, width))
+            blocks = cls(cell, fractions, origin, n0, n1)
+        else:
+            lo, hi = n1_ranges(cell, fractions, origin, domain, n0, n1, pad)
+            blocks = cls(cell, fractions, origin, n0, n1, (lo, np.maximum(hi - lo + 1, 0)))
+        check_rows(blocks.rows, what)
+        return blocks
 
     def __iter__(self):
-        if self.ragged is not None:
-            bases = self.ragged[0]
-            for offset in range(0, len(bases), _STRETCH_ROWS):
-                yield bases[offset : offset + _STRETCH_ROWS], offset
-            return
-        per_row = max(1, self.n1.size * self.n_sites)
-        per_chunk = max(1, SLAB_POINTS // per_row)
-        self._made.clear()
-        for first in range(0, self.n0.size, per_chunk):
-            n0 = self.n0[first : first + per_chunk]
-            bases = row_bases(self.cell, self.fractions, self.origin, n0, self.n1)
-            self._made.append((first * per_row, bases))
-            yield bases, first * per_row
-
-    def take(self, rows: np.ndarray) -> tuple[np.ndarray, RowKeys]:
-        """Bases (k, 3) and keys (k, 3) int64, made when read, of the rows numbered ``rows``.
-
-        ``rows`` is sorted, and numbers rows made.
-        """
-        if self.ragged is not None:
-            bases, n0_r, n1_r = self.ragged
-            # np.take: twice as fast as fancy indexing.
-            return (np.take(bases, rows, axis=0),
-                    RowKeys(RaggedKeys(n0_r, n1_r, self.n_sites), rows))
-        offsets = [offset for offset, _ in self._made]
-        cuts = np.searchsorted(rows, offsets[1:] + [np.iinfo(np.int64).max])
-        pieces, start = [], 0
-        for (offset, bases), stop in zip(self._made, cuts.tolist()):
-            pieces.append(bases[rows[start:stop] - offset])
-            start = stop
-        return (np.concatenate(pieces) if pieces else np.empty((0, 3)),
-                RowKeys(BoxKeys(self.n0, self.n1, self.n_sites), rows))
+        n_sites = self.n_sites
+        for offset in range(0, self.rows, self.block_rows):
+            end = min(offset + self.block_rows, self.rows)
+            # The pairs holding rows offset .. end - 1, then those rows alone.
+            first, last = offset // n_sites, -(-end // n_sites)
+            n0_r, n1_r = self.layout.pairs(np.arange(first, last, dtype=np.int64))
+            bases = pair_bases(self.cell, self.fractions, self.origin, n0_r, n1_r)
+            yield bases[offset - first * n_sites : end - first * n_sites], offset
 
 
 def n1_ranges(cell, fractions, origin, domain, n0, n1, pad: float):
@@ -342,15 +369,24 @@ def ragged_rows(cell, fractions, origin, n0, n1_first, width):
     """Bases of the rows (n0[i], n1_first[i] + j, site), j < width[i], in that order, and
     the n0 and n1 of each (n0, n1) pair.
 
-    Each coordinate is ``((n0 c0 + n1 c1) + f_b @ cell) + origin``,
-    computed one component and one site at a time (long loops over the rows).
+    Each coordinate is that of :func:`pair_bases`.
     """
-    n_sites = len(fractions)
     pairs = int(width.sum())
     n0_r = np.repeat(n0, width)
     n1_r = np.repeat(n1_first - (np.cumsum(width) - width), width) + np.arange(pairs)
+    return pair_bases(cell, fractions, origin, n0_r, n1_r), n0_r, n1_r
+
+
+def pair_bases(cell, fractions, origin, n0_r, n1_r) -> np.ndarray:
+    """Bases of the rows (n0_r[p], n1_r[p], site), in that order, (pairs * sites, 3).
+
+    Each coordinate is ``((n0 c0 + n1 c1) + f_b @ cell) + origin``,
+    computed one component and one site at a time (long loops over the
+    rows): a row's bits do not depend on the rows made with it.
+    """
+    n_sites = len(fractions)
     sites = fractions @ cell
-    bases = np.empty((pairs, n_sites, 3))
+    bases = np.empty((n0_r.size, n_sites, 3))
     # Indices as floats once; each sum made in a contiguous temporary, then
     # written once into the strided column.
     f0, f1 = n0_r.astype(np.float64), n1_r.astype(np.float64)
@@ -359,7 +395,7 @@ def ragged_rows(cell, fractions, origin, n0, n1_first, width):
         plane += f1 * cell[1, k]
         for b in range(n_sites):
             np.add(np.add(plane, sites[b, k]), origin[k], out=bases[:, b, k])
-    return bases.reshape(-1, 3), n0_r, n1_r
+    return bases.reshape(-1, 3)
 
 
 def _place_cores(row, first, last, sure, core_row, core_lo, core_hi, lo_t, hi_t, core_first,
