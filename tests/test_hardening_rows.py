@@ -9,6 +9,7 @@ was counted: 3.1e6 rows and 0.45 GB to refuse max_particles=5000 at radius
 from __future__ import annotations
 
 import time
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -37,6 +38,42 @@ def test_the_disc_holds_a_lattice_plane_its_rows_across_it():
     assert abs(len(ps) - np.pi * 30.0**2) < 2 * np.pi * 30.0
     rows = plan_fill(_disc(30.0), _cubic()).path.rows
     assert rows.lengths.size == len(ps)  # a row a point
+
+
+def test_a_disc_across_its_rows_is_refused_after_a_block_not_all_its_rows():
+    # Radius 1000: 3.1e6 rows of one point each, the volume's estimate 3142 < 5000.
+    disc = _disc(1000.0)
+    tracemalloc.start()
+    start = time.perf_counter()
+    try:
+        with pytest.raises(MemoryLimitError,
+                           match=r"would make at least \d+ particles .*max_particles=5000"):
+            fill(disc, _cubic(), density=1.0, max_particles=5000)
+        elapsed = time.perf_counter() - start
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    # Making every row first took 0.55-1.2 s and 445 MiB; a block of rows, 0.03 s and 3 MiB.
+    assert elapsed < 2.0
+    assert peak < 32 * 2**20
+
+
+def test_a_fill_refused_at_its_last_block_names_its_exact_count():
+    # Radius 100: 31417 rows, two blocks. The cores of the first do not reach the
+    # budget; the rows all made, the refusal names the exact count.
+    disc = _disc(100.0)
+    n = plan_fill(disc, _cubic()).total
+    assert 16384 < n < 2 * 16384
+    whole = fill(disc, _cubic(), density=1.0)
+    budgeted = fill(disc, _cubic(), density=1.0, max_particles=n)
+    for name in ("positions", "cell_index", "site"):
+        assert np.asarray(budgeted.columns[name]).tobytes() == np.asarray(
+            whole.columns[name]).tobytes()
+    with pytest.raises(MemoryLimitError, match=f"would make {n} particles"):
+        fill(disc, _cubic(), density=1.0, max_particles=n - 1)
+    # Below the first block's cores, refused there: at least that many.
+    with pytest.raises(MemoryLimitError, match=r"would make at least \d+ particles"):
+        fill(disc, _cubic(), density=1.0, max_particles=5000)
 
 
 def test_rows_beyond_memory_are_refused_before_any_is_made(monkeypatch):

@@ -36,8 +36,13 @@ def _physical_memory() -> int | None:
         return None
 
 
-def check_count(count: float, max_particles: int, what: str, *, exact: bool) -> None:
+def check_count(count: float, max_particles: int, what: str, *, exact: bool,
+                at_least: bool = False) -> None:
     """Refuse a fill of ``count`` particles above ``max_particles`` or the machine's memory.
+
+    ``exact`` counts are named as they are, others as "about"; with
+    ``at_least``, ``count`` is a lower bound on the fill's count (the
+    particles found so far), named as such.
 
     Raises
     ------
@@ -46,6 +51,8 @@ def check_count(count: float, max_particles: int, what: str, *, exact: bool) -> 
     """
     gib = count * BYTES_PER_PARTICLE / 2**30
     size = f"{count:.0f}" if exact and math.isfinite(count) else f"about {count:.3g}"
+    if at_least:
+        size = f"at least {size}"
     if count > max_particles:
         raise MemoryLimitError(
             f"{what} would make {size} particles ({gib:.3g} GiB), above "

@@ -127,19 +127,22 @@ def lattice_points(
     eps : float
         Points within this distance of the boundary are inside (length unit).
     max_particles : int, optional
-        Refuse, before allocating the positions, to make more points.
+        Refuse, before allocating the positions, to make more points (a
+        row path as soon as its rows surely hold more).
     what : str
         The fill in words, for the refusal.
 
     Raises
     ------
     MemoryLimitError
-        If the count exceeds ``max_particles`` or the machine's memory.
+        If the count exceeds ``max_particles`` or the machine's memory, or
+        the lattice rows to walk would not fit in memory.
     DomainError
         If a user's domain returns something malformed from ``contains``,
         ``signed_distance`` or ``intervals``, or intervals that miss points.
     """
-    return collect(make_path(net, domain, origin, lo, hi, eps=eps), max_particles, what)
+    path = make_path(net, domain, origin, lo, hi, eps=eps, max_particles=max_particles, what=what)
+    return collect(path, max_particles, what)
 
 
 def _collected(path: Path, bound: Callable[[float], None] | None) -> LatticePoints:

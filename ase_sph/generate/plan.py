@@ -125,6 +125,9 @@ class FillSetup:
         One cell of a periodic system (an axis-aligned box).
     cell : (3, 3) float64 or None
         The periodic cell of a periodic fill.
+    max_particles : int or None
+        The budget of a fill that holds its set (None for none): the plan
+        refuses it as soon as it finds that many particles surely kept.
     """
 
     atoms: Atoms
@@ -137,6 +140,7 @@ class FillSetup:
     tol: float
     periodic: bool
     cell: np.ndarray | None = None
+    max_particles: int | None = None
 
     @property
     def eps(self) -> float:
@@ -209,7 +213,7 @@ def prepare(domain: object, net: object, *, origin: object = None, periodic: boo
     origin_vector = default_origin(domain, atoms) if origin is None else vector3("origin", origin)
     check_precision(lo, hi, origin_vector, net_value.spacing, stacklevel=stacklevel)
     return FillSetup(atoms, net_value, domain, volume, lo, hi, origin_vector, tol,
-                     bool(periodic), cell)
+                     bool(periodic), cell, max_particles)
 
 
 # --- the plan of a fill --------------------------------------------------------
@@ -396,7 +400,18 @@ def check_plan_memory(setup: FillSetup) -> None:
 
 
 def plan_from_setup(setup: FillSetup) -> FillPlan:
-    """The plan of a checked request; its memory bounded first (:func:`check_plan_memory`)."""
+    """The plan of a checked request; its memory bounded first (:func:`check_plan_memory`).
+
+    With ``setup.max_particles``, a row path refuses the request while it
+    makes its rows, as soon as the particles they surely keep outnumber
+    the budget (:func:`~ase_sph.generate.paths.rows.row_stretches`).
+
+    Raises
+    ------
+    MemoryLimitError
+        If the plan's rows would not fit in memory, or its rows surely
+        keep more than ``setup.max_particles`` particles.
+    """
     check_plan_memory(setup)
     cut_hi = None
     if setup.periodic:
@@ -404,7 +419,8 @@ def plan_from_setup(setup: FillSetup) -> FillPlan:
         if setup.net.dim == 2:
             cut_hi[2] = np.inf  # the plane has no upper face along z to leave out
     path = make_path(setup.atoms, setup.domain, setup.origin, setup.lo, setup.hi,
-                     eps=setup.eps, cut_hi=cut_hi)
+                     eps=setup.eps, cut_hi=cut_hi, max_particles=setup.max_particles,
+                     what=setup.what)
     return FillPlan(setup, path)
 
 

@@ -119,12 +119,21 @@ def _is_axis_aligned(cell: np.ndarray) -> bool:
 
 
 def make_path(net: Atoms, domain: object, origin: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-              *, eps: float = 0.0, cut_hi: np.ndarray | None = None) -> Path:
+              *, eps: float = 0.0, cut_hi: np.ndarray | None = None,
+              max_particles: int | None = None, what: str = "this fill") -> Path:
     """The way the lattice points of ``net`` inside ``domain`` are made, segment by segment.
 
     Parameters are those of :func:`lattice_points`; ``cut_hi`` (3,) leaves
     out the points within ``eps`` of it or beyond (the upper faces of a
-    periodic box, which are images of the lower ones).
+    periodic box, which are images of the lower ones). A row path refuses
+    ``max_particles`` while it makes its rows (:meth:`RowPath.make`);
+    ``what`` names the fill in the refusal.
+
+    Raises
+    ------
+    MemoryLimitError
+        If a row path's rows would not fit in memory, or surely keep more
+        than ``max_particles`` particles.
     """
     cell = np.asarray(net.cell[:], dtype=np.float64)
     fractions = basis_fractions(net)
@@ -135,5 +144,6 @@ def make_path(net: Atoms, domain: object, origin: np.ndarray, lo: np.ndarray, hi
     # Rows run along the cell's third vector: a plane's rows would hold one
     # point each, so a plane is filtered slab by slab instead.
     if isinstance(domain, RowDomain) and net.pbc[2]:
-        return RowPath.make(cell, fractions, origin, domain, lo, hi, eps, cut_hi)
+        return RowPath.make(cell, fractions, origin, domain, lo, hi, eps, cut_hi,
+                            max_particles=max_particles, what=what)
     return FilteredPath.make(cell, fractions, origin, domain, lo, hi, eps, cut_hi)

@@ -48,14 +48,28 @@ class RowPath:
     outer_out: bool = False
 
     @classmethod
-    def make(cls, cell, fractions, origin, domain, lo, hi, eps, cut_hi) -> "RowPath":
+    def make(cls, cell, fractions, origin, domain, lo, hi, eps, cut_hi, *,
+             max_particles: int | None = None, what: str = "this fill") -> "RowPath":
+        """The path of the rows meeting ``domain``, made block by block.
+
+        Refuses ``max_particles`` as soon as the rows made so far surely
+        keep more (their cores; without a cut only: a cut may leave a
+        core's points out), before the rest are made.
+
+        Raises
+        ------
+        MemoryLimitError
+            If the rows would not fit in memory (counted before any is
+            made), or surely keep more than ``max_particles`` particles.
+        """
         start, stop = index_ranges(cell, origin, lo, hi)
         margin = rounding_margin(domain, cell, origin, lo, hi)
         outer_out = outer_candidates_out(domain, cell, origin, lo, hi, eps, margin)
         inner = None
         if outer_out and cut_hi is None:
             inner = inner_pad(domain, cell, origin, lo, hi, eps, margin)
-        rows = row_stretches(cell, fractions, origin, domain, start, stop, eps, inner)
+        rows = row_stretches(cell, fractions, origin, domain, start, stop, eps, inner,
+                             max_particles=max_particles if cut_hi is None else None, what=what)
         return cls(cell, domain, eps, cut_hi, rows, start, stop, len(fractions), margin,
                    outer_out)
 

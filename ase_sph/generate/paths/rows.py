@@ -14,7 +14,7 @@ import numpy as np
 from ...domains.mesh.crossings import frame_across
 from ..answers import SLACK, checked_intervals, checked_sure, checked_triple, has_cores, missed_points
 from ..bounds import cell_reach, is_exact_convex
-from ..budget import check_rows
+from ..budget import check_count, check_rows
 from ..points import SLAB_POINTS
 
 __all__ = ["BoxKeys", "RaggedKeys", "RowBlocks", "RowKeys", "Stretches", "check_row_ends",
@@ -150,24 +150,30 @@ _STRETCH_ROWS = 1 << 14
 
 
 def row_stretches(cell, fractions, origin, domain, start, stop, eps: float,
-                   inner_pad: float | None = None, *, what: str = "this fill") -> Stretches:
+                   inner_pad: float | None = None, *, max_particles: int | None = None,
+                   what: str = "this fill") -> Stretches:
     """Intervals of every row, block by block of rows, so memory follows the rows that meet it.
 
     With ``inner_pad`` (an exact convex shape, see :func:`inner_pad`), each
     stretch's core is the candidates of its chord at that pad: all of them
     kept by the fill's rule. The rows are counted before any is made
-    (:func:`~ase_sph.generate.budget.check_rows`); ``what`` names the
-    fill in the refusal.
+    (:func:`~ase_sph.generate.budget.check_rows`). With ``max_particles``
+    (given only where every core is kept: no cut), the cores made so far,
+    a lower bound on the count, are checked after each block but the last:
+    a fill beyond its budget is refused once the blocks made surely hold
+    more than ``max_particles`` points (after about ``max_particles`` rows
+    of a disc cut across), not after all its rows.
 
     Raises
     ------
     MemoryLimitError
-        If the rows would not fit in memory.
+        If the rows would not fit in memory, or their cores so far hold
+        more than ``max_particles`` points (named "at least").
     """
     blocks = RowBlocks.of(cell, fractions, origin, domain, start, stop, 2.0 * eps, what)
     # Steps are clipped to the bounding box's, widened by the slack.
     steps = (start[2] - SLACK, stop[2] + SLACK)
-    fields, bases = [], []
+    fields, bases, surely = [], [], 0
     for block, offset in blocks:
         if inner_pad is not None:
             part = _convex_stretches(domain, block, offset, cell[2], eps, inner_pad, steps)
@@ -176,6 +182,12 @@ def row_stretches(cell, fractions, origin, domain, start, stop, eps: float,
         fields.append(part)
         # The kept rows' bases, gathered from their block (np.take: faster than indexing).
         bases.append(np.take(block, part[0] - offset, axis=0))
+        if max_particles is not None:
+            surely += int(np.maximum(part[6] - part[5] + 1, 0).sum())
+            # Past the last block the rows are all made: the exact count, cheap
+            # beside them, is named instead (:func:`~ase_sph.generate.collect.collect`).
+            if surely > max_particles and offset + len(block) < blocks.rows:
+                check_count(surely, max_particles, what, exact=True, at_least=True)
     if not fields:
         empty, flags = np.empty(0, dtype=np.int64), np.empty(0, dtype=bool)
         return Stretches(np.empty((0, 3)), np.empty((0, 3), dtype=np.int64), empty, empty, flags,
