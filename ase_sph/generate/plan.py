@@ -35,7 +35,7 @@ from ..lattice.nets import as_atoms
 from ..particles.provenance import Net
 from ..lattice.shells import DEFAULT_TOL
 from . import budget
-from .budget import BYTES_PER_PARTICLE, check_count, estimate_count
+from .budget import BYTES_PER_PARTICLE, check_count, check_rows, estimate_count
 from .origin import check_commensurate, default_origin
 from .paths import Path, _is_axis_aligned, make_path
 from .points import LatticePoints, index_ranges, rebatch
@@ -125,6 +125,9 @@ class FillSetup:
         One cell of a periodic system (an axis-aligned box).
     cell : (3, 3) float64 or None
         The periodic cell of a periodic fill.
+    max_particles : int or None
+        The budget of a fill that holds its set (None for none): the plan
+        refuses it as soon as it finds that many particles surely kept.
     """
 
     atoms: Atoms
@@ -137,6 +140,7 @@ class FillSetup:
     tol: float
     periodic: bool
     cell: np.ndarray | None = None
+    max_particles: int | None = None
 
     @property
     def eps(self) -> float:
@@ -209,7 +213,7 @@ def prepare(domain: object, net: object, *, origin: object = None, periodic: boo
     origin_vector = default_origin(domain, atoms) if origin is None else vector3("origin", origin)
     check_precision(lo, hi, origin_vector, net_value.spacing, stacklevel=stacklevel)
     return FillSetup(atoms, net_value, domain, volume, lo, hi, origin_vector, tol,
-                     bool(periodic), cell)
+                     bool(periodic), cell, max_particles)
 
 
 # --- the plan of a fill --------------------------------------------------------
@@ -365,12 +369,6 @@ def plan_fill(domain: object, net: object, *, origin: object = None, periodic: b
     return plan_from_setup(setup)
 
 
-#: Bytes a row path's plan holds at its peak per candidate lattice row (its
-#: stretches, their counts and running sums, the tasks' parts): measured
-#: 137-139 B per segment for balls of 7.4e5 to 4.7e7 fcc particles, rounded up.
-PLAN_BYTES_PER_ROW = 160
-
-
 def check_plan_memory(setup: FillSetup) -> None:
     """Refuse, before making it, a plan whose rows would not fit in memory.
 
@@ -378,7 +376,10 @@ def check_plan_memory(setup: FillSetup) -> None:
     holds every lattice row that meets the domain: about ``n**(2/3)``
     rows for a ball of ``n`` particles (0.9 GB at 5.9e9). Their number is
     bounded above by the rows of the domain's bounding box, found without
-    making any. An aligned box or a filtered domain holds no such table.
+    making any (:data:`~.budget.PLAN_BYTES_PER_ROW` each; the row path
+    bounds its own rows again before making them, from those that may
+    meet the domain). An aligned box or a filtered domain holds no such
+    table.
 
     Raises
     ------
@@ -393,17 +394,24 @@ def check_plan_memory(setup: FillSetup) -> None:
         return  # make_path's own test: an aligned path
     low, high = index_ranges(cell, setup.origin, setup.lo, setup.hi)
     rows = float(len(setup.atoms)) * float(high[0] - low[0]) * float(high[1] - low[1])
-    memory = budget._physical_memory()
-    if memory is not None and rows * PLAN_BYTES_PER_ROW > 0.8 * memory:
-        estimate = estimate_count(setup.volume, setup.net.volume_per_particle)
-        raise MemoryLimitError(
-            f"{setup.what} (about {estimate:.3g} particles) would make a chunk plan of up to "
-            f"{rows:.3g} lattice rows ({rows * PLAN_BYTES_PER_ROW / 2**30:.3g} GiB), more than "
-            f"this machine's memory ({memory / 2**30:.3g} GiB) can hold")
+    estimate = estimate_count(setup.volume, setup.net.volume_per_particle)
+    check_rows(rows, f"{setup.what} (about {estimate:.3g} particles)", upper=True,
+               plan="a chunk plan")
 
 
 def plan_from_setup(setup: FillSetup) -> FillPlan:
-    """The plan of a checked request; its memory bounded first (:func:`check_plan_memory`)."""
+    """The plan of a checked request; its memory bounded first (:func:`check_plan_memory`).
+
+    With ``setup.max_particles``, a row path refuses the request while it
+    makes its rows, as soon as the particles they surely keep outnumber
+    the budget (:func:`~ase_sph.generate.paths.rows.row_stretches`).
+
+    Raises
+    ------
+    MemoryLimitError
+        If the plan's rows would not fit in memory, or its rows surely
+        keep more than ``setup.max_particles`` particles.
+    """
     check_plan_memory(setup)
     cut_hi = None
     if setup.periodic:
@@ -411,7 +419,8 @@ def plan_from_setup(setup: FillSetup) -> FillPlan:
         if setup.net.dim == 2:
             cut_hi[2] = np.inf  # the plane has no upper face along z to leave out
     path = make_path(setup.atoms, setup.domain, setup.origin, setup.lo, setup.hi,
-                     eps=setup.eps, cut_hi=cut_hi)
+                     eps=setup.eps, cut_hi=cut_hi, max_particles=setup.max_particles,
+                     what=setup.what)
     return FillPlan(setup, path)
 
 
