@@ -15,13 +15,34 @@ settings.register_profile(
 )
 settings.load_profile(__import__("os").environ.get("HYPOTHESIS_PROFILE", "default"))
 
+#: The extra of pyproject.toml that brings each optional module a test imports.
+EXTRAS = {
+    "trimesh": "mesh", "igl": "mesh",
+    "meshio": "vtk",
+    "h5py": "hdf5",
+    "lammps": "lammps",
+    "matplotlib": "plot",
+    "nbformat": "notebooks", "nbclient": "notebooks", "ipykernel": "notebooks",
+    "swiftsimio": "swift",
+    "sarracen": "phantom", "pandas": "phantom",
+    "pysph": "pysph",
+    "distributed": "scale", "dask": "scale", "zarr": "scale",
+    "markdown_it": "docs",
+}
+
 
 def optional(module: str):
-    """Import an optional dependency, or skip; CI sets ASE_SPH_REQUIRE_OPTIONAL=1 to fail instead."""
+    """Import an optional dependency, or skip naming its extra.
+
+    CI sets ASE_SPH_REQUIRE_OPTIONAL=1 to fail instead of skipping.
+    """
     import importlib
 
     import pytest
 
+    extra = EXTRAS[module.split(".")[0]]  # a module missing here is a test's mistake
     if __import__("os").environ.get("ASE_SPH_REQUIRE_OPTIONAL") == "1":
         return importlib.import_module(module)
-    return pytest.importorskip(module)
+    return pytest.importorskip(
+        module, reason=f"needs the {extra!r} extra (pip install \"ase_sph[{extra}]\"): "
+                       f"{module} is not installed")

@@ -178,7 +178,9 @@ domains = [
 
 
 def test_a_mesh_path_is_relative_to_the_case_file_and_scaled(tmp_path, monkeypatch):
-    pytest.importorskip("trimesh")
+    from conftest import optional
+
+    optional("trimesh")
     from ase_sph.domains import Mesh
 
     (tmp_path / "parts").mkdir()
@@ -278,6 +280,10 @@ BAD = [
 
 @pytest.mark.parametrize("net_lines, domain, message", BAD, ids=[f"bad{k}" for k in range(len(BAD))])
 def test_bad_domains_and_orientations_name_the_key(tmp_path, net_lines, domain, message):
+    if "cannot read mesh file" in message:
+        from conftest import optional
+
+        optional("trimesh")  # a mesh file is read by trimesh
     path = write(tmp_path, HEAD.format(net=net_lines) + domain + "\n")
     with pytest.raises(CaseError, match=message) as info:
         load_case(path)

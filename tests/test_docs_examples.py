@@ -8,10 +8,16 @@ import pytest
 ROOT = Path(__file__).parent.parent
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs" / "guide").glob("*.md"))]
 BLOCK = re.compile(r"```python\n(.*?)```", re.S)
+# The optional modules a page's examples import, by page.
+NEEDS = {"scale": ("distributed", "zarr")}
 
 
 @pytest.mark.parametrize("page", PAGES, ids=[p.stem for p in PAGES])
 def test_python_examples_run(page, tmp_path, monkeypatch):
+    from conftest import optional
+
+    for module in NEEDS.get(page.stem, ()):
+        optional(module)
     blocks = BLOCK.findall(page.read_text())
     monkeypatch.chdir(tmp_path)
     namespace: dict = {}

@@ -225,8 +225,10 @@ def test_operators_on_shapes():
 
 
 def test_mesh_in_a_combination():
-    trimesh = pytest.importorskip("trimesh")
-    pytest.importorskip("igl")
+    from conftest import optional
+
+    trimesh = optional("trimesh")
+    optional("igl")
     from ase_sph.domains import Mesh
 
     sphere = trimesh.creation.icosphere(subdivisions=3)

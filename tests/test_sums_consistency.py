@@ -167,7 +167,9 @@ def test_scan_h_markdown_table_keeps_its_columns():
 
 
 def test_scan_h_markdown_table_parses_as_gfm():
-    markdown_it = pytest.importorskip("markdown_it")
+    from conftest import optional
+
+    markdown_it = optional("markdown_it")
     scan = scan_h(net("fcc", spacing=1.0), kernel="cubic_spline", h_over_spacing=[1.0, 1.5, 2.0])
     tokens = markdown_it.MarkdownIt("commonmark").enable("table").parse(scan.to_markdown())
     rows, cells = [], None

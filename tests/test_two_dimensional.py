@@ -247,8 +247,8 @@ def _disc_set():
 
 @pytest.mark.parametrize("suffix", [".extxyz", ".h5part", ".vtu", ".csv"])
 def test_files_keep_the_dimension(tmp_path, suffix):
-    if suffix in (".h5part",):
-        optional("h5py")
+    if suffix in (".h5part", ".vtu"):
+        optional({".h5part": "h5py", ".vtu": "meshio"}[suffix])
     ps = _disc_set()
     target = tmp_path / f"disc{suffix}"
     ase_sph.write(target, ps)
