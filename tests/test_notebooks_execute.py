@@ -1,5 +1,10 @@
-"""Every notebook runs top to bottom at small sizes, and is committed without bulky outputs."""
+"""Every notebook runs top to bottom at small sizes, and is committed without bulky outputs.
 
+Running them is slow (a kernel each): marked ``slow`` and ``notebooks``, so
+``pytest -m notebooks`` runs just them.
+"""
+
+import json
 import os
 import shutil
 from pathlib import Path
@@ -20,12 +25,15 @@ def test_the_notebooks_are_there():
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_committed_without_bulky_outputs(path):
-    nbformat = optional("nbformat")
-    notebook = nbformat.read(path, as_version=4)
-    size = sum(len(str(cell.get("outputs", ""))) for cell in notebook.cells)
+    # The file's own JSON (nbformat's import alone takes seconds); version 4, as nbformat reads it.
+    notebook = json.loads(path.read_text(encoding="utf-8"))
+    assert notebook["nbformat"] == 4, f"{path.name} is nbformat {notebook['nbformat']}"
+    size = sum(len(str(cell.get("outputs", ""))) for cell in notebook["cells"])
     assert size < 50_000, f"{path.name} carries {size} characters of outputs"
 
 
+@pytest.mark.slow
+@pytest.mark.notebooks
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_runs(path, tmp_path, monkeypatch):
     nbformat = optional("nbformat")
