@@ -1,7 +1,8 @@
 """The pytest plugin ase_sph.testing: each helper passing and failing, and the fixtures.
 
 Each case runs in a pytest of its own (pytester), with the plugin loaded by
-``-p ase_sph.testing`` as a user would.
+``-p ase_sph.testing`` as a user would: in this process by default, and in a
+new interpreter (as a user's pytest starts) under ``slow``.
 """
 
 import pytest
@@ -16,13 +17,41 @@ def lines(*patterns):
     return [pattern.replace("[", "[[]") for pattern in patterns]
 
 
-def run(pytester, source):
-    pytester.makepyfile(source)
-    return pytester.runpytest_subprocess(*PLUGIN, "-q", "-p", "no:cacheprovider")
+@pytest.fixture(scope="module")
+def helpers_imported():
+    """Each helper used once before any run in this process.
+
+    A run in this process drops the modules first imported during it, and
+    numpy's and scipy's compiled modules cannot be imported twice in one
+    process: what the helpers import lazily is imported here first.
+    """
+    from ase_sph import fill, net
+    from ase_sph.domains import Sphere
+    from ase_sph.testing import (assert_mass_consistent, assert_neighbour_shells,
+                                 assert_point_group, assert_space_group)
+
+    fcc = net("fcc", spacing=1.0)
+    assert_space_group(fcc, 225)
+    assert_neighbour_shells(fcc, [12, 6], n_shells=2)
+    ball = fill(Sphere([0, 0, 0], 2.0), fcc, density=1.0)
+    assert_point_group(ball, "m-3m")
+    assert_mass_consistent(ball)
 
 
-def test_fixtures_are_the_named_nets_at_spacing_1(pytester):
-    result = run(pytester, """
+@pytest.fixture(params=["in-process", pytest.param("subprocess", marks=pytest.mark.slow)])
+def run(request, helpers_imported, pytester):
+    """Run ``source`` as a test file in a pytest of its own; its result."""
+    def run(source):
+        pytester.makepyfile(source)
+        runpytest = (pytester.runpytest_subprocess if request.param == "subprocess"
+                     else pytester.runpytest_inprocess)
+        return runpytest(*PLUGIN, "-q", "-p", "no:cacheprovider")
+
+    return run
+
+
+def test_fixtures_are_the_named_nets_at_spacing_1(run):
+    result = run("""
         from ase_sph import nearest_neighbour_distance
 
         def test_nets(fcc, hcp, cubic, bcc):
@@ -39,8 +68,8 @@ def test_fixtures_are_the_named_nets_at_spacing_1(pytester):
     result.assert_outcomes(passed=3)
 
 
-def test_assert_space_group(pytester):
-    result = run(pytester, """
+def test_assert_space_group(run):
+    result = run("""
         from ase_sph.testing import assert_space_group
 
         def test_pass(fcc, hcp):
@@ -56,8 +85,8 @@ def test_assert_space_group(pytester):
         "*AssertionError: expected space group 'Fm-3m', found Im-3m (No. 229) at symprec 1e-05*"))
 
 
-def test_assert_space_group_refuses_a_bad_expectation(pytester):
-    result = run(pytester, """
+def test_assert_space_group_refuses_a_bad_expectation(run):
+    result = run("""
         import pytest
         from ase_sph import InputError
         from ase_sph.testing import assert_space_group
@@ -70,8 +99,8 @@ def test_assert_space_group_refuses_a_bad_expectation(pytester):
     result.assert_outcomes(passed=5)
 
 
-def test_assert_neighbour_shells(pytester):
-    result = run(pytester, """
+def test_assert_neighbour_shells(run):
+    result = run("""
         from ase_sph.testing import assert_neighbour_shells
 
         def test_pass(fcc, bcc, cubic):
@@ -95,8 +124,8 @@ def test_assert_neighbour_shells(pytester):
     ))
 
 
-def test_assert_point_group(pytester):
-    result = run(pytester, """
+def test_assert_point_group(run):
+    result = run("""
         from ase_sph import fill
         from ase_sph.domains import Sphere
         from ase_sph.pointgroup import expected_point_group
@@ -125,8 +154,8 @@ def test_assert_point_group(pytester):
     ))
 
 
-def test_assert_mass_consistent(pytester):
-    result = run(pytester, """
+def test_assert_mass_consistent(run):
+    result = run("""
         from dataclasses import replace
 
         import numpy as np
