@@ -216,7 +216,6 @@ class DomainContract:
             t = t0[:, None] + np.arange(16 * steps + 1) / 16.0
             points = origins[:, None, :] + t[:, :, None] * direction
             inside = np.asarray(domain.contains(points.reshape(-1, 3))).reshape(t.shape)
-            distance = self.reference_distance(params, points.reshape(-1, 3)).reshape(t.shape)
             assert inside.any(), "the rows never meet the domain: the test is void"
 
             # Every contained point lies within one step of an interval of its row.
@@ -232,7 +231,13 @@ class DomainContract:
             # Every point well inside an interval and away from the boundary is contained.
             margin = 1e-9 * (1.0 + np.abs(t[row]))
             deep = (t[row] > t_lo[:, None] + margin) & (t[row] < t_hi[:, None] - margin)
-            wrong = deep & ~inside[row] & (np.abs(distance[row]) > far)
+            # The reference's distance tells the boundary's points (either answer) from
+            # wrong ones; it is needed only where a deep point is not contained.
+            wrong = deep & ~inside[row]
+            suspect = np.nonzero(wrong)
+            if suspect[0].size:
+                wrong[suspect] = np.abs(self.reference_distance(
+                    params, points[row[suspect[0]], suspect[1]])) > far
             bad = np.argwhere(wrong)
             assert bad.size == 0, (
                 f"direction {direction.tolist()}: interval "

@@ -269,7 +269,6 @@ class PlanarDomainContract:
             t = t0[:, None] + np.arange(16 * steps + 1) / 16.0
             points = origins[:, None, :] + t[:, :, None] * direction
             inside = np.asarray(domain.contains(points.reshape(-1, 3))).reshape(t.shape)
-            distance = self.reference_distance(params, points.reshape(-1, 3)[:, :2]).reshape(t.shape)
             assert inside[:first_off].any(), "the rows never meet the domain: the test is void"
             assert not inside[first_off:first_miss].any()
 
@@ -283,7 +282,12 @@ class PlanarDomainContract:
             )
             margin = 1e-9 * (1.0 + np.abs(t[row]))
             deep = (t[row] > t_lo[:, None] + margin) & (t[row] < t_hi[:, None] - margin)
-            wrong = deep & ~inside[row] & (np.abs(distance[row]) > far)
+            # The reference's distance is needed only where a deep point is not contained.
+            wrong = deep & ~inside[row]
+            suspect = np.nonzero(wrong)
+            if suspect[0].size:
+                wrong[suspect] = np.abs(self.reference_distance(
+                    params, points[row[suspect[0]], suspect[1], :2])) > far
             bad = np.argwhere(wrong)
             assert bad.size == 0, (
                 f"direction {direction.tolist()}: interval [{t_lo[bad[0][0]]!r}, "
