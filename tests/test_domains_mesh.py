@@ -7,9 +7,12 @@ from a brute-force winding number (solid angles, van Oosterom and
 Strackee's formula).
 """
 
+import contextlib
+import hashlib
 import json
 import math
 import pickle
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -64,6 +67,20 @@ def _surface_points(vertices, faces, spacing):
     return np.vstack(out)
 
 
+_SAMPLE_TREES: dict = {}
+
+
+def _sample_tree(vertices, faces, spacing):
+    """A k-d tree of a mesh's surface samples at ``spacing``, made once for each."""
+    from scipy.spatial import cKDTree
+
+    v, f = np.ascontiguousarray(vertices, dtype=float), np.ascontiguousarray(faces, dtype=np.int64)
+    key = (hashlib.sha256(v.tobytes() + f.tobytes()).hexdigest(), v.shape, f.shape, spacing)
+    if key not in _SAMPLE_TREES:
+        _SAMPLE_TREES[key] = cKDTree(np.unique(_surface_points(v, f, spacing), axis=0))
+    return _SAMPLE_TREES[key]
+
+
 def brute_distance(vertices, faces, points, clip=np.inf):
     """Unsigned distance of points to a triangle mesh, exact to rounding, clipped at ``clip``.
 
@@ -79,8 +96,8 @@ def brute_distance(vertices, faces, points, clip=np.inf):
     size = float(np.max(vertices.max(axis=0) - vertices.min(axis=0)))
     spacing = min(clip / 2, size / 50) if math.isfinite(clip) else size / 50
     bound = clip + 2 * spacing if math.isfinite(clip) else np.inf
-    samples = np.unique(_surface_points(vertices, faces, spacing), axis=0)
-    upper = cKDTree(samples).query(points, distance_upper_bound=bound)[0] + 1e-12 * size
+    upper = _sample_tree(vertices, faces, spacing).query(points, distance_upper_bound=bound)[0] \
+        + 1e-12 * size
     result = np.full(len(points), float(clip))
     todo = np.flatnonzero(upper - spacing < clip)
     # Small triangles through a k-d tree of centroids; the few large ones against every point.
@@ -135,6 +152,17 @@ def _reference_mesh(params):
     return icosphere(params["center"], params["radius"], params["subdivisions"])
 
 
+@contextlib.contextmanager
+def grid_voxels(voxels):
+    """Meshes classify points on a grid of about ``voxels`` voxels meanwhile (None: as shipped)."""
+    if voxels is None:
+        yield
+        return
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(sys.modules[Mesh.__module__], "GRID_VOXELS", voxels)
+        yield
+
+
 class TestMeshContract(DomainContract):
     cases = {
         "icosphere": dict(kind="sphere", center=[0.5, -1.0, 2.0], radius=1.5, subdivisions=2,
@@ -143,6 +171,27 @@ class TestMeshContract(DomainContract):
                                      subdivisions=2, holes=5),
         "angle-block-file": dict(kind="file", file="angle_block.STL", unit_scale=1.0),
     }
+    # The contract holds whatever the classification grid's size: by default
+    # on a grid of 2**16 voxels, built in 0.06 s; each case on the shipped
+    # grid (2**22 voxels, 2 s to build) under slow.
+    small_grid = 2**16
+
+    def pytest_generate_tests(self, metafunc):
+        # Class scope: each case's mesh is built once for all the tests of the class.
+        if "params" in metafunc.fixturenames:
+            cases = metafunc.cls.cases
+            values = [pytest.param(dict(params, voxels=self.small_grid), id=name)
+                      for name, params in cases.items()]
+            values += [pytest.param(dict(params, voxels=None), id=f"{name}-shipped-grid",
+                                    marks=pytest.mark.slow) for name, params in cases.items()]
+            metafunc.parametrize("params", values, scope="class")
+
+    @pytest.fixture(scope="class")
+    @classmethod
+    def domain(cls, params):
+        # A Mesh is frozen: one for the class, its grid, tree and volume made once.
+        with grid_voxels(params["voxels"]):
+            yield cls.build(params)
 
     @staticmethod
     def build(params):
@@ -284,14 +333,16 @@ def test_mesh_with_holes_fills_the_closed_interior():
     assert abs(holed.volume - closed.volume) <= 4 * holed.volume_rel_error * holed.volume + 1e-12
 
 
-def test_teapot_with_holes_fills_and_states_its_error():
+# The brute-force winding number takes 0.2 ms a sample: 10 000 by default, 40 000 under slow.
+@pytest.mark.parametrize("samples", [10_000, pytest.param(40_000, marks=pytest.mark.slow)])
+def test_teapot_with_holes_fills_and_states_its_error(samples):
     teapot = Mesh.from_file(DATA / "teapot.stl", unit_scale=0.01)
     assert not teapot.watertight
     assert "6 holes" in " ".join(teapot.notes) and "not watertight" in repr(teapot)
     # The volume against an independent Monte Carlo of the brute-force winding number.
     rng = np.random.default_rng(9)
     lo, hi = teapot.bounds
-    points = rng.uniform(lo, hi, size=(40_000, 3))
+    points = rng.uniform(lo, hi, size=(samples, 3))
     inside = brute_winding(teapot.vertices, teapot.faces, points) >= 0.5
     box = float(np.prod(hi - lo))
     fraction = inside.mean()
