@@ -90,12 +90,18 @@ def test_self_intersecting_mesh_fill_is_its_row_path(net):
 
 # --- lattices on and just outside the boundary, meshes tiny and huge ------------------------
 
+@pytest.fixture(scope="module")
+def cube():
+    """The cube of side 2 about the origin: a Mesh is frozen, one serves every test."""
+    b = trimesh.creation.box(extents=(2, 2, 2))
+    return Mesh(b.vertices, b.faces)
+
+
 @pytest.mark.parametrize("k", [0.0, 0.5, 0.999, 1.0, 1.001, 2.0, 2.001])
 @pytest.mark.parametrize("net", ["cubic", "fcc"])
-def test_box_with_lattice_just_outside_its_faces(k, net):
+def test_box_with_lattice_just_outside_its_faces(cube, k, net):
     """Lattice planes k * eps outside the faces, edges and corners of a cube (eps = the rule)."""
-    b = trimesh.creation.box(extents=(2, 2, 2))
-    m = Mesh(b.vertices, b.faces)
+    m = cube
     sp = 0.25
     origin = (np.array([-1.0, -1.0, -1.0]) - k * 1e-6 * sp).tolist()
     atoms = ase_sph.net(net, spacing=sp)

@@ -122,9 +122,20 @@ def meshes():
     return {name: make() for name, make in MESHES.items()}
 
 
-@pytest.mark.parametrize("origin", ORIGINS)
-@pytest.mark.parametrize("net_name", NETS)
-@pytest.mark.parametrize("mesh_name", list(MESHES))
+# Meshes with holes take the old path, candidate by candidate: by default on an
+# aligned net at the default origin and a turned one far away; on every net at
+# every origin under slow.
+HOLED = {"icosphere-holes", "teapot"}
+HOLED_BY_DEFAULT = {("fcc", "default"), ("hcp-turned", "far")}
+FILL_CASES = [
+    pytest.param(mesh_name, net_name, origin, id=f"{mesh_name}-{net_name}-{origin}",
+                 marks=[pytest.mark.slow] if mesh_name in HOLED
+                 and (net_name, origin) not in HOLED_BY_DEFAULT else [])
+    for mesh_name in MESHES for net_name in NETS for origin in ORIGINS
+]
+
+
+@pytest.mark.parametrize("mesh_name, net_name, origin", FILL_CASES)
 def test_fast_mesh_fill_is_the_row_path_and_brute_force(meshes, mesh_name, net_name, origin):
     mesh = meshes[mesh_name]
     atoms = _net(net_name, mesh)
