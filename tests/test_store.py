@@ -28,10 +28,14 @@ optional("h5py")
 from ase_sph.store import fill_to_store, open_store, write_h5part  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def client():
-    # One cluster for the module: starting one costs seconds.
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+@pytest.fixture(scope="module",
+                params=["threads", pytest.param("processes", marks=pytest.mark.slow)])
+def client(request):
+    # One cluster for the module: starting one costs seconds. Workers in this
+    # process by default; in processes of their own (tasks pickled to them,
+    # as fill_to_store's own cluster has them) under slow.
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1,
+                                  processes=request.param == "processes",
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as running:
         yield running
