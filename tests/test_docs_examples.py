@@ -10,9 +10,12 @@ PAGES = [ROOT / "README.md", *sorted((ROOT / "docs" / "guide").glob("*.md"))]
 BLOCK = re.compile(r"```python\n(.*?)```", re.S)
 # The optional modules a page's examples import, by page.
 NEEDS = {"scale": ("distributed", "zarr")}
+# Pages whose examples start a local cluster of worker processes.
+SLOW = {"scale"}
 
 
-@pytest.mark.parametrize("page", PAGES, ids=[p.stem for p in PAGES])
+@pytest.mark.parametrize("page", [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW else p
+                                  for p in PAGES], ids=[p.stem for p in PAGES])
 def test_python_examples_run(page, tmp_path, monkeypatch):
     from conftest import optional
 

@@ -216,6 +216,7 @@ def _writer_in_the_middle(tmp_path, target):
     return process
 
 
+@pytest.mark.slow  # a writer process and its own cluster of two worker processes
 def test_a_killed_write_leaves_no_store_open_store_accepts(tmp_path):
     target = tmp_path / "k.zarr"
     process = _writer_in_the_middle(tmp_path, target)
@@ -232,6 +233,7 @@ def test_a_killed_write_leaves_no_store_open_store_accepts(tmp_path):
             open_store(path)
 
 
+@pytest.mark.slow  # a writer process and its own cluster of two worker processes
 def test_a_terminated_write_removes_its_temporary(tmp_path):
     target = tmp_path / "t.zarr"
     process = _writer_in_the_middle(tmp_path, target)
