@@ -111,6 +111,7 @@ def test_warnings_are_one_line_each_after_success(capsys):
     assert err.startswith("ase-sph: warning: coordinates up to") and err.count("\n") == 1
 
 
+@pytest.mark.packaging
 def test_the_installed_command_prints_one_line(tmp_path):
     # The real entry point, in a fresh interpreter: no numpy RuntimeWarning
     # or traceback before the one line.

@@ -13,6 +13,9 @@ from conftest import optional
 from ase_sph import Sphere, fill, net
 from ase_sph.particles import ParticleSet
 
+# ASE finds the formats through the installed package's entry points: CI runs these on the wheel.
+pytestmark = pytest.mark.packaging
+
 PLUGIN = ["lammps-sph", "sph-vtu", "sph-h5part", "sph-csv", "swift-ic", "phantom", "pysph-hdf5"]
 NEEDS = {"sph-vtu": "meshio", "sph-h5part": "h5py", "swift-ic": "h5py", "phantom": "sarracen",
          "pysph-hdf5": "h5py"}
