@@ -163,6 +163,13 @@ def grid_voxels(voxels):
         yield
 
 
+@pytest.fixture(scope="class")
+def mesh_of_case(params):
+    """A case's Mesh, built once for the class: a Mesh is frozen, its grid, tree and volume made once."""
+    with grid_voxels(params["voxels"]):
+        yield TestMeshContract.build(params)
+
+
 class TestMeshContract(DomainContract):
     cases = {
         "icosphere": dict(kind="sphere", center=[0.5, -1.0, 2.0], radius=1.5, subdivisions=2,
@@ -186,12 +193,9 @@ class TestMeshContract(DomainContract):
                                     marks=pytest.mark.slow) for name, params in cases.items()]
             metafunc.parametrize("params", values, scope="class")
 
-    @pytest.fixture(scope="class")
-    @classmethod
-    def domain(cls, params):
-        # A Mesh is frozen: one for the class, its grid, tree and volume made once.
-        with grid_voxels(params["voxels"]):
-            yield cls.build(params)
+    @pytest.fixture
+    def domain(self, mesh_of_case):
+        return mesh_of_case
 
     @staticmethod
     def build(params):
