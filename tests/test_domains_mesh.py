@@ -455,13 +455,21 @@ def test_protocols_and_operators():
     assert both.contains(np.array([[1.8, 0.0, 0.0], [0.0, 0.0, 0.0]])).all()
 
 
+# The grid only sorts points near and far here: a small one by default, the shipped one under slow.
+@pytest.mark.parametrize("voxels", [2**16, pytest.param(None, marks=pytest.mark.slow)],
+                         ids=["small-grid", "shipped-grid"])
 @pytest.mark.parametrize("name", ["sphere", "box", "torus"])
-def test_signed_distance_is_libigls_with_its_tree_kept(name):
+def test_signed_distance_is_libigls_with_its_tree_kept(name, voxels):
     """The kept tree and normals give libigl's own signed distance, bit for bit.
 
     Points at, near and between the vertices, edges and faces, where the
     pseudonormal of a vertex or an edge decides the sign.
     """
+    with grid_voxels(voxels):
+        _signed_distance_is_libigls_with_its_tree_kept(name)
+
+
+def _signed_distance_is_libigls_with_its_tree_kept(name):
     import igl
 
     shape = {"sphere": lambda: trimesh.creation.icosphere(subdivisions=3),

@@ -3,7 +3,8 @@
 Marked ``packaging``: CI runs ``pytest -m packaging`` against the installed
 wheel, from outside the source tree, where these tests compare the wheel
 with the checkout it was built from. On the source tree (an editable
-install) they hold of that install.
+install) they hold of that install. Those that start a new interpreter are
+also marked slow (``-m packaging`` selects them all the same).
 """
 
 import importlib.metadata
@@ -58,6 +59,7 @@ def test_entry_points_are_the_declared_ones_and_load(group):
         assert ep.load() is not None, ep
 
 
+@pytest.mark.slow  # a new interpreter
 def test_the_ase_sph_script_runs():
     scripts = Path(sysconfig.get_path("scripts"))
     script = next((p for p in (scripts / "ase-sph", scripts / "ase-sph.exe") if p.exists()), None)
@@ -67,6 +69,7 @@ def test_the_ase_sph_script_runs():
     assert result.stdout.strip() == f"ase-sph {ase_sph.__version__}"
 
 
+@pytest.mark.slow  # a new interpreter
 def test_pytest_loads_the_plugin_by_its_entry_point(pytester):
     # No -p: a new pytest finds ase_sph.testing through the pytest11 entry point.
     pytester.makepyfile("""
@@ -77,6 +80,7 @@ def test_pytest_loads_the_plugin_by_its_entry_point(pytester):
     result.assert_outcomes(passed=1)
 
 
+@pytest.mark.slow  # a new interpreter
 def test_python_m_ase_sph_runs():
     result = subprocess.run([sys.executable, "-m", "ase_sph", "--version"],
                             capture_output=True, text=True, timeout=120)
