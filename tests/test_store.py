@@ -28,10 +28,14 @@ optional("h5py")
 from ase_sph.store import STORE_FORMAT, fill_to_store, open_store, write_h5part  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def client():
-    # One cluster for the module: starting one costs seconds.
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+@pytest.fixture(scope="module",
+                params=["threads", pytest.param("processes", marks=pytest.mark.slow)])
+def client(request):
+    # One cluster for the module: starting one costs seconds. Workers in this
+    # process by default; in processes of their own (tasks pickled to them,
+    # as fill_to_store's own cluster has them) under slow.
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1,
+                                  processes=request.param == "processes",
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as running:
         yield running
@@ -212,6 +216,7 @@ def _writer_in_the_middle(tmp_path, target):
     return process
 
 
+@pytest.mark.slow  # a writer process and its own cluster of two worker processes
 def test_a_killed_write_leaves_no_store_open_store_accepts(tmp_path):
     target = tmp_path / "k.zarr"
     process = _writer_in_the_middle(tmp_path, target)
@@ -228,6 +233,7 @@ def test_a_killed_write_leaves_no_store_open_store_accepts(tmp_path):
             open_store(path)
 
 
+@pytest.mark.slow  # a writer process and its own cluster of two worker processes
 def test_a_terminated_write_removes_its_temporary(tmp_path):
     target = tmp_path / "t.zarr"
     process = _writer_in_the_middle(tmp_path, target)
