@@ -12,7 +12,6 @@ import hashlib
 import json
 import math
 import pickle
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +27,7 @@ optional("igl")
 import ase_sph  # noqa: E402
 from ase_sph.domains import Mesh, RowDomain, Sphere, from_spec  # noqa: E402
 from ase_sph.errors import DomainError, InputError  # noqa: E402
+from ase_sph.domains.mesh import voxels as mesh_voxels  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
 
@@ -159,7 +159,7 @@ def grid_voxels(voxels):
         yield
         return
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(sys.modules[Mesh.__module__], "GRID_VOXELS", voxels)
+        patch.setattr(mesh_voxels, "GRID_VOXELS", voxels)
         yield
 
 

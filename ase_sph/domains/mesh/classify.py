@@ -21,7 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .cleaning import _Caps, _MeshData, _require
-from .voxels import _NEAR, GRID_VOXELS, _build_grid, _Grid, _lookup
+from . import voxels
+from .voxels import _NEAR, _build_grid, _Grid, _lookup
 
 FloatArray = NDArray[np.float64]
 
@@ -41,7 +42,8 @@ class _Classification(_MeshData):
         caps: _Caps | None = self._caps_value
         v = self.vertices if caps is None else caps.vertices
         f = self.faces if caps is None else caps.faces
-        return _build_grid(v, f, caps, self.band, GRID_VOXELS)
+        # Read when the grid is made, so that the size can be set for a while (tests).
+        return _build_grid(v, f, caps, self.band, voxels.GRID_VOXELS)
 
     @cached_property
     def _surface(self) -> tuple[FloatArray, NDArray[np.int64]]:
