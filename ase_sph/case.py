@@ -31,8 +31,9 @@ list above or a table of named fields, the fields of
 cylinder: center, axis, radius, length); a mesh takes a file, relative to
 the case file (path; optional unit_scale, distance_band, sha256); union,
 intersection and difference take a list of domains, each a table of one
-kind, nested as deep as wished (a difference is its first domain less the
-others). TOML wants each inline table on one line; arrays may span lines::
+kind, nested about ten deep at most (:data:`MAX_DEPTH` levels of tables and
+arrays; a difference is its first domain less the others). TOML wants each
+inline table on one line; arrays may span lines::
 
     [domain.difference]
     domains = [
@@ -414,14 +415,42 @@ class Case:
         )
 
 
+#: How deep tables and arrays may nest in a case file (``[domain]`` is level 1).
+#: Each level of union, intersection or difference takes three (its table, its
+#: ``domains`` list, the part's table), so this allows about ten combinations inside
+#: one another, more than a hand-written case holds; and it is far below the
+#: depth at which the parser (about 330 inline tables on a default stack) or the
+#: checks below, which recurse once a level, would exhaust Python's stack.
+MAX_DEPTH = 32
+
+
+def _check_depth(path: Path, raw: dict[str, Any]) -> None:
+    """Refuse a case nested deeper than :data:`MAX_DEPTH`, naming the key; without recursing."""
+    stack: list[tuple[str, Any, int]] = [("", raw, 0)]
+    while stack:
+        key, value, depth = stack.pop()
+        if isinstance(value, dict):
+            children = [(f"{key}.{k}" if key else str(k), v) for k, v in value.items()]
+        elif isinstance(value, list):
+            children = [(f"{key}[{i}]", v) for i, v in enumerate(value)]
+        else:
+            continue
+        if depth > MAX_DEPTH:
+            raise CaseError(f"{str(path)!r}: {key} is nested {depth} tables or arrays deep; "
+                            f"a case file nests at most {MAX_DEPTH}")
+        # Reversed onto the stack, so that the first too-deep key in the file is named.
+        stack.extend((k, v, depth + 1) for k, v in reversed(children))
+
+
 def load_case(path: str | Path) -> Case:
     """Read and validate a case file.
 
     Raises
     ------
     CaseError
-        If the file cannot be read or parsed, or a section or key is unknown,
-        missing or of the wrong type; the message names it.
+        If the file cannot be read or parsed, a section or key is unknown,
+        missing or of the wrong type, or tables and arrays nest deeper than
+        :data:`MAX_DEPTH`; the message names it.
     """
     path = Path(path)
     try:
@@ -433,6 +462,12 @@ def load_case(path: str | Path) -> Case:
         raise CaseError(f"case file {str(path)!r} is not valid TOML: {exc}") from None
     except UnicodeDecodeError:
         raise CaseError(f"case file {str(path)!r} is not UTF-8 text (TOML)") from None
+    except RecursionError:
+        # tomllib parses inline arrays and tables recursively: too deep for the
+        # stack is too deep for a case, which would be refused below anyway.
+        raise CaseError(f"case file {str(path)!r} nests inline arrays or tables too deeply "
+                        f"to parse; a case file nests at most {MAX_DEPTH}") from None
+    _check_depth(path, raw)
     unknown = sorted(set(raw) - set(SCHEMA) - {"bodies"})
     if unknown:
         raise CaseError(f"{str(path)!r}: unknown sections {unknown}; "

@@ -1,0 +1,85 @@
+"""Issue 24, second hardening round: each audit case reproduced, and answered.
+
+Each test runs the audit's input. The library answers with an ase_sph error
+that names the bad value; the command line with one line on stderr, exit 2
+(130 for an interrupt), and no output file.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from ase_sph.cli import main
+from ase_sph.errors import CaseError
+
+from conftest import optional
+
+NET = '[net]\nlattice = "fcc"\nspacing = 0.1\n'
+
+
+def _one_error_line(capsys, code, fragment, exit_code=2):
+    out, err = capsys.readouterr()
+    assert code == exit_code, err
+    assert out == ""
+    assert err.count("\n") == 1 and err.startswith("ase-sph: "), err
+    assert "internal error" not in err and "Traceback" not in err, err
+    assert fragment in err, err
+    return err
+
+
+# --- cause 11: recursion and dependencies' errors escaping as internal errors ---
+
+def _nested_by_headers(levels: int) -> str:
+    """A union inside a union, ``levels`` deep, written with [[...]] headers.
+
+    tomllib reads headers without recursing, so any depth parses; only the
+    case's own checks could recurse.
+    """
+    lines = [NET, "[material]\ndensity = 1"]
+    prefix = "domain"
+    for _ in range(levels):
+        lines += [f"[[{prefix}.union.domains]]", "box = [0, 0, 0, 1, 1, 1]",
+                  f"[[{prefix}.union.domains]]"]
+        prefix += ".union.domains"
+    lines.append("box = [0, 0, 0, 1, 1, 1]")
+    return "\n".join(lines) + "\n"
+
+
+def _nested_inline(levels: int) -> str:
+    """The same nesting in inline tables: tomllib's own parser recurses on it."""
+    inner = "{ box = [0, 0, 0, 1, 1, 1] }"
+    for _ in range(levels):
+        inner = f"{{ union = {{ domains = [{{ box = [0, 0, 0, 1, 1, 1] }}, {inner}] }} }}"
+    return f"{NET}[material]\ndensity = 1\n[domain]\nunion = {{ domains = [{inner}] }}\n"
+
+
+def test_deep_case_by_headers_names_depth_and_key(tmp_path, capsys):
+    from ase_sph.case import MAX_DEPTH
+
+    path = tmp_path / "deep.toml"
+    path.write_text(_nested_by_headers(400))
+    code = main(["case", str(path)])
+    err = _one_error_line(capsys, code, f"nested {MAX_DEPTH + 1} tables or arrays deep")
+    assert "domain.union.domains[1].union.domains[1]" in err
+    assert f"at most {MAX_DEPTH}" in err
+
+
+def test_deep_inline_case_refused_as_case_error(tmp_path, capsys):
+    path = tmp_path / "deep.toml"
+    path.write_text(_nested_inline(1000))
+    code = main(["case", str(path)])
+    _one_error_line(capsys, code, "nests inline arrays or tables too deeply")
+
+
+def test_case_depth_bound_is_the_stated_one(tmp_path):
+    """Ten combinations deep load (the innermost box at level 3 * 10 + 2 = MAX_DEPTH); eleven not."""
+    from ase_sph.case import MAX_DEPTH, load_case
+
+    assert MAX_DEPTH == 3 * 10 + 2
+    ok = tmp_path / "ok.toml"
+    ok.write_text(_nested_by_headers(10))
+    load_case(ok)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(_nested_by_headers(11))
+    with pytest.raises(CaseError, match=f"nested {MAX_DEPTH + 1} tables"):
+        load_case(bad)
