@@ -83,3 +83,30 @@ def test_case_depth_bound_is_the_stated_one(tmp_path):
     bad.write_text(_nested_by_headers(11))
     with pytest.raises(CaseError, match=f"nested {MAX_DEPTH + 1} tables"):
         load_case(bad)
+
+
+FILL_STORE = ["fill", "--lattice", "fcc", "--spacing", "0.1", "--density", "1",
+              "--box", "0", "0", "0", "1", "1", "1"]
+
+
+@pytest.mark.parametrize("address, fragment", [
+    ("bogus://x", "unknown address scheme 'bogus'"),
+    ("tcp://host:port", "is not a dask address"),
+    ("tcp://", "is not a dask address"),
+    ("host:99999", "port must be 1 to 65535"),
+    ("ucx://host:1", "dask cannot connect over ucx"),
+])
+def test_bad_scheduler_is_one_line(tmp_path, capsys, address, fragment):
+    optional("distributed")
+    store = tmp_path / "s.zarr"
+    code = main(FILL_STORE + ["--store", str(store), "--scheduler", address])
+    err = _one_error_line(capsys, code, fragment)
+    assert "--scheduler" in err
+    assert not store.exists()
+
+
+def test_scheduler_without_store_is_a_usage_error(tmp_path, capsys):
+    out = tmp_path / "x.extxyz"
+    code = main(FILL_STORE + ["-o", str(out), "--scheduler", "tcp://host:8786"])
+    _one_error_line(capsys, code, "--scheduler goes with --store")
+    assert not out.exists()

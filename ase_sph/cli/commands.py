@@ -213,6 +213,9 @@ def run_fill(args: argparse.Namespace) -> int:
     case, output, fmt, force = _fill_from_args(args)
     if args.store is not None:
         return _fill_store(args, case)
+    if args.scheduler is not None:
+        # Without --store nothing runs on dask: a silently ignored address misleads.
+        raise UsageError("--scheduler goes with --store (a fill to a file runs here)")
 
     def make() -> ParticleSet:
         if case is not None:
@@ -233,16 +236,53 @@ def run_fill(args: argparse.Namespace) -> int:
     return _make_and_write(make, output, fmt, force, args)
 
 
+def _scheduler_address(address: str) -> str:
+    """``--scheduler``, checked by dask's own address parser before any work is done.
+
+    Raises
+    ------
+    InputError
+        If dask knows no such scheme, or the address has no valid host and port.
+    """
+    from ..extras import require
+
+    require("distributed", "fill --store", extra="scale")
+    from distributed.comm.addressing import parse_address
+    from distributed.comm.registry import backends
+
+    scheme, location = parse_address(address)  # no scheme: dask's default (tcp)
+    if scheme not in backends:
+        raise InputError(f"--scheduler {address!r}: unknown address scheme {scheme!r}; "
+                         f"dask knows {', '.join(sorted(backends))}")
+    try:
+        # A scheme may be registered and still unusable (dask keeps 'ucx' as a
+        # stub that cannot connect): a connector is what Client needs first.
+        backends[scheme].get_connector()
+    except Exception as exc:  # whatever the backend raises, the address is refused
+        raise InputError(f"--scheduler {address!r}: dask cannot connect over {scheme} here "
+                         f"({type(exc).__name__}: {exc})") from None
+    try:
+        _, port = backends[scheme].get_address_host_port(location)
+    except NotImplementedError:  # a scheme without host and port (inproc)
+        return address
+    except ValueError as exc:
+        raise InputError(f"--scheduler {address!r} is not a dask address: {exc}") from None
+    if not 0 < port < 65536:
+        raise InputError(f"--scheduler {address!r}: port must be 1 to 65535, got {port}")
+    return address
+
+
 def _fill_store(args: argparse.Namespace, case: Case | None) -> int:
     """fill --store: the same particles, written chunk by chunk on a Dask cluster."""
     if case is not None or args.output is not None:
         raise UsageError("--store writes the set itself: drop --case and -o")
     from ..store import fill_to_store
 
+    scheduler = None if args.scheduler is None else _scheduler_address(args.scheduler)
     stored = fill_to_store(
         _domain_from_args(args), _net_from_args(args), args.store, density=args.density,
         mass=args.mass or "consistent", h=args.h, h_factor=args.h_factor, origin=args.origin,
-        periodic=args.periodic, client=args.scheduler, chunk_particles=args.chunk_particles,
+        periodic=args.periodic, client=scheduler, chunk_particles=args.chunk_particles,
         force=args.force,
     )
     payload = {"store": args.store, "particles": len(stored)}
