@@ -7,10 +7,12 @@ that names the bad value; the command line with one line on stderr, exit 2
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
+import ase_sph
 from ase_sph.cli import main
-from ase_sph.errors import CaseError
+from ase_sph.errors import CaseError, InputError
 
 from conftest import optional
 
@@ -110,3 +112,33 @@ def test_scheduler_without_store_is_a_usage_error(tmp_path, capsys):
     code = main(FILL_STORE + ["-o", str(out), "--scheduler", "tcp://host:8786"])
     _one_error_line(capsys, code, "--scheduler goes with --store")
     assert not out.exists()
+
+
+# --- weak row: orient's Miller indices ---
+
+@pytest.mark.parametrize("z", [(True, False, True), [True, 1, 1], np.array([True, False, False]),
+                               ("1", "1", "1")])
+def test_orient_refuses_booleans_and_strings_as_indices(z):
+    net = ase_sph.net("fcc", spacing=1.0)
+    with pytest.raises(InputError, match=r"z must be three numbers"):
+        ase_sph.orient(net, z=z)
+    with pytest.raises(InputError, match=r"x must be three numbers"):
+        ase_sph.orient(net, z=(0, 0, 1), x=z)
+
+
+@pytest.mark.parametrize("z", [(1e308,) * 3, (1e154, 1e154, 0.0), (1e-160, 0.0, 0.0)])
+def test_orient_refuses_indices_without_a_float64_direction(z):
+    # (1e308,) * 3 gave a turned cell of zero volume.
+    net = ase_sph.net("fcc", spacing=1.0)
+    with pytest.raises(InputError, match=r"z=\[.*\] has no direction in float64"):
+        ase_sph.orient(net, z=z)
+    with pytest.raises(InputError, match=r"x=\[.*\] has no direction in float64"):
+        ase_sph.orient(net, z=(0, 0, 1), x=z)
+
+
+def test_orient_still_takes_large_and_numpy_indices():
+    net = ase_sph.net("fcc", spacing=1.0)
+    turned = ase_sph.orient(net, z=(1e150, 1e150, 1e150))
+    reference = ase_sph.orient(net, z=np.array([1, 1, 1]))
+    np.testing.assert_allclose(turned.cell[:], reference.cell[:], atol=1e-12)
+    assert turned.get_volume() == pytest.approx(net.get_volume(), rel=1e-12)

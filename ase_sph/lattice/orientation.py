@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from numbers import Real
 
 import numpy as np
 from ase import Atoms
@@ -26,18 +27,52 @@ FloatArray = NDArray[np.float64]
 ANGLE_TOL = 1e-9
 
 
-def _direction(name: str, value: object) -> FloatArray:
-    """Three finite numbers, not all zero (Miller indices of a direction)."""
-    if isinstance(value, (bool, np.bool_)):
+def _is_number(item: object) -> bool:
+    # numpy's bool is no Real, Python's is: both are slips here, as are strings,
+    # which float() would read ("1" is not an index).
+    return isinstance(item, Real) and not isinstance(item, bool)
+
+
+def _direction(name: str, value: object, cell: FloatArray) -> FloatArray:
+    """The Cartesian vector ``u a + v b + w c`` of ``[u v w]``, of finite non-zero length.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the error message.
+    value : (3,) numbers
+        The direction in the basis of the cell vectors.
+    cell : (3, 3) float64
+        The cell vectors, one a row (length unit).
+
+    Raises
+    ------
+    InputError
+        For anything but three real numbers (booleans and strings too), for
+        zero or non-finite ones, and for indices whose Cartesian vector
+        overflows or underflows (``(1e308,) * 3``), which has no direction.
+    """
+    if isinstance(value, np.ndarray):
+        # A bool array's .tolist() gives bools, refused below like any other.
+        items: list[object] | None = value.reshape(-1).tolist()
+    else:
+        items = list(value) if isinstance(value, (list, tuple)) else None
+    if items is None or len(items) != 3 or not all(_is_number(item) for item in items):
         raise InputError(f"{name} must be three numbers [u, v, w], got {value!r}")
-    try:
-        array = np.array(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be three numbers [u, v, w], got {value!r}") from None
-    if array.shape != (3,) or not np.isfinite(array).all() or not array.any():
+    array = np.array(items, dtype=np.float64)
+    if not np.isfinite(array).all() or not array.any():
         raise InputError(f"{name} must be three finite numbers [u, v, w], not all zero, "
                          f"got {value!r}")
-    return array
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        vector = array @ cell
+        squared = float(vector @ vector)
+    # The norm is taken from the squared length: unless that is a finite normal
+    # float, the unit vector comes out inf, zero or inexact (no rotation at all).
+    if not (math.isfinite(squared) and squared >= np.finfo(np.float64).tiny):
+        raise InputError(f"{name}={array.tolist()} has no direction in float64: the squared "
+                         f"length of u a + v b + w c is {squared:g}; give indices of ordinary "
+                         "size")
+    return vector
 
 
 def integer_combinations(reach: int) -> NDArray[np.int64]:
@@ -90,12 +125,12 @@ def orientation_matrix(net: Atoms, *, z: object, x: object = None) -> FloatArray
     """
     atoms = as_atoms(net)
     cell = np.asarray(atoms.cell[:], dtype=np.float64)
-    e3 = _direction("z", z) @ cell
+    e3 = _direction("z", z, cell)
     e3 /= np.linalg.norm(e3)
     if x is None:
         e1 = _shortest_perpendicular(cell, e3)
     else:
-        e1 = _direction("x", x) @ cell
+        e1 = _direction("x", x, cell)
         sine = abs(float(e1 @ e3)) / float(np.linalg.norm(e1))
         if sine > ANGLE_TOL:
             angle = math.degrees(math.acos(min(1.0, sine)))
