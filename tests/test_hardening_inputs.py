@@ -7,6 +7,9 @@ that names the bad value; the command line with one line on stderr, exit 2
 
 from __future__ import annotations
 
+import math
+import sys
+
 import numpy as np
 import pytest
 
@@ -68,8 +71,15 @@ def test_deep_case_by_headers_names_depth_and_key(tmp_path, capsys):
 
 def test_deep_inline_case_refused_as_case_error(tmp_path, capsys):
     path = tmp_path / "deep.toml"
-    path.write_text(_nested_inline(1000))
-    code = main(["case", str(path)])
+    path.write_text(_nested_inline(1000))  # 3000 levels
+    # Python's default limit: other tests' tools may have raised it, and then
+    # tomllib would parse the file (and the depth check refuse it instead).
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(1000)
+    try:
+        code = main(["case", str(path)])
+    finally:
+        sys.setrecursionlimit(limit)
     _one_error_line(capsys, code, "nests inline arrays or tables too deeply")
 
 
