@@ -8,6 +8,7 @@ can turn any of them into a one-line message.
 from __future__ import annotations
 
 import math
+import re
 from numbers import Integral, Real
 
 __all__ = [
@@ -102,6 +103,38 @@ def validate_positive(name: str, value: object) -> float:
     if not math.isfinite(number) or number <= 0.0:
         raise InputError(f"{name} must be a positive finite number, got {value!r}")
     return number
+
+
+def validate_finite(name: str, value: object) -> float:
+    """Return ``value`` as a float if it is a finite real number (of either sign).
+
+    Raises
+    ------
+    InputError
+        If ``value`` is not a real number (a bool is not), or is NaN or infinite.
+    """
+    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
+        raise InputError(f"{name} must be a finite number, got {value!r}")
+    return float(value)
+
+
+#: What a name that files carry must look like (a body's, a user column's):
+#: an ASCII identifier, which every format of ase_sph can write as it is.
+IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+
+
+def validate_identifier(what: str, value: object) -> str:
+    """Return ``value`` if it matches :data:`IDENTIFIER` (a letter, then letters, digits, _).
+
+    Raises
+    ------
+    InputError
+        For anything else, naming ``what`` (e.g. ``"a body name"``) and the value.
+    """
+    if not isinstance(value, str) or IDENTIFIER.fullmatch(value) is None:
+        raise InputError(f"{what} must be a letter followed by letters, digits or _, "
+                         f"got {value!r}")
+    return value
 
 
 #: Every ``tol`` of ase_sph is relative (to the spacing, or to a distance), and

@@ -152,3 +152,77 @@ def test_orient_still_takes_large_and_numpy_indices():
     reference = ase_sph.orient(net, z=np.array([1, 1, 1]))
     np.testing.assert_allclose(turned.cell[:], reference.cell[:], atol=1e-12)
     assert turned.get_volume() == pytest.approx(net.get_volume(), rel=1e-12)
+
+
+# --- weak row: bodies(), with_fields(), hydrostatic() ---
+
+@pytest.fixture(scope="module")
+def water():
+    return ase_sph.fill(ase_sph.Box([0, 0, 0], [1, 1, 1]), ase_sph.net("fcc", spacing=0.1),
+                        density=1000.0)
+
+
+@pytest.mark.parametrize("name", ["my body", "", "1st", "n\u00e9v", "a-b"])
+def test_bodies_applies_its_name_pattern(water, name):
+    with pytest.raises(InputError, match="a body name must be a letter"):
+        ase_sph.bodies(**{name: water})
+
+
+def test_bodies_still_takes_identifiers(water):
+    joined = ase_sph.bodies(fluid=water, wall_2=water)
+    assert [b.name for b in joined.provenance.bodies] == ["fluid", "wall_2"]
+
+
+@pytest.mark.parametrize("fields, fragment", [
+    ({"velocity": (1.0, 2.0)}, r"velocity: the value has shape \(2,\), expected \(3,\) or"),
+    ({"velocity": lambda p: p[:, :2]}, r"velocity: f\(positions\) has shape \(\d+, 2\)"),
+    ({"internal_energy": np.ones(5)}, r"internal_energy: the value has shape \(5,\)"),
+    ({"velocity": (True, False, True)}, "velocity must be numbers"),
+    ({"velocity": [1, [2, 3]]}, "velocity must be numbers"),
+    ({"internal_energy": lambda p: None}, "internal_energy must be numbers"),
+])
+def test_with_fields_refuses_shapes_by_name(water, fields, fragment):
+    with pytest.raises(InputError, match=fragment):
+        ase_sph.with_fields(water, **fields)
+
+
+@pytest.mark.parametrize("energy", [-1.0, lambda p: 0.5 - p[:, 0]])
+def test_with_fields_refuses_negative_internal_energy(water, energy):
+    with pytest.raises(InputError, match="internal_energy must be at least 0"):
+        ase_sph.with_fields(water, internal_energy=energy)
+
+
+def test_with_fields_still_takes_constants_and_per_particle_values(water):
+    moved = ase_sph.with_fields(water, velocity=np.tile([1.0, 0.0, 0.0], (len(water), 1)),
+                                internal_energy=0.0)
+    np.testing.assert_array_equal(moved.columns["velocity"][:, 0], 1.0)
+    np.testing.assert_array_equal(moved.columns["internal_energy"], 0.0)
+
+
+def test_hydrostatic_refuses_a_density_ratio_beyond_its_bound(water):
+    from ase_sph.generate.bodies import MAX_DENSITY_CHANGE
+
+    # The audit's case: rho = 8.5 rho0 at the bottom of the column.
+    g, gamma, height = 9.81, 7.0, 1.0
+    c0 = math.sqrt(gamma * g * height / (8.5**gamma - 1.0))
+    with pytest.raises(InputError, match=r"rho / rho0 = [0-9.]+ at .* below the surface"):
+        ase_sph.hydrostatic(water, c0=c0, surface=height, body=None)
+    # Just inside and just outside the bound, from the Tait equation for the deepest particle.
+    deepest = height - float(water.positions[:, 2].min())
+    at_bound = math.sqrt(gamma * g * deepest / ((1 + MAX_DENSITY_CHANGE) ** gamma - 1.0))
+    still = ase_sph.hydrostatic(water, c0=at_bound * 1.001, surface=height, body=None)
+    assert still.density.max() / 1000.0 <= 1 + MAX_DENSITY_CHANGE
+    with pytest.raises(InputError, match="within 10% of rho0"):
+        ase_sph.hydrostatic(water, c0=at_bound * 0.999, surface=height, body=None)
+    # A surface far below the fluid: tension beyond the bound above it.
+    with pytest.raises(InputError, match="above the surface"):
+        ase_sph.hydrostatic(water, c0=20.0, surface=-3.0, body=None)
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    ({"surface": float("nan")}, "surface must be a finite number"),
+    ({"surface": 1.0, "axis": True}, "axis must be 0, 1 or 2"),
+])
+def test_hydrostatic_refuses_bad_surface_and_axis(water, kwargs, fragment):
+    with pytest.raises(InputError, match=fragment):
+        ase_sph.hydrostatic(water, c0=20.0, body=None, **kwargs)
