@@ -29,7 +29,8 @@ A domain is one key naming its kind. Box, sphere and cylinder take the flat
 list above or a table of named fields, the fields of
 :func:`ase_sph.domains.from_spec` (box: lo, hi; sphere: center, radius;
 cylinder: center, axis, radius, length); a mesh takes a file, relative to
-the case file (path; optional unit_scale, distance_band, sha256); union,
+the case file (path; optional unit_scale, distance_band, sha256); a
+polygon of the plane z = 0, for a 2D net, takes ``{ vertices = [[x, y], ...] }``; union,
 intersection and difference take a list of domains, each a table of one
 kind, nested about ten deep at most (:data:`MAX_DEPTH` levels of tables and
 arrays; a difference is its first domain less the others). TOML wants each
@@ -80,7 +81,7 @@ from typing import Any, Callable
 from ase import Atoms
 
 from .domains import DOMAIN_KINDS, csg, from_flat, from_spec
-from .errors import CaseError, InputError
+from .errors import CaseError, InputError, validate_identifier
 from .generate.fill import DEFAULT_MAX_PARTICLES, fill
 from .generate.origin import default_origin
 from .particles import ParticleSet
@@ -176,6 +177,8 @@ def _fields(kind: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
         return ("domains",), ()
     if kind == "mesh":
         return ("path",), ("unit_scale", "distance_band", "sha256")
+    if kind == "polygon":  # no flat form in the spec table: its list has any length
+        return ("vertices",), ()
     return tuple(name for name, _ in DOMAIN_KINDS[kind][1]), ()
 
 
@@ -402,17 +405,22 @@ class Case:
         """Fill the case's domain with its net, or make every body of a whole case."""
         if self.bodies:
             return self._fill_bodies()
-        return fill(
-            self.domain(),
-            self.net(),
-            density=self.get("material", "density"),
-            mass=self.get("particles", "mass", "consistent"),
-            h=self.get("particles", "h"),
-            h_factor=self.get("particles", "h_factor"),
-            origin=self.get("particles", "origin"),
-            periodic=self.get("particles", "periodic", False),
-            max_particles=self.get("particles", "max_particles", DEFAULT_MAX_PARTICLES),
-        )
+        domain, net = self.domain(), self.net()
+        (kind,) = self.values["domain"]
+        try:
+            return fill(
+                domain,
+                net,
+                density=self.get("material", "density"),
+                mass=self.get("particles", "mass", "consistent"),
+                h=self.get("particles", "h"),
+                h_factor=self.get("particles", "h_factor"),
+                origin=self.get("particles", "origin"),
+                periodic=self.get("particles", "periodic", False),
+                max_particles=self.get("particles", "max_particles", DEFAULT_MAX_PARTICLES),
+            )
+        except InputError as exc:  # a refusal of the fill is one of this file's keys
+            raise CaseError(f"{str(self.path)!r}: filling [domain] {kind}: {exc}") from None
 
 
 #: How deep tables and arrays may nest in a case file (``[domain]`` is level 1).
@@ -537,6 +545,11 @@ def _load_bodies(path: Path, raw: dict[str, Any]) -> Case:
     checked = {}
     for name, table in bodies.items():
         key = f"[bodies.{name}]"
+        try:
+            # The name becomes the body's, which bodies() checks only at fill time.
+            validate_identifier("a body name", name)
+        except InputError as exc:
+            raise CaseError(f"{where!r}: {key}: {exc}") from None
         try:
             body = _table(BODY, required=("density",))(key, table)
         except CaseError as exc:

@@ -226,3 +226,51 @@ def test_hydrostatic_refuses_a_density_ratio_beyond_its_bound(water):
 def test_hydrostatic_refuses_bad_surface_and_axis(water, kwargs, fragment):
     with pytest.raises(InputError, match=fragment):
         ase_sph.hydrostatic(water, c0=20.0, body=None, **kwargs)
+
+
+# --- weak rows: case files name the key of a fill-time refusal; polygons in case files ---
+
+def _run_case(tmp_path, capsys, text, fragment):
+    path = tmp_path / "case.toml"
+    path.write_text(text)
+    out = tmp_path / "out.extxyz"
+    code = main(["case", str(path), "-o", str(out)])
+    err = _one_error_line(capsys, code, fragment)
+    assert not out.exists()
+    return err
+
+
+def test_case_body_name_refused_at_load_with_its_key(tmp_path, capsys):
+    _run_case(tmp_path, capsys, NET + "[bodies.my-water]\nbox = [0, 0, 0, 1, 1, 1]\ndensity = 1\n",
+              "[bodies.my-water]: a body name must be a letter")
+
+
+@pytest.mark.parametrize("particles, domain, fragment", [
+    ("max_particles = 10", "box = [0, 0, 0, 1, 1, 1]", "above max_particles=10"),
+    ("", "box = [0, 0, 0, 0.01, 0.01, 0.01]", "holds no particle"),
+    ("periodic = true", "sphere = [0, 0, 0, 1]", "periodic=True needs"),
+])
+def test_one_domain_case_fill_refusal_names_the_file_and_key(tmp_path, capsys, particles, domain,
+                                                              fragment):
+    text = f"{NET}[particles]\n{particles}\n[domain]\n{domain}\n[material]\ndensity = 1\n"
+    err = _run_case(tmp_path, capsys, text, fragment)
+    kind = domain.split()[0]
+    assert f"case.toml': filling [domain] {kind}: " in err
+
+
+def test_polygon_in_a_case_file(tmp_path, capsys):
+    from ase_sph.case import load_case
+
+    path = tmp_path / "poly.toml"
+    path.write_text('[net]\nlattice = "hexagonal"\nspacing = 0.1\n[material]\ndensity = 1\n'
+                    "[domain]\npolygon = { vertices = [[0, 0], [1, 0], [0, 1]] }\n")
+    ps = load_case(path).fill()
+    expected = ase_sph.fill(ase_sph.Polygon([[0, 0], [1, 0], [0, 1]]),
+                            ase_sph.net("hexagonal", spacing=0.1), density=1.0)
+    np.testing.assert_array_equal(ps.positions, expected.positions)
+    assert main(["case", str(path)]) == 0
+    capsys.readouterr()
+    path.write_text(path.read_text().replace("vertices", "points"))
+    with pytest.raises(CaseError, match=r"unknown keys in \[domain\] polygon: \['points'\]; "
+                                         r"known: \['vertices'\]"):
+        load_case(path)
