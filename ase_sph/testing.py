@@ -5,7 +5,8 @@ Load it with ``pytest -p ase_sph.testing``, or with
 
 Assertion helpers (usable without the plugin too); each raises
 ``AssertionError`` saying what was expected and what was found, and returns
-what it measured when the check passes:
+what it measured when the check passes. Bad arguments (not a set, an order
+no point group has) are no failed assertion: they raise ``InputError``.
 
 - :func:`assert_space_group`: the space group of a net (spglib);
 - :func:`assert_neighbour_shells`: the neighbour counts of a net's shells;
@@ -21,7 +22,8 @@ that loading the plugin costs a pytest session nothing.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from numbers import Integral
+from typing import TYPE_CHECKING, Any, TypeGuard
 
 import pytest
 
@@ -66,6 +68,27 @@ def _net_of(value: object, what: str) -> "Atoms":
     return as_atoms(value)
 
 
+def _set_of(value: object, what: str) -> "ParticleSet":
+    """``value`` if it is a particle set; else InputError naming the helper and the type."""
+    from .errors import InputError
+    from .particles import ParticleSet
+
+    if not isinstance(value, ParticleSet):
+        raise InputError(f"{what} takes a ParticleSet, got {type(value).__name__}; make one "
+                         "with ase_sph.fill or ParticleSet.from_atoms")
+    return value
+
+
+def _whole(value: object) -> TypeGuard[Integral]:
+    # numpy's integers are Integral; True is an int but no count or group number.
+    return isinstance(value, Integral) and not isinstance(value, bool)
+
+
+#: Every crystallographic point group is a subgroup of m-3m (order 48) or
+#: 6/mmm (24), so by Lagrange its order divides 48; each divisor occurs.
+MAX_POINT_GROUP_ORDER = 48
+
+
 # --- space group -----------------------------------------------------------------
 
 
@@ -99,8 +122,8 @@ def assert_space_group(atoms: object, expected: int | str, *,
     from .lattice.symmetry import _known_symbols, _normalise, symmetry
 
     report = symmetry(_net_of(atoms, "assert_space_group"), symprec=symprec)
-    if isinstance(expected, int) and not isinstance(expected, bool):
-        if not 1 <= expected <= 230:
+    if _whole(expected):
+        if not 1 <= int(expected) <= 230:
             raise InputError(f"expected space-group number must be in 1..230, got {expected!r}")
         matches = report.number == expected
     elif isinstance(expected, str) and _normalise(expected) in _known_symbols():
@@ -155,7 +178,8 @@ def assert_neighbour_shells(
         If the counts differ (or the number of shells does), naming both
         and the shell distances.
     InputError
-        If ``counts`` is not one or two rows of whole numbers.
+        If ``counts`` is not one or two rows of whole numbers of at least 1
+        (a shell holds at least one neighbour).
     """
     import numpy as np
 
@@ -163,9 +187,11 @@ def assert_neighbour_shells(
     from .lattice.shells import neighbour_shells
 
     wanted = np.asarray(counts)
-    if wanted.ndim not in (1, 2) or wanted.size == 0 or wanted.dtype.kind not in "iu":
+    if wanted.ndim not in (1, 2) or wanted.size == 0 or wanted.dtype.kind not in "iu" \
+            or (wanted < 1).any():
         raise InputError(
-            f"counts must be one row (or one row per environment) of whole numbers, got {counts!r}"
+            f"counts must be one row (or one row per environment) of whole numbers of at "
+            f"least 1, got {counts!r}"
         )
     if n_shells is None and r_max is None:
         n_shells = int(wanted.shape[-1])
@@ -228,16 +254,21 @@ def assert_point_group(
     AssertionError
         If the group differs, naming both and the operations lost.
     InputError
-        If ``expected`` is not an order, a point-group symbol or a report.
+        If ``ps`` is not a particle set, or ``expected`` is not the order of a
+        point group (a divisor of 48), a point-group symbol or a report.
     """
     from .errors import InputError
     from .sph.pointgroup import PointGroupReport, point_group
 
-    report = point_group(ps, center=center, tol=tol)
+    if _whole(expected) and not (int(expected) >= 1
+                                 and MAX_POINT_GROUP_ORDER % int(expected) == 0):
+        raise InputError(f"expected order {expected!r} is no point group's: the orders are "
+                         f"the divisors of {MAX_POINT_GROUP_ORDER}")
+    report = point_group(_set_of(ps, "assert_point_group"), center=center, tol=tol)
     if isinstance(expected, PointGroupReport):
         matches = (expected.symbol, expected.order) == (report.symbol, report.order)
         wanted = f"{expected.symbol} (order {expected.order})"
-    elif isinstance(expected, int) and not isinstance(expected, bool):
+    elif _whole(expected):
         matches, wanted = report.order == expected, f"order {expected}"
     elif isinstance(expected, str) and _plain_symbol(expected) in POINT_GROUP_SYMBOLS:
         matches, wanted = _plain_symbol(expected) == report.symbol, repr(expected)
@@ -281,13 +312,14 @@ def assert_mass_consistent(ps: "ParticleSet", *, rtol: float = 1e-12) -> None:
         Naming the body, both sides and their relative difference; also
         when the set records no bodies, or a body no density or volume.
     InputError
-        If ``rtol`` is not a positive number.
+        If ``ps`` is not a particle set, or ``rtol`` is not a positive number.
     """
     import numpy as np
 
     from .errors import validate_positive
     from .particles import is_uniform
 
+    ps = _set_of(ps, "assert_mass_consistent")
     rtol = validate_positive("rtol", rtol)
     bodies = ps.provenance.bodies
     if not bodies:

@@ -274,3 +274,52 @@ def test_polygon_in_a_case_file(tmp_path, capsys):
     with pytest.raises(CaseError, match=r"unknown keys in \[domain\] polygon: \['points'\]; "
                                          r"known: \['vertices'\]"):
         load_case(path)
+
+
+# --- weak row: the pytest helpers answer bad arguments with InputError ---
+
+@pytest.fixture(scope="module")
+def ball():
+    return ase_sph.fill(ase_sph.Sphere([0, 0, 0], 3.0), ase_sph.net("fcc", spacing=1.0),
+                        density=1.0)
+
+
+@pytest.mark.parametrize("value", [None, ase_sph.net("fcc", spacing=1.0)])
+def test_assert_mass_consistent_refuses_what_is_not_a_set(value):
+    from ase_sph.testing import assert_mass_consistent
+
+    # Was AttributeError: 'Atoms' object has no attribute 'provenance'.
+    with pytest.raises(InputError, match="assert_mass_consistent takes a ParticleSet, got"):
+        assert_mass_consistent(value)
+
+
+@pytest.mark.parametrize("order", [0, -3, 5, 96])
+def test_assert_point_group_refuses_orders_no_group_has(ball, order):
+    from ase_sph.testing import assert_point_group
+
+    # Was an AssertionError, as if the set had lost symmetry.
+    with pytest.raises(InputError, match=f"expected order {order} is no point group's"):
+        assert_point_group(ball, order)
+
+
+def test_assert_point_group_refuses_atoms_by_its_own_name():
+    from ase_sph.testing import assert_point_group
+
+    with pytest.raises(InputError, match="assert_point_group takes a ParticleSet, got Atoms"):
+        assert_point_group(ase_sph.net("fcc", spacing=1.0), 48)
+
+
+def test_assert_neighbour_shells_refuses_counts_below_one():
+    from ase_sph.testing import assert_neighbour_shells
+
+    with pytest.raises(InputError, match="whole numbers of at least 1"):
+        assert_neighbour_shells(ase_sph.net("fcc", spacing=1.0), [-12, 6])
+
+
+def test_helpers_take_numpy_integers(ball):
+    from ase_sph.testing import assert_point_group, assert_space_group
+
+    assert assert_space_group(ase_sph.net("fcc", spacing=1.0), np.int64(225)).number == 225
+    assert assert_point_group(ball, np.int64(48)).order == 48
+    with pytest.raises(AssertionError, match="expected point group order 24"):
+        assert_point_group(ball, 24)

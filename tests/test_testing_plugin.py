@@ -176,5 +176,5 @@ def test_helpers_work_without_the_plugin():
 
     ps = fill(Sphere([0, 0, 0], 2.0), net("cubic", spacing=1.0), density=3.0)
     assert_mass_consistent(ps)
-    with pytest.raises(AssertionError, match=r"expected point group order 47, found m-3m"):
-        assert_point_group(ps, 47)
+    with pytest.raises(AssertionError, match=r"expected point group order 24, found m-3m"):
+        assert_point_group(ps, 24)
