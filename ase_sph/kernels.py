@@ -40,16 +40,66 @@ from numpy.typing import ArrayLike
 
 from .errors import InputError, validate_positive
 
-__all__ = ["Kernel", "get_kernel", "kernel_names", "KERNELS"]
+__all__ = ["Kernel", "MAX_H_POWER", "get_kernel", "kernel_names", "KERNELS",
+           "validate_smoothing_length"]
 
 Shape = Callable[[np.ndarray], np.ndarray]
 
+#: The highest power of h a kernel divides by: dW/dr in three dimensions, 1 / h**4.
+MAX_H_POWER = 4
 
-def _validate_h(h: object) -> np.ndarray:
+
+def _normalisation(sigma: float, h: np.ndarray, power: int) -> np.ndarray:
+    """``sigma / h**power``, with float64's overflow and underflow left to the caller."""
+    with np.errstate(over="ignore", under="ignore", divide="ignore"):
+        return sigma / h**power
+
+
+def _validate_h(h: object, sigma: float, power: int) -> np.ndarray:
+    """h as float64 if positive, finite, and ``sigma / h**power`` finite and positive.
+
+    An h of 1e-200 made h**3 underflow to 0 (W = inf * 0 = NaN), one of 1e308
+    overflow to inf (W = 0 everywhere): neither has a normalisation.
+    """
     values = np.asarray(h, dtype=np.float64)
     if not (np.isfinite(values).all() and (values > 0).all()):
         raise InputError(f"h must be positive finite numbers, got {h!r:.80}")
+    norm = _normalisation(sigma, values, power)
+    bad = ~(np.isfinite(norm) & (norm > 0))
+    if bad.any():
+        first = float(values[bad].reshape(-1)[0])
+        raise InputError(f"h={first!r} has no kernel normalisation in float64: sigma / h**{power} "
+                         f"= {float(norm[bad].reshape(-1)[0]):g}; give h in a unit near the "
+                         "particle spacing")
     return values
+
+
+def validate_smoothing_length(name: str, h: object) -> float:
+    """Return ``h`` (length unit) if every kernel can be evaluated with it.
+
+    Parameters
+    ----------
+    name : str
+        How the caller's parameter is named in the message (``"h"``, or
+        ``"h = h_factor * spacing"``).
+    h : float
+        The smoothing length.
+
+    Raises
+    ------
+    InputError
+        If h is not positive and finite, or ``1 / h**MAX_H_POWER`` (the
+        normalisation of dW/dr in 3 dimensions, up to the kernel's constant)
+        overflows or underflows float64: about h < 1e-77 or h > 1e77.
+    """
+    value = validate_positive(name, h)
+    norm = float(_normalisation(1.0, np.asarray(value, dtype=np.float64), MAX_H_POWER))
+    # Normal, not just positive: a subnormal 1 / h**4 has lost its precision.
+    if not (math.isfinite(norm) and norm >= np.finfo(np.float64).tiny):
+        raise InputError(f"{name} = {value!r} has no kernel normalisation in float64: "
+                         f"1 / h**{MAX_H_POWER} = {norm:g}; give lengths in a unit near "
+                         "the particle spacing")
+    return value
 
 
 def _validate_q(q: ArrayLike) -> np.ndarray:
@@ -113,16 +163,17 @@ class Kernel:
         Raises
         ------
         InputError
-            If some h is not positive and finite, or some r is negative.
+            If some h is not positive and finite, or gives no finite positive
+            ``sigma / h**dim`` (h = 1e-200: h**3 underflows), or some r is negative.
         """
         dim = _validate_dim(dim)
-        h = _validate_h(h)
+        h = _validate_h(h, self.sigma[dim - 1], dim)
         return self.sigma[dim - 1] / h**dim * self.w(np.asarray(r, dtype=np.float64) / h)
 
     def dW_dr(self, r: ArrayLike, h: float | np.ndarray, dim: int = 3) -> np.ndarray:
         """Radial derivative ``sigma_d / h**(d+1) * w'(r / h)`` (1 / length**(d+1))."""
         dim = _validate_dim(dim)
-        h = _validate_h(h)
+        h = _validate_h(h, self.sigma[dim - 1], dim + 1)
         return self.sigma[dim - 1] / h ** (dim + 1) * self.dw(np.asarray(r, dtype=np.float64) / h)
 
     def gradient(self, dx: ArrayLike, h: float | np.ndarray, dim: int = 3) -> np.ndarray:

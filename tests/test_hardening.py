@@ -80,7 +80,7 @@ def test_shell_grid_is_refused_with_its_estimate():
 
 
 def test_summary_of_a_huge_h_says_what_it_did_not_count():
-    ps = fill(Box([0, 0, 0], [1, 1, 1]), net("cubic", spacing=0.5), density=1.0, h=1e300)
+    ps = fill(Box([0, 0, 0], [1, 1, 1]), net("cubic", spacing=0.5), density=1.0, h=1e70)
     summary = ps.summary()
     assert summary.net_neighbours_inclusive is None
     assert "not counted" in str(summary)

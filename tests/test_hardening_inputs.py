@@ -8,6 +8,7 @@ that names the bad value; the command line with one line on stderr, exit 2
 from __future__ import annotations
 
 import math
+import re
 import sys
 
 import numpy as np
@@ -323,3 +324,54 @@ def test_helpers_take_numpy_integers(ball):
     assert assert_point_group(ball, np.int64(48)).order == 48
     with pytest.raises(AssertionError, match="expected point group order 24"):
         assert_point_group(ball, 24)
+
+
+# --- weak rows: smoothing lengths without a kernel normalisation ---
+
+@pytest.mark.parametrize("name", ase_sph.kernel_names())
+@pytest.mark.parametrize("h", [1e-200, 1e308])
+def test_kernel_refuses_h_without_normalisation(name, h):
+    kernel = ase_sph.get_kernel(name)
+    # W(0.5, 1e-200) was NaN (h**3 underflows: inf * 0); W(0.5, 1e308) was 0.
+    with pytest.raises(InputError, match=re.escape(f"h={h!r} has no kernel normalisation")):
+        kernel.W(0.5, h)
+    with pytest.raises(InputError, match=re.escape(f"h={h!r} has no kernel normalisation")):
+        kernel.dW_dr(0.5, [1.0, h])
+
+
+def test_kernel_still_evaluates_small_h_it_can_normalise():
+    kernel = ase_sph.get_kernel("cubic_spline")
+    assert kernel.W(0.0, 1e-100) == pytest.approx(kernel.sigma[2] * 1e300, rel=1e-12)
+    assert kernel.W(0.5, 1e-100) == 0.0
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    ({"h": 1e308}, r"h = 1e\+308 has no kernel normalisation"),
+    ({"h": 1e-78}, r"h = 1e-78 has no kernel normalisation"),
+    ({"h_factor": 1e300}, r"h = h_factor \* spacing = 1e\+300 \* 1.0 = 1e\+300 has no"),
+])
+def test_fill_refuses_h_without_normalisation(kwargs, fragment):
+    net = ase_sph.net("fcc", spacing=1.0)
+    with pytest.raises(InputError, match=fragment):
+        ase_sph.fill(ase_sph.Box([0, 0, 0], [3, 3, 3]), net, density=1.0, **kwargs)
+
+
+def test_fill_h_bound_is_where_one_over_h4_stops_being_a_normal_float():
+    from ase_sph.kernels import MAX_H_POWER
+
+    net = ase_sph.net("fcc", spacing=1.0)
+    tiny = np.finfo(np.float64).tiny
+    largest = float(tiny ** (-1.0 / MAX_H_POWER)) * 0.99
+    ps = ase_sph.fill(ase_sph.Box([0, 0, 0], [3, 3, 3]), net, density=1.0, h=largest)
+    assert ps.h[0] == largest
+    with pytest.raises(InputError, match="no kernel normalisation"):
+        ase_sph.fill(ase_sph.Box([0, 0, 0], [3, 3, 3]), net, density=1.0, h=largest * 1.03)
+
+
+def test_cli_and_case_refuse_h_without_normalisation(tmp_path, capsys):
+    code = main(["fill", "--lattice", "fcc", "--spacing", "1", "--box", "0", "0", "0", "3", "3",
+                 "3", "--density", "1", "--h", "1e308"])
+    _one_error_line(capsys, code, "h = 1e+308 has no kernel normalisation")
+    # In a whole case, the refusal names the body's key.
+    _run_case(tmp_path, capsys, NET + "[bodies.water]\nbox = [0, 0, 0, 1, 1, 1]\ndensity = 1\n"
+              "h = 1e308\n", "[bodies.water]: h = 1e+308 has no kernel normalisation")

@@ -21,6 +21,7 @@ from ase import Atoms
 
 from ..domains import describe, validate_domain
 from ..errors import InputError, validate_positive, validate_positive_int
+from ..kernels import validate_smoothing_length
 from ..lattice.nets import CUSTOM_H_FACTOR, as_atoms, net_spec
 from ..lattice.shells import DEFAULT_TOL
 from ..particles.provenance import Body, Net
@@ -63,13 +64,18 @@ def smoothing_length(
     Raises
     ------
     InputError
-        If the given ``h`` or ``h_factor`` is not a positive finite number.
+        If the given ``h`` or ``h_factor`` is not a positive finite number,
+        or the smoothing length has no kernel normalisation in float64
+        (:func:`ase_sph.kernels.validate_smoothing_length`: ``h=1e308``).
     """
     if h is not None:
-        return validate_positive("h", h)
+        return validate_smoothing_length("h", h)
     if h_factor is not None:
-        return validate_positive("h_factor", h_factor) * nn
-    return default_factor * nn
+        factor = validate_positive("h_factor", h_factor)
+        return validate_smoothing_length(f"h = h_factor * spacing = {factor!r} * {nn!r}",
+                                         factor * nn)
+    return validate_smoothing_length(f"h = {default_factor!r} * spacing = "
+                                     f"{default_factor!r} * {nn!r}", default_factor * nn)
 
 
 def _masses(density: float, volume: float, v_p: float, n: int) -> tuple[float, float]:
