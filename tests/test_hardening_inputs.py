@@ -375,3 +375,20 @@ def test_cli_and_case_refuse_h_without_normalisation(tmp_path, capsys):
     # In a whole case, the refusal names the body's key.
     _run_case(tmp_path, capsys, NET + "[bodies.water]\nbox = [0, 0, 0, 1, 1, 1]\ndensity = 1\n"
               "h = 1e308\n", "[bodies.water]: h = 1e+308 has no kernel normalisation")
+
+
+# --- weak row: neighbour_counts given what is not a set ---
+
+@pytest.mark.parametrize("function", ["neighbour_counts", "neighbour_statistics"])
+def test_neighbour_counts_of_atoms_says_how_to_make_a_set(function):
+    count = getattr(ase_sph, function)
+    net = ase_sph.net("fcc", spacing=1.0)
+    # Was AttributeError: 'Atoms' object has no attribute 'support_radius'.
+    with pytest.raises(InputError, match=f"{function} takes a ParticleSet or a StoredSet, got "
+                                         "Atoms; make a set with ase_sph.particles_from_atoms"):
+        count(net)
+    ps = ase_sph.fill(ase_sph.Box([0, 0, 0], [3, 3, 3]), net, density=1.0)
+    with pytest.raises(InputError, match=r"got Atoms; read it with ParticleSet.from_atoms"):
+        count(ps.to_atoms())
+    with pytest.raises(InputError, match="got ndarray"):
+        count(ps.positions)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any, Iterator
 
 import numpy as np
+from ase import Atoms
 from scipy.spatial import cKDTree
 
 from ..lattice.translations import MAX_TRANSLATIONS, periodic_images, repeats
@@ -24,6 +25,7 @@ from ..generate.plan import plan_fill
 from ..kernels import Kernel, get_kernel
 from .membership import fill_membership
 from ..particles import ParticleSet, is_uniform
+from ..particles.metadata import array_key
 from ..lattice.shells import DEFAULT_TOL, neighbour_shells
 
 __all__ = ["LatticeNeighbourhood", "NeighbourStatistics", "SiteOffsets", "lattice_neighbourhood",
@@ -491,9 +493,12 @@ def neighbour_counts(
     Raises
     ------
     InputError
-        If ``radius``, ``tol`` or ``method`` is out of range, or
+        If ``ps`` is not a set (an ``ase.Atoms``: make one with
+        :meth:`ParticleSet.from_atoms <ase_sph.ParticleSet.from_atoms>`), if
+        ``radius``, ``tol`` or ``method`` is out of range, or
         ``method='lattice'`` cannot serve the set (the message says why).
     """
+    _check_set(ps, "neighbour_counts")
     tol = validate_tol(tol)
     inclusive = validate_bool("inclusive", inclusive)
     method = validate_method(method)
@@ -542,6 +547,20 @@ def _lattice_for_counts(ps: ParticleSet, radii, inclusive: bool,
 
 def _is_stored(ps: object) -> bool:
     return not isinstance(ps, ParticleSet) and hasattr(ps, "lattice_map")
+
+
+def _check_set(ps: object, what: str) -> None:
+    """Refuse what is neither a set nor a store, before its missing attributes do."""
+    if isinstance(ps, ParticleSet) or _is_stored(ps):
+        return
+    hint = ""
+    if isinstance(ps, Atoms):
+        # Atoms written by ParticleSet.to_atoms carry the set's columns; others are a structure.
+        hint = ("; read it with ParticleSet.from_atoms(atoms)" if array_key("h") in ps.arrays else
+                "; make a set with ase_sph.particles_from_atoms(atoms, density=...), or fill a "
+                "domain with ase_sph.fill (ParticleSet.from_atoms reads Atoms of to_atoms)")
+    raise InputError(f"{what} takes a ParticleSet or a StoredSet, got "
+                     f"{type(ps).__name__}{hint}")
 
 
 def _stored_radius(stored: Any, radius: float | None, kernel: str | Kernel) -> float:
@@ -659,6 +678,7 @@ def neighbour_statistics(
     :class:`~ase_sph.store.StoredSet` the counts stay a dask array and the
     histogram is computed chunk by chunk.
     """
+    _check_set(ps, "neighbour_statistics")
     get_kernel(kernel)
     counts = neighbour_counts(ps, kernel=kernel, radius=radius, inclusive=inclusive, tol=tol,
                               method=method)
