@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import re
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -392,3 +393,73 @@ def test_neighbour_counts_of_atoms_says_how_to_make_a_set(function):
         count(ps.to_atoms())
     with pytest.raises(InputError, match="got ndarray"):
         count(ps.positions)
+
+
+# --- weak row: Ctrl-C at start-up ---
+
+def test_sigint_that_an_import_turns_into_import_error_is_an_interrupt(monkeypatch, capsys):
+    import os
+    import signal
+    import time
+
+    import ase_sph.cli as cli
+
+    def run(argv):
+        # What numpy's C initialisation does with a Ctrl-C: an ImportError.
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)
+        except KeyboardInterrupt:
+            raise ImportError('PyCapsule_Import could not import module "datetime"') from None
+        return 0
+
+    monkeypatch.setattr(cli, "_run", run)
+    code = main(["shells"])
+    _one_error_line(capsys, code, "ase-sph: interrupted", exit_code=130)
+    # The handler is main's only while it runs.
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+_INTERRUPT_IMPORT = """
+import runpy, sys, time
+
+class Finder:
+    def find_spec(self, name, path=None, target=None):
+        if name == {module!r}:
+            {action}
+        return None
+
+sys.meta_path.insert(0, Finder())
+sys.argv = ["ase-sph", "shells", "--lattice", "fcc"]
+runpy.run_module("ase_sph", run_name="__main__", alter_sys=True)
+"""
+
+
+def _interrupted_run(module, action, *, signal_when_ready=False):
+    import os
+    import signal
+    import subprocess
+
+    code = _INTERRUPT_IMPORT.format(module=module, action=action)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(Path(ase_sph.__file__).parents[1]), os.environ.get("PYTHONPATH", "")])}
+    process = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, env=env)
+    if signal_when_ready:
+        assert process.stdout.readline() == "ready\n"
+        process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=60)
+    return process.returncode, out, err
+
+
+def test_interrupt_while_the_cli_itself_is_imported_is_one_line():
+    # Before main() runs: python -m ase_sph importing ase_sph.cli.
+    code, out, err = _interrupted_run("ase_sph.cli", "raise KeyboardInterrupt")
+    assert (code, out, err) == (130, "", "ase-sph: interrupted\n")
+
+
+def test_sigint_during_an_import_in_main_is_one_line():
+    code, out, err = _interrupted_run(
+        "ase_sph.cli.commands", "print('ready', flush=True); time.sleep(30)",
+        signal_when_ready=True)
+    assert (code, out, err) == (130, "", "ase-sph: interrupted\n")
