@@ -463,3 +463,37 @@ def test_sigint_during_an_import_in_main_is_one_line():
         "ase_sph.cli.commands", "print('ready', flush=True); time.sleep(30)",
         signal_when_ready=True)
     assert (code, out, err) == (130, "", "ase-sph: interrupted\n")
+
+
+# --- weak row: ase-sph info of a Zarr store ---
+
+def test_info_of_a_path_that_is_no_store_says_so(tmp_path, capsys):
+    optional("zarr")
+    empty = tmp_path / "x.zarr"
+    empty.mkdir()
+    # Was: "cannot read ... as bundletrajectory" (ASE's guess for a directory).
+    _one_error_line(capsys, main(["info", str(empty)]), "is not a complete ase_sph store")
+    _one_error_line(capsys, main(["info", str(tmp_path / "none.zarr")]), "no such directory")
+    _one_error_line(capsys, main(["info", str(empty), "--format", "extxyz"]),
+                    "is a Zarr store, which takes no --format")
+
+
+def test_info_of_a_store_is_the_summary_of_its_set(tmp_path, capsys):
+    distributed = optional("distributed")
+    optional("zarr")
+    import json
+
+    from ase_sph.store import fill_to_store
+
+    domain, net = ase_sph.Sphere([0, 0, 0], 3.0), ase_sph.net("fcc", spacing=1.0)
+    with distributed.Client(processes=False, n_workers=1, threads_per_worker=1,
+                            dashboard_address=":0") as client:
+        fill_to_store(domain, net, tmp_path / "ball.zarr", density=2.0, client=client,
+                      chunk_particles=50)
+    capsys.readouterr()
+    assert main(["info", str(tmp_path / "ball.zarr"), "--json", "--neighbours"]) == 0
+    out, err = capsys.readouterr()
+    expected = ase_sph.fill(domain, net, density=2.0)
+    payload = json.loads(out)
+    assert payload["summary"] == json.loads(json.dumps(expected.summary().as_dict()))
+    assert payload["neighbours"]["radius"] == pytest.approx(2.0 * float(expected.h[0]))

@@ -329,8 +329,29 @@ def _make_and_write(make, output: str | None, fmt: str | None, force: bool,
     return 0
 
 
+def _is_store(path: str) -> bool:
+    """Whether ``path`` names a Zarr store (fill --store's), which no file reader takes."""
+    target = Path(path)
+    return target.suffix.lower() == ".zarr" or (target.is_dir() and (target / "zarr.json").is_file())
+
+
+def _store_for_info(args: argparse.Namespace) -> ParticleSet:
+    """The set of a store, in memory for its summary (refused if the machine cannot hold it)."""
+    if args.format is not None:
+        raise UsageError(f"{args.file!r} is a Zarr store, which takes no --format")
+    from ..generate.budget import check_count
+    from ..store import open_store
+
+    stored = open_store(args.file)
+    # The summary is a set's: in memory, at a fill's cost per particle (uniform
+    # columns stay views). A store has no max_particles, only the machine's memory.
+    check_count(len(stored), len(stored), f"summarising the store {args.file!r} in memory",
+                exact=True)
+    return stored.compute()
+
+
 def run_info(args: argparse.Namespace) -> int:
-    ps = read_set(args.file, format=args.format)
+    ps = _store_for_info(args) if _is_store(args.file) else read_set(args.file, format=args.format)
     summary = ps.summary(kernel=args.kernel)
     stats = neighbour_statistics(ps, kernel=args.kernel) if args.neighbours else None
     if args.json:

@@ -259,7 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the summary of a particle set written by ase-sph fill.",
         epilog="example: ase-sph info block.extxyz --neighbours",
     )
-    info.add_argument("file", help="a particle set file in any of ase_sph's formats")
+    info.add_argument("file", help="a particle set file in any of ase_sph's formats, or a "
+                                   "Zarr store written by fill --store")
     info.add_argument("--format", help="input format (default: from the extension)")
     info.add_argument("--neighbours", action="store_true",
                       help="also count every particle's neighbours within the kernel support")
