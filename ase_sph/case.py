@@ -29,10 +29,12 @@ A domain is one key naming its kind. Box, sphere and cylinder take the flat
 list above or a table of named fields, the fields of
 :func:`ase_sph.domains.from_spec` (box: lo, hi; sphere: center, radius;
 cylinder: center, axis, radius, length); a mesh takes a file, relative to
-the case file (path; optional unit_scale, distance_band, sha256); union,
+the case file (path; optional unit_scale, distance_band, sha256); a
+polygon of the plane z = 0, for a 2D net, takes ``{ vertices = [[x, y], ...] }``; union,
 intersection and difference take a list of domains, each a table of one
-kind, nested as deep as wished (a difference is its first domain less the
-others). TOML wants each inline table on one line; arrays may span lines::
+kind, nested about ten deep at most (:data:`MAX_DEPTH` levels of tables and
+arrays; a difference is its first domain less the others). TOML wants each
+inline table on one line; arrays may span lines::
 
     [domain.difference]
     domains = [
@@ -88,7 +90,7 @@ from typing import Any, Callable
 from ase import Atoms
 
 from .domains import DOMAIN_KINDS, csg, from_flat, from_spec
-from .errors import CaseError, InputError
+from .errors import CaseError, InputError, validate_identifier
 from .generate.fill import DEFAULT_MAX_PARTICLES, fill
 from .generate.origin import default_origin
 from .particles import ParticleSet
@@ -243,6 +245,8 @@ def _fields(kind: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
         return ("domains",), ()
     if kind == "mesh":
         return ("path",), ("unit_scale", "distance_band", "sha256")
+    if kind == "polygon":  # no flat form in the spec table: its list has any length
+        return ("vertices",), ()
     return tuple(name for name, _ in DOMAIN_KINDS[kind][1]), ()
 
 
@@ -493,17 +497,49 @@ class Case:
         """Fill the case's domain with its net, or make every body of a whole case."""
         if self.bodies:
             return self._fill_bodies()
-        return fill(
-            self.domain(),
-            self.net(),
-            density=self.get("material", "density"),
-            mass=self.get("particles", "mass", "consistent"),
-            h=self.get("particles", "h"),
-            h_factor=self.get("particles", "h_factor"),
-            origin=self.get("particles", "origin"),
-            periodic=self.get("particles", "periodic", False),
-            max_particles=self.get("particles", "max_particles", DEFAULT_MAX_PARTICLES),
-        )
+        domain, net = self.domain(), self.net()
+        (kind,) = self.values["domain"]
+        try:
+            return fill(
+                domain,
+                net,
+                density=self.get("material", "density"),
+                mass=self.get("particles", "mass", "consistent"),
+                h=self.get("particles", "h"),
+                h_factor=self.get("particles", "h_factor"),
+                origin=self.get("particles", "origin"),
+                periodic=self.get("particles", "periodic", False),
+                max_particles=self.get("particles", "max_particles", DEFAULT_MAX_PARTICLES),
+            )
+        except InputError as exc:  # a refusal of the fill is one of this file's keys
+            raise CaseError(f"{str(self.path)!r}: filling [domain] {kind}: {exc}") from None
+
+
+#: How deep tables and arrays may nest in a case file (``[domain]`` is level 1).
+#: Each level of union, intersection or difference takes three (its table, its
+#: ``domains`` list, the part's table), so this allows about ten combinations inside
+#: one another, more than a hand-written case holds; and it is far below the
+#: depth at which the parser (about 330 inline tables on a default stack) or the
+#: checks below, which recurse once a level, would exhaust Python's stack.
+MAX_DEPTH = 32
+
+
+def _check_depth(path: Path, raw: dict[str, Any]) -> None:
+    """Refuse a case nested deeper than :data:`MAX_DEPTH`, naming the key; without recursing."""
+    stack: list[tuple[str, Any, int]] = [("", raw, 0)]
+    while stack:
+        key, value, depth = stack.pop()
+        if isinstance(value, dict):
+            children = [(f"{key}.{k}" if key else str(k), v) for k, v in value.items()]
+        elif isinstance(value, list):
+            children = [(f"{key}[{i}]", v) for i, v in enumerate(value)]
+        else:
+            continue
+        if depth > MAX_DEPTH:
+            raise CaseError(f"{str(path)!r}: {key} is nested {depth} tables or arrays deep; "
+                            f"a case file nests at most {MAX_DEPTH}")
+        # Reversed onto the stack, so that the first too-deep key in the file is named.
+        stack.extend((k, v, depth + 1) for k, v in reversed(children))
 
 
 def load_case(path: str | Path) -> Case:
@@ -512,8 +548,9 @@ def load_case(path: str | Path) -> Case:
     Raises
     ------
     CaseError
-        If the file cannot be read or parsed, or a section or key is unknown,
-        missing or of the wrong type; the message names it.
+        If the file cannot be read or parsed, a section or key is unknown,
+        missing or of the wrong type, or tables and arrays nest deeper than
+        :data:`MAX_DEPTH`; the message names it.
     """
     path = Path(path)
     if os.path.exists(path) and not os.path.isfile(path):  # a FIFO would block the open
@@ -528,6 +565,12 @@ def load_case(path: str | Path) -> Case:
         raise CaseError(f"case file {str(path)!r} is not valid TOML: {exc}") from None
     except UnicodeDecodeError:
         raise CaseError(f"case file {str(path)!r} is not UTF-8 text (TOML)") from None
+    except RecursionError:
+        # tomllib parses inline arrays and tables recursively: too deep for the
+        # stack is too deep for a case, which would be refused below anyway.
+        raise CaseError(f"case file {str(path)!r} nests inline arrays or tables too deeply "
+                        f"to parse; a case file nests at most {MAX_DEPTH}") from None
+    _check_depth(path, raw)
     unknown = sorted(set(raw) - set(SCHEMA) - {"bodies"})
     if unknown:
         raise CaseError(f"{str(path)!r}: unknown sections {unknown}; "
@@ -597,6 +640,11 @@ def _load_bodies(path: Path, raw: dict[str, Any]) -> Case:
     checked = {}
     for name, table in bodies.items():
         key = f"[bodies.{name}]"
+        try:
+            # The name becomes the body's, which bodies() checks only at fill time.
+            validate_identifier("a body name", name)
+        except InputError as exc:
+            raise CaseError(f"{where!r}: {key}: {exc}") from None
         try:
             body = _table(BODY, required=("density",))(key, table)
         except CaseError as exc:

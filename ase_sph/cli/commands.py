@@ -214,6 +214,9 @@ def run_fill(args: argparse.Namespace) -> int:
     case, output, fmt, force = _fill_from_args(args)
     if args.store is not None:
         return _fill_store(args, case)
+    if args.scheduler is not None:
+        # Without --store nothing runs on dask: a silently ignored address misleads.
+        raise UsageError("--scheduler goes with --store (a fill to a file runs here)")
 
     def make() -> ParticleSet:
         if case is not None:
@@ -234,16 +237,53 @@ def run_fill(args: argparse.Namespace) -> int:
     return _make_and_write(make, output, fmt, force, args)
 
 
+def _scheduler_address(address: str) -> str:
+    """``--scheduler``, checked by dask's own address parser before any work is done.
+
+    Raises
+    ------
+    InputError
+        If dask knows no such scheme, or the address has no valid host and port.
+    """
+    from ..extras import require
+
+    require("distributed", "fill --store", extra="scale")
+    from distributed.comm.addressing import parse_address
+    from distributed.comm.registry import backends
+
+    scheme, location = parse_address(address)  # no scheme: dask's default (tcp)
+    if scheme not in backends:
+        raise InputError(f"--scheduler {address!r}: unknown address scheme {scheme!r}; "
+                         f"dask knows {', '.join(sorted(backends))}")
+    try:
+        # A scheme may be registered and still unusable (dask keeps 'ucx' as a
+        # stub that cannot connect): a connector is what Client needs first.
+        backends[scheme].get_connector()
+    except Exception as exc:  # whatever the backend raises, the address is refused
+        raise InputError(f"--scheduler {address!r}: dask cannot connect over {scheme} here "
+                         f"({type(exc).__name__}: {exc})") from None
+    try:
+        _, port = backends[scheme].get_address_host_port(location)
+    except NotImplementedError:  # a scheme without host and port (inproc)
+        return address
+    except ValueError as exc:
+        raise InputError(f"--scheduler {address!r} is not a dask address: {exc}") from None
+    if not 0 < port < 65536:
+        raise InputError(f"--scheduler {address!r}: port must be 1 to 65535, got {port}")
+    return address
+
+
 def _fill_store(args: argparse.Namespace, case: Case | None) -> int:
     """fill --store: the same particles, written chunk by chunk on a Dask cluster."""
     if case is not None or args.output is not None:
         raise UsageError("--store writes the set itself: drop --case and -o")
     from ..store import fill_to_store
 
+    scheduler = None if args.scheduler is None else _scheduler_address(args.scheduler)
     stored = fill_to_store(
         _domain_from_args(args), _net_from_args(args), args.store, density=args.density,
         mass=args.mass or "consistent", h=args.h, h_factor=args.h_factor, origin=args.origin,
-        periodic=args.periodic, client=args.scheduler, chunk_particles=args.chunk_particles,
+        periodic=args.periodic, client=scheduler, chunk_particles=args.chunk_particles,
         force=args.force,
     )
     payload = {"store": args.store, "particles": len(stored)}
@@ -292,36 +332,28 @@ def _make_and_write(make, output: str | None, fmt: str | None, force: bool,
 
 
 def _is_store(path: str) -> bool:
-    """A Zarr store's path: a ``.zarr`` name or a directory with a ``zarr.json``."""
-    return path.rstrip("/").endswith(".zarr") or (Path(path) / "zarr.json").is_file()
+    """Whether ``path`` names a Zarr store (fill --store's), which no file reader takes."""
+    target = Path(path)
+    return target.suffix.lower() == ".zarr" or (target.is_dir() and (target / "zarr.json").is_file())
 
 
-def _info_store(args: argparse.Namespace) -> int:
-    """info of a store: what open_store found, without loading the set."""
+def _store_for_info(args: argparse.Namespace) -> ParticleSet:
+    """The set of a store, in memory for its summary (refused if the machine cannot hold it)."""
+    if args.format is not None:
+        raise UsageError(f"{args.file!r} is a Zarr store, which takes no --format")
+    from ..generate.budget import check_count
     from ..store import open_store
 
     stored = open_store(args.file)
-    body = stored.provenance.single
-    info = {"store": args.file, "particles": len(stored), "chunk_particles": stored.chunk_particles,
-            "lattice": stored.lattice, "spacing": stored.spacing,
-            "domain": None if body is None else body.domain_text,
-            **{name: stored.uniform_value(name) for name in ("masses", "h", "rho")}}
-    # neighbour_statistics serves a StoredSet chunk by chunk.
-    stats = (neighbour_statistics(stored, kernel=args.kernel)  # type: ignore[arg-type]
-             if args.neighbours else None)
-    if args.json:
-        _print_json({"summary": info, "neighbours": None if stats is None else stats.as_dict()})
-        return 0
-    print("\n".join(f"{key:<20} {value}" for key, value in info.items()))
-    if stats is not None:
-        print(stats)
-    return 0
+    # The summary is a set's: in memory, at a fill's cost per particle (uniform
+    # columns stay views). A store has no max_particles, only the machine's memory.
+    check_count(len(stored), len(stored), f"summarising the store {args.file!r} in memory",
+                exact=True)
+    return stored.compute()
 
 
 def run_info(args: argparse.Namespace) -> int:
-    if args.format is None and _is_store(args.file):
-        return _info_store(args)
-    ps = read_set(args.file, format=args.format)
+    ps = _store_for_info(args) if _is_store(args.file) else read_set(args.file, format=args.format)
     summary = ps.summary(kernel=args.kernel)
     stats = neighbour_statistics(ps, kernel=args.kernel) if args.neighbours else None
     if args.json:
