@@ -46,3 +46,18 @@ def optional(module: str):
     return pytest.importorskip(
         module, reason=f"needs the {extra!r} extra (pip install \"ase_sph[{extra}]\"): "
                        f"{module} is not installed")
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture
+def small_mesh_grid(monkeypatch):
+    """Meshes classify far points on a grid of 2**16 voxels, not the shipped 2**22.
+
+    For tests whose subject is not the grid: the grid only decides points far
+    from the surface at once, and every answer near it is exact either way;
+    a 2**22 grid costs about 0.5 s a mesh.
+    """
+    voxels = pytest.importorskip("ase_sph.domains.mesh.voxels")
+    monkeypatch.setattr(voxels, "GRID_VOXELS", 2**16)

@@ -18,6 +18,9 @@ from ase_sph.cli import main
 from ase_sph.errors import FileExistsInputError
 from ase_sph.io.atomic import atomic_write
 
+# The grid is not the subject here (see conftest.small_mesh_grid).
+pytestmark = pytest.mark.usefixtures("small_mesh_grid")
+
 BOX = ["--box", "0", "0", "0", "0.004", "0.004", "0.004"]
 FILL = ["fill", "--spacing", "0.001", "--density", "1000", *BOX]
 

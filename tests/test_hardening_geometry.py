@@ -18,6 +18,9 @@ import ase_sph
 from ase_sph import Box, Rectangle, Union
 from brute import lattice_candidates, named_nets
 
+# The grid is not the subject here (see conftest.small_mesh_grid).
+pytestmark = pytest.mark.usefixtures("small_mesh_grid")
+
 
 # --- cause 8: Box - Box with the lattice on a face of the subtrahend -----------
 

@@ -28,6 +28,9 @@ from ase_sph.cli import main  # noqa: E402
 from ase_sph.domains import Mesh  # noqa: E402
 from ase_sph.errors import DomainError, InputError  # noqa: E402
 
+# The grid is not the subject here (see conftest.small_mesh_grid).
+pytestmark = pytest.mark.usefixtures("small_mesh_grid")
+
 
 def _box(lo, hi, inward=False):
     """Vertices and faces of the box [lo, hi], faces outward (or inward)."""
