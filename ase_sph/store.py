@@ -40,8 +40,6 @@ import contextlib
 import os
 import secrets
 import shutil
-import signal
-import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -54,6 +52,7 @@ from .domains import describe
 from .errors import EmptyDomainError, FileExistsInputError, FormatError, InputError
 from .errors import validate_positive, validate_positive_int
 from .extras import require
+from .io.atomic import signal_guard
 from .generate.plan import DEFAULT_CHUNK_PARTICLES, ChunkTask, plan_from_setup, prepare
 from .generate.fill import (_masses, _smoothing_length, _validate_mass_rule, default_h_factor,
                             varying_species)
@@ -81,42 +80,18 @@ def _hidden_beside(target: Path, kind: str) -> Path:
     return target.with_name(f".{target.name}.{secrets.token_hex(4)}.{kind}")
 
 
-class _Interrupted(BaseException):
-    """SIGTERM or SIGHUP arrived while a store was being written."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(f"interrupted by signal {signum}")
-        self.signum = signum
-
-
 @contextlib.contextmanager
 def _signals_as_exceptions() -> Iterator[None]:
     """Turn SIGTERM and SIGHUP into an exception while the block runs (main thread only).
 
-    The clean-up of the temporary store then runs; the signal is delivered
-    again afterwards, so that the process dies of it as it would have.
+    The one guard of :func:`ase_sph.io.atomic.signal_guard`, armed for the
+    whole block: the clean-up of the temporary store runs, and the signal
+    is delivered again afterwards, so that the process dies of it as it
+    would have. A handler someone else chose is left in place.
     """
-    if threading.current_thread() is not threading.main_thread():
+    note = "while writing a store, whose temporary directory was removed"
+    with signal_guard() as guard, guard.interruptible(note):
         yield
-        return
-    names = [n for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n)]
-    numbers = [getattr(signal, n) for n in names]
-
-    def handler(signum, frame):
-        raise _Interrupted(signum)
-
-    previous = {s: signal.signal(s, handler) for s in numbers}
-    try:
-        yield
-    except _Interrupted as exc:
-        for s, old in previous.items():
-            signal.signal(s, old)
-        previous = {}
-        os.kill(os.getpid(), exc.signum)
-        raise
-    finally:
-        for s, old in previous.items():
-            signal.signal(s, old)
 
 
 def _metadata_set(columns_first: Mapping[str, np.ndarray], cell, provenance: Provenance) -> ParticleSet:

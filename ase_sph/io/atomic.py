@@ -31,7 +31,7 @@ from typing import Any, Callable, Iterator, Mapping, Union
 
 from ..errors import FileExistsInputError
 
-__all__ = ["FileExistsInputError", "atomic_write", "atomic_write_files"]
+__all__ = ["FileExistsInputError", "atomic_write", "atomic_write_files", "signal_guard"]
 
 Writer = Callable[[str], None]
 _Handler = Union[Callable[[int, Union[FrameType, None]], Any], int, signal.Handlers, None]
@@ -240,8 +240,9 @@ class _Interrupted(BaseException):
 class _Unguarded:
     """The session of a thread that may not touch signal handlers."""
 
-    def run(self, write: Writer, temporary: str, target: Path) -> None:
-        write(temporary)
+    @contextmanager
+    def interruptible(self, while_doing: str) -> Iterator[None]:
+        yield
 
 
 class _SignalGuard:
@@ -279,14 +280,19 @@ class _SignalGuard:
         self.armed = True
         self._interrupt()
 
-    def run(self, write: Writer, temporary: str, target: Path) -> None:
-        """Call ``write(temporary)``; a terminating signal raises inside it."""
+    @contextmanager
+    def interruptible(self, while_doing: str) -> Iterator[None]:
+        """Run the block armed: a terminating signal raises inside it.
+
+        Disarmed again on the way out, so that whatever cleans up after the
+        block (publishing, removing temporaries) runs to its end.
+        """
         try:
             self.arm()
-            write(temporary)
+            yield
         except _Interrupted as interrupted:
             # Seen only if delivering the signal again does not end the process.
-            interrupted.add_note(f"while writing {str(target)!r}, which was left as it was")
+            interrupted.add_note(while_doing)
             raise
         finally:
             self.armed = False
@@ -324,11 +330,27 @@ _UNGUARDED = _Unguarded()
 
 
 @contextmanager
-def _signal_session() -> Iterator[_SignalGuard | _Unguarded]:
+def signal_guard() -> Iterator[_SignalGuard | _Unguarded]:
     """Clean up on SIGTERM and SIGHUP during the block, if this is the main thread.
 
-    Nested writes share the handlers the outermost one installed; each
-    disarms the handler while it publishes and cleans up.
+    The one signal guard of ase_sph: every atomic write runs in one, and so
+    does :func:`ase_sph.store.fill_to_store`. Within the block, only what
+    runs under ``guard.interruptible(note)`` is interrupted (by a
+    BaseException carrying ``note``); a signal arriving elsewhere waits. When the block
+    ends, the handlers there were before are restored and the signal is
+    delivered again, so that the process dies of it as it would have.
+
+    Nested guards share the handlers the outermost one installed; each
+    disarms the handler while it cleans up.
+
+    Examples
+    --------
+    >>> with signal_guard() as guard:
+    ...     try:
+    ...         with guard.interruptible("while doing the work, which was undone"):
+    ...             pass  # the work
+    ...     except BaseException:
+    ...         raise  # after undoing the work
     """
     if threading.current_thread() is not threading.main_thread():
         yield _UNGUARDED
@@ -396,12 +418,14 @@ def atomic_write_files(writers: Mapping[str | os.PathLike, Writer], *, force: bo
         for target in targets:
             if os.path.lexists(target):
                 _refuse_existing(target)
-    with _signal_session() as session:
+    with signal_guard() as guard:
         temporaries: list[str] = []
         try:
             for target, write in zip(targets, writers.values()):
                 temporaries.append(_create_temporary(target))
-                session.run(write, temporaries[-1], target)
+                note = f"while writing {str(target)!r}, which was left as it was"
+                with guard.interruptible(note):
+                    write(temporaries[-1])
             _publish_all(temporaries, targets, force)
         finally:
             _remove_temporaries(temporaries)
