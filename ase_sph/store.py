@@ -605,35 +605,26 @@ def write_h5part(stored: StoredSet, path: str | os.PathLike, *, force: bool = Fa
     FileExistsInputError
         If ``path`` exists and ``force`` is False.
     """
-    h5py = require("h5py", "write_h5part", extra="scale")
+    require("h5py", "write_h5part", extra="scale")
     from .io.atomic import atomic_write
+    from .io.h5part import Dataset, writer
 
     n = len(stored)
-    widths = {name: (1 if len(array.shape) == 1 else int(array.shape[1]))
-              for name, array in stored.columns.items()}
+    datasets, written = [], []
+    for name, array in stored.columns.items():
+        width = 1 if len(array.shape) == 1 else int(array.shape[1])
+        flat = flat_names(name, width)
+        value = stored.uniform_value(name)
+        if value is not None and width == 1:
+            datasets.append(Dataset(flat[0], array.dtype, fill=value))
+            continue
+        datasets += [Dataset(f, array.dtype) for f in flat]
+        written.append((name, flat))
 
-    def write(temporary: str) -> None:
-        with h5py.File(temporary, "w") as handle:
-            for key, value in stored.metadata().items():
-                handle.attrs[key] = value
-            handle.attrs[COUNT_KEY] = n
-            step = handle.create_group("Step#0")
-            datasets: dict[str, list] = {}
-            for name, array in stored.columns.items():
-                value = stored.uniform_value(name)
-                flat = flat_names(name, widths[name])
-                if value is not None and widths[name] == 1:
-                    step.create_dataset(flat[0], shape=(n,), dtype=array.dtype, fillvalue=value)
-                    continue
-                datasets[name] = [step.create_dataset(f, shape=(n,), dtype=array.dtype)
-                                  for f in flat]
-            ids = step.create_dataset("id", shape=(n,), dtype=np.int64)
-            for start, block in stored.blocks(tuple(datasets)):
-                stop = start + len(next(iter(block.values()))) if block else n
-                for name, targets in datasets.items():
-                    values = block[name]
-                    for k, target in enumerate(targets):
-                        target[start:stop] = values if values.ndim == 1 else values[:, k]
-                ids[start:stop] = np.arange(start, stop, dtype=np.int64)
+    def chunks() -> Iterator[tuple[int, dict[str, np.ndarray]]]:
+        for start, block in stored.blocks(tuple(name for name, _ in written)):
+            yield start, {f: (block[name] if block[name].ndim == 1 else block[name][:, k])
+                          for name, flat in written for k, f in enumerate(flat)}
 
-    return atomic_write(path, write, force=force)
+    attributes = {**stored.metadata(), COUNT_KEY: n}
+    return atomic_write(path, writer(attributes, n, datasets, chunks()), force=force)

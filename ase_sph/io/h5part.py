@@ -9,7 +9,8 @@ index, which ParaView shows; it is not read back as a column.
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -19,7 +20,84 @@ from ._columns import (build_set, check_count, checked_metadata, column_layout, 
                        flatten, row_count, unflatten)
 from ..extras import require
 
-__all__ = ["files", "read"]
+__all__ = ["Dataset", "files", "read", "writer"]
+
+#: Flat columns, a chunk of particles: ``(start, {flat name: (m,) array})``.
+Chunk = tuple[int, Mapping[str, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """One 1-d dataset of ``Step#0``.
+
+    Attributes
+    ----------
+    name : str
+        The flat column name (``x``, ``mass``, ...).
+    dtype : numpy.dtype
+        Its dtype.
+    fill : float, optional
+        One value for every particle: the dataset's fill value, and no data
+        is written (it takes no space). Otherwise the chunks bring its data.
+    """
+
+    name: str
+    dtype: np.dtype
+    fill: float | None = None
+
+
+def writer(attributes: Mapping[str, Any], n: int, datasets: Sequence[Dataset],
+           chunks: Iterable[Chunk]) -> Callable[[str], None]:
+    """``write(temporary)`` of an H5Part file, its particles taken chunk by chunk.
+
+    The one H5Part writer: :func:`files` gives it a set as one chunk,
+    :func:`ase_sph.store.write_h5part` a store's chunks in turn, so that
+    both make the same file of the same particles.
+
+    Parameters
+    ----------
+    attributes : mapping
+        The root's attributes: the metadata, ``sph_count`` included.
+    n : int
+        The number of particles.
+    datasets : sequence of Dataset
+        Every dataset but ``id``, in order; an ``id`` dataset of the
+        particle index is added unless one is named.
+    chunks : iterable of (start, {flat name: (m,) array})
+        The data of every dataset without a fill value, chunk by chunk; a
+        chunk without arrays stands for the particles from ``start`` on.
+
+    Raises
+    ------
+    MissingExtraError
+        If h5py is missing (raised here, before any file is made).
+    """
+    h5py = require("h5py", "writing sph-h5part")
+    names = [d.name for d in datasets]
+
+    def write(temporary: str) -> None:
+        with h5py.File(temporary, "w") as handle:
+            for key, value in attributes.items():
+                handle.attrs[key] = value
+            step = handle.create_group("Step#0")
+            targets = {}
+            for dataset in datasets:
+                if dataset.fill is not None:
+                    step.create_dataset(dataset.name, shape=(n,), dtype=dataset.dtype,
+                                        fillvalue=dataset.fill)
+                else:
+                    targets[dataset.name] = step.create_dataset(dataset.name, shape=(n,),
+                                                                dtype=dataset.dtype)
+            ids = None if "id" in names else step.create_dataset("id", shape=(n,),
+                                                                 dtype=np.int64)
+            for start, block in chunks:
+                stop = start + len(next(iter(block.values()))) if block else n
+                for name, target in targets.items():
+                    target[start:stop] = block[name]
+                if ids is not None:
+                    ids[start:stop] = np.arange(start, stop, dtype=np.int64)
+
+    return write
 
 
 def files(ps: ParticleSet, target):
@@ -28,20 +106,9 @@ def files(ps: ParticleSet, target):
     The root's ``sph_count`` attribute holds the number of particles; an
     empty set is a step of empty datasets.
     """
-    h5py = require("h5py", "writing sph-h5part")
-    flat = flatten(ps)
-
-    def write(temporary: str) -> None:
-        with h5py.File(temporary, "w") as handle:
-            for key, value in file_metadata(ps).items():
-                handle.attrs[key] = value
-            step = handle.create_group("Step#0")
-            for key, value in flat.items():
-                step.create_dataset(key, data=np.ascontiguousarray(value))
-            if "id" not in flat:
-                step.create_dataset("id", data=np.arange(len(ps), dtype=np.int64))
-
-    return {target: write}
+    flat = {key: np.ascontiguousarray(value) for key, value in flatten(ps).items()}
+    datasets = [Dataset(key, value.dtype) for key, value in flat.items()]
+    return {target: writer(file_metadata(ps), len(ps), datasets, [(0, flat)])}
 
 
 def _attribute(value: Any, key: str, name: str) -> Any:
