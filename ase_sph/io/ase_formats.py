@@ -1,29 +1,25 @@
 """ase_sph's formats for ASE's ``ase.ioformats`` entry point.
 
 ASE imports this module on every ``import ase.io``: it imports nothing but
-ASE's tiny plugin type. The work is in :mod:`ase_sph.io.ase_plugin`.
+ASE's tiny plugin type and the format table (:mod:`ase_sph.io.registry`,
+itself light at import), and makes one ``ExternalIOFormat`` of each row
+with an ASE entry, under the name pyproject's entry points give
+(``lammps_sph``, ``sph_vtu`` ...). The work is in :mod:`ase_sph.io.ase_plugin`.
 """
 
 from ase.utils.plugins import ExternalIOFormat
 
-_MODULE = "ase_sph.io.ase_plugin"
+from .registry import FORMATS, AseEntry
 
-# No extension ASE already owns (.vtu, .data): those need format= explicitly.
-# swift-ic claims no extension in ASE: .hdf5 is HDF5 of any kind there.
-lammps_sph = ExternalIOFormat(desc="LAMMPS data file, atom_style sph (ase_sph)", code="1S",
-                              module=_MODULE, ext=["lmp"])
-sph_vtu = ExternalIOFormat(desc="SPH particles as VTK XML points (ase_sph)", code="1S",
-                           module=_MODULE)
-sph_h5part = ExternalIOFormat(desc="SPH particles as H5Part / HDF5 (ase_sph)", code="1S",
-                              module=_MODULE, ext=["h5part"])
-sph_csv = ExternalIOFormat(desc="SPH particles as comma-separated columns (ase_sph)", code="1S",
-                           module=_MODULE)
-swift_ic = ExternalIOFormat(desc="SWIFT / GADGET-4 HDF5 initial conditions (ase_sph)",
-                            code="1S", module=_MODULE)
-phantom = ExternalIOFormat(desc="Phantom dump through sarracen, metadata beside it (ase_sph)",
-                           code="1S", module=_MODULE, ext=["phantom"])
-pysph_hdf5 = ExternalIOFormat(desc="PySPH HDF5 output, one particle array a body (ase_sph)",
-                              code="1S", module=_MODULE, ext=["pysph-hdf5"])
+
+def _external(entry: AseEntry) -> ExternalIOFormat:
+    return ExternalIOFormat(desc=entry.description, code=entry.code, module=entry.module,
+                            ext=list(entry.extensions) if entry.extensions else None)
+
+
+# Set as module attributes, where the entry points name them.
+globals().update({fmt.entry_point: _external(fmt.ase) for fmt in FORMATS.values()
+                  if fmt.ase is not None})
 
 
 def __getattr__(name: str):
@@ -33,6 +29,5 @@ def __getattr__(name: str):
     if name.startswith(("read_", "write_")):
         import importlib
 
-        return getattr(importlib.import_module(_MODULE), name)
+        return getattr(importlib.import_module("ase_sph.io.ase_plugin"), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-

@@ -4,14 +4,21 @@
 name            extensions     extra    what
 =============== ============== ======== =============================================
 extxyz          .extxyz .xyz            extended XYZ at full precision (ase.io reads it)
-lammps-sph      .lmp .data     (lammps) LAMMPS data file for atom_style sph + input .in
+lammps-sph      .lmp .data              LAMMPS data file for atom_style sph + input .in
 sph-vtu         .vtu           vtk      VTK XML points for ParaView (meshio)
 sph-h5part      .h5part        hdf5     H5Part / HDF5 for ParaView (h5py)
 sph-csv         .csv                    comma-separated columns with a commented header
-swift-ic        .hdf5          swift    SWIFT / GADGET-4 HDF5 initial conditions (h5py)
+swift-ic        .hdf5          hdf5     SWIFT / GADGET-4 HDF5 initial conditions (h5py)
 phantom         .phantom       phantom  Phantom dump (sarracen) + ``<dump>.sph.json``
-pysph-hdf5      .pysph-hdf5    pysph    PySPH HDF5 output, one particle array a body
+pysph-hdf5      .pysph-hdf5    hdf5     PySPH HDF5 output, one particle array a body
 =============== ============== ======== =============================================
+
+The table is :data:`FORMATS`, one :class:`Format` a row; it also holds what
+ASE's ``ase.ioformats`` entry points declare (:mod:`ase_sph.io.ase_formats`
+builds them from it). ASE imports that module on every ``import ase.io``,
+so this one imports nothing at its top but the standard library and
+:mod:`ase_sph.errors`; what reading and writing need is imported where it
+is used. Running LAMMPS on a ``lammps-sph`` file needs the ``lammps`` extra.
 
 Any other format ASE reads or writes works too, through the Atoms adapter
 (:mod:`ase_sph.particles.atoms`). Every write is atomic (temporary files, then
@@ -26,24 +33,90 @@ import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from types import ModuleType
+from typing import TYPE_CHECKING, Callable
 
 from ..errors import FormatError, InputError
-from ..particles import ParticleSet
-from .atomic import atomic_write, atomic_write_files
-from ..particles.metadata import atoms_key
 
-__all__ = ["FORMATS", "Format", "format_names", "read", "resolve_format", "write", "writer_for"]
+if TYPE_CHECKING:
+    from ..particles import ParticleSet
+
+__all__ = ["FORMATS", "AseEntry", "Format", "format_names", "read", "resolve_format", "write",
+           "writer_for"]
+
+
+@dataclass(frozen=True)
+class AseEntry:
+    """A format as ASE's ``ase.ioformats`` entry point declares it.
+
+    The fields of ``ase.utils.plugins.ExternalIOFormat``.
+
+    Attributes
+    ----------
+    description : str
+        What ``ase info --formats`` shows.
+    code : str
+        ASE's code: one image or many (``1``/``+``), a name or a file
+        object (``S``/``F``) ...
+    extensions : tuple of str
+        The extensions ASE gives the format: none that ASE already owns
+        (``.vtu``, ``.data``), which then need ``format=``.
+    module : str
+        The module holding ASE's ``read_<name>`` and ``write_<name>``.
+    """
+
+    description: str
+    code: str = "1S"
+    extensions: tuple[str, ...] = ()
+    module: str = "ase_sph.io.ase_plugin"
 
 
 @dataclass(frozen=True)
 class Format:
-    """A particle-set format: the module that writes and reads it."""
+    """A particle-set format: the module that writes and reads it, and what it needs.
+
+    Attributes
+    ----------
+    name : str
+        The format's name (``format=``).
+    module : str
+        Its module in :mod:`ase_sph.io`, with ``files(ps, target, **options)``
+        and ``read(path)``.
+    extensions : tuple of str
+        The extensions that name it, without the dot.
+    description : str
+        One line.
+    extra : str, optional
+        The extra (``pip install "ase_sph[extra]"``) bringing the optional
+        packages it needs; None if it needs none.
+    ase : AseEntry, optional
+        Its ``ase.ioformats`` entry point, if it has one.
+    """
 
     name: str
     module: str
     extensions: tuple[str, ...]
     description: str
+    extra: str | None = None
+    ase: AseEntry | None = None
+
+    @property
+    def entry_point(self) -> str:
+        """The attribute of :mod:`ase_sph.io.ase_formats` (and pyproject's entry point)."""
+        return self.name.replace("-", "_")
+
+    def require(self, module: str, purpose: str) -> ModuleType:
+        """Import an optional package the format needs, or raise naming its extra.
+
+        Raises
+        ------
+        MissingExtraError
+            If ``module`` is missing; the message names :attr:`extra`.
+        """
+        # Here, not at the top: this module must stay light (see above).
+        from ..extras import require
+
+        return require(module, purpose, extra=self.extra)
 
     def _module(self):
         return importlib.import_module(f"ase_sph.io.{self.module}")
@@ -73,13 +146,26 @@ FORMATS: dict[str, Format] = {
     f.name: f
     for f in (
         Format("extxyz", "extxyz", ("extxyz", "xyz"), "extended XYZ, full precision"),
-        Format("lammps-sph", "lammps", ("lmp", "data"), "LAMMPS data file, atom_style sph"),
-        Format("sph-vtu", "vtu", ("vtu",), "VTK XML unstructured grid for ParaView"),
-        Format("sph-h5part", "h5part", ("h5part",), "H5Part / HDF5 for ParaView"),
-        Format("sph-csv", "csvfile", ("csv",), "comma-separated columns"),
-        Format("swift-ic", "swift", ("hdf5",), "SWIFT / GADGET-4 HDF5 initial conditions"),
-        Format("phantom", "phantom", ("phantom",), "Phantom dump (sarracen) + metadata"),
-        Format("pysph-hdf5", "pysph", ("pysph-hdf5",), "PySPH HDF5 output, one array a body"),
+        Format("lammps-sph", "lammps", ("lmp", "data"), "LAMMPS data file, atom_style sph",
+               ase=AseEntry("LAMMPS data file, atom_style sph (ase_sph)", extensions=("lmp",))),
+        Format("sph-vtu", "vtu", ("vtu",), "VTK XML unstructured grid for ParaView",
+               extra="vtk", ase=AseEntry("SPH particles as VTK XML points (ase_sph)")),
+        Format("sph-h5part", "h5part", ("h5part",), "H5Part / HDF5 for ParaView",
+               extra="hdf5", ase=AseEntry("SPH particles as H5Part / HDF5 (ase_sph)",
+                                          extensions=("h5part",))),
+        Format("sph-csv", "csvfile", ("csv",), "comma-separated columns",
+               ase=AseEntry("SPH particles as comma-separated columns (ase_sph)")),
+        # No extension in ASE: .hdf5 is HDF5 of any kind there.
+        Format("swift-ic", "swift", ("hdf5",), "SWIFT / GADGET-4 HDF5 initial conditions",
+               extra="hdf5", ase=AseEntry("SWIFT / GADGET-4 HDF5 initial conditions (ase_sph)")),
+        Format("phantom", "phantom", ("phantom",), "Phantom dump (sarracen) + metadata",
+               extra="phantom",
+               ase=AseEntry("Phantom dump through sarracen, metadata beside it (ase_sph)",
+                            extensions=("phantom",))),
+        Format("pysph-hdf5", "pysph", ("pysph-hdf5",), "PySPH HDF5 output, one array a body",
+               extra="hdf5",
+               ase=AseEntry("PySPH HDF5 output, one particle array a body (ase_sph)",
+                            extensions=("pysph-hdf5",))),
     )
 }
 
@@ -152,6 +238,8 @@ def writer_for(path: str | os.PathLike, format: str | None = None,
     InputError
         If no format can be told or written.
     """
+    from .atomic import atomic_write, atomic_write_files
+
     ours = _ours(path, format)
     if ours is not None:
         return ours.name, lambda ps, force: atomic_write_files(
@@ -175,6 +263,8 @@ def _write_checked(temporary: str, atoms, name: str, ps: ParticleSet) -> None:
     """
     import ase.io
     from ase.io.formats import ioformats
+
+    from ..particles.metadata import atoms_key
 
     try:
         ase.io.write(temporary, atoms, format=name)
@@ -222,6 +312,8 @@ def write(path: str | os.PathLike, ps: ParticleSet, *, format: str | None = None
     InputError
         If the format cannot be told or cannot hold the set.
     """
+    from ..particles import ParticleSet
+
     if isinstance(path, ParticleSet):
         warnings.warn("write(ps, path) is deprecated; use write(path, ps) (ASE's order)",
                       DeprecationWarning, stacklevel=2)
