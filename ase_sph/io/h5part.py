@@ -18,7 +18,10 @@ from ..errors import FormatError
 from ..particles import ParticleSet
 from ._columns import (build_set, check_count, checked_metadata, column_layout, file_metadata,
                        flatten, row_count, unflatten)
-from ..extras import require
+from .registry import FORMATS
+
+# The table's row: the extra a missing package is reported with.
+_FORMAT = FORMATS["sph-h5part"]
 
 __all__ = ["Dataset", "files", "read", "writer"]
 
@@ -72,7 +75,7 @@ def writer(attributes: Mapping[str, Any], n: int, datasets: Sequence[Dataset],
     MissingExtraError
         If h5py is missing (raised here, before any file is made).
     """
-    h5py = require("h5py", "writing sph-h5part")
+    h5py = _FORMAT.require("h5py", "writing sph-h5part")
     names = [d.name for d in datasets]
 
     def write(temporary: str) -> None:
@@ -160,7 +163,7 @@ def read(path) -> ParticleSet:
         holds fewer particles than ``sph_count`` says, a non-finite value,
         or malformed metadata; names the file.
     """
-    h5py = require("h5py", "reading sph-h5part")
+    h5py = _FORMAT.require("h5py", "reading sph-h5part")
     name = str(path)
     attributes, flat = _contents(path, h5py, name)
     metadata = checked_metadata(attributes, name)

@@ -829,15 +829,16 @@ def run_lammps(data_file: str | os.PathLike) -> LammpsResult:
 
     Raises
     ------
-    ImportError
-        If the lammps package is missing, naming the extra.
+    MissingExtraError
+        If the lammps package is missing, naming the extra (an ImportError).
     """
-    import importlib.util
+    from ..extras import require
 
-    if importlib.util.find_spec("lammps") is None:
-        raise ImportError('running LAMMPS needs the lammps package: pip install "ase_sph[lammps]"')
+    # MPI first: importing lammps loads it (see _preload_mpi).
     _preload_mpi()
-    from lammps import LMP_STYLE_ATOM, LMP_TYPE_VECTOR, lammps
+    module = require("lammps", "running LAMMPS", extra="lammps")
+    LMP_STYLE_ATOM, LMP_TYPE_VECTOR, lammps = (module.LMP_STYLE_ATOM, module.LMP_TYPE_VECTOR,
+                                               module.lammps)
 
     data_file = Path(data_file).resolve()
     script = input_path(data_file)

@@ -50,9 +50,12 @@ from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from ..particles.schema import REQUIRED, flat_names
 from ._columns import build_set, check_count, checked_metadata, column_layout, file_metadata
-from ..extras import require
+from .registry import FORMATS
 from ._text import metadata_from_json, metadata_to_json
 from .swift import _cell_lengths, _periodic_origin, unit_system
+
+# The table's row: the extra a missing package is reported with.
+_FORMAT = FORMATS["phantom"]
 
 __all__ = ["IGAS", "IBOUNDARY", "files", "metadata_path", "read"]
 
@@ -236,8 +239,8 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, units: str | Mapping[st
     """
     if len(ps) == 0:
         raise InputError("this set has no particles; a Phantom dump needs at least one")
-    require("sklearn", "writing phantom (sarracen imports it)")
-    sarracen = require("sarracen", "writing phantom")
+    _FORMAT.require("sklearn", "writing phantom (sarracen imports it)")
+    sarracen = _FORMAT.require("sarracen", "writing phantom")
     unit_params = _unit_params(units)
     column = ps.columns.get("type")
     types = np.zeros(len(ps), dtype=np.int64) if column is None else np.asarray(column, np.int64)
@@ -277,8 +280,8 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, units: str | Mapping[st
 
 def _read_dump(path: str | os.PathLike, name: str) -> tuple[dict[str, np.ndarray], dict]:
     """The dump's arrays and header, through sarracen."""
-    require("sklearn", "reading phantom (sarracen imports it)")
-    sarracen = require("sarracen", "reading phantom")
+    _FORMAT.require("sklearn", "reading phantom (sarracen imports it)")
+    sarracen = _FORMAT.require("sarracen", "reading phantom")
     try:
         frame = sarracen.read_phantom(str(path), separate_types=None, ignore_inactive=False)
     except (AssertionError, ValueError, IndexError, KeyError, EOFError, OSError,

@@ -47,8 +47,11 @@ from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from ..particles.schema import REQUIRED
 from ._columns import build_set, check_count, checked_metadata, column_layout, file_metadata
-from ..extras import require
+from .registry import FORMATS
 from .swift import _text
+
+# The table's row: the extra a missing package is reported with.
+_FORMAT = FORMATS["pysph-hdf5"]
 
 __all__ = ["PYSPH_NAMES", "files", "read"]
 
@@ -154,7 +157,7 @@ def files(ps: ParticleSet, target: str | os.PathLike) -> dict[Path, Callable[[st
     """
     if len(ps) == 0:
         raise InputError("this set has no particles; a PySPH file needs at least one")
-    h5py = require("h5py", "writing pysph-hdf5")
+    h5py = _FORMAT.require("h5py", "writing pysph-hdf5")
     column = ps.columns.get("type")
     types = np.zeros(len(ps), dtype=np.int64) if column is None else np.asarray(column, np.int64)
     names = _array_names(ps, types)
@@ -259,7 +262,7 @@ def read(path: str | os.PathLike) -> ParticleSet:
         properties of different lengths, fewer particles than ``sph_count``
         says, a non-finite value or malformed metadata; names the file.
     """
-    h5py = require("h5py", "reading pysph-hdf5")
+    h5py = _FORMAT.require("h5py", "reading pysph-hdf5")
     name = str(path)
     try:
         metadata, arrays = _particle_arrays(path, h5py, name)

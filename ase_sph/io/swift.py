@@ -88,7 +88,10 @@ from ..errors import FormatError, InputError, validate_positive
 from ..particles import ParticleSet
 from ..particles.schema import COLUMNS, REQUIRED
 from ._columns import build_set, check_count, checked_metadata, column_layout, file_metadata
-from ..extras import require
+from .registry import FORMATS
+
+# The table's row: the extra a missing package is reported with.
+_FORMAT = FORMATS["swift-ic"]
 
 __all__ = ["NTYPES", "UNIT_SYSTEMS", "UnitSystem", "files", "read", "unit_system"]
 
@@ -434,7 +437,7 @@ def files(ps: ParticleSet, target: str | os.PathLike, *, units: str | Mapping[st
     if len(ps) == 0:
         raise InputError("this set has no particles; SWIFT and GADGET-4 initial conditions "
                          "need at least one")
-    h5py = require("h5py", "writing swift-ic")
+    h5py = _FORMAT.require("h5py", "writing swift-ic")
     system = unit_system(units)
     box = _box(ps, bool(gadget4))
     types = _types(ps)
@@ -598,7 +601,7 @@ def read(path: str | os.PathLike) -> ParticleSet:
         ``sph_count`` says, a non-finite value or malformed metadata; names
         the file.
     """
-    h5py = require("h5py", "reading swift-ic")
+    h5py = _FORMAT.require("h5py", "reading swift-ic")
     name = str(path)
     try:
         metadata, data, box_size = _file_contents(path, h5py, name)

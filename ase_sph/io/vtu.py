@@ -18,8 +18,11 @@ from ..errors import FormatError, InputError
 from ..particles import ParticleSet
 from ._columns import (build_set, check_count, checked_metadata, column_layout, file_metadata,
                        flatten, unflatten)
-from ..extras import require
+from .registry import FORMATS
 from ._text import metadata_from_json, metadata_to_json
+
+# The table's row: the extra a missing package is reported with.
+_FORMAT = FORMATS["sph-vtu"]
 
 __all__ = ["files", "read"]
 
@@ -49,7 +52,7 @@ def files(ps: ParticleSet, target):
     InputError
         For an empty set, before anything is written.
     """
-    meshio = require("meshio", "writing sph-vtu")
+    meshio = _FORMAT.require("meshio", "writing sph-vtu")
     _refuse_empty(ps)
     n = len(ps)
     flat = flatten(ps)
@@ -112,7 +115,7 @@ def read(path) -> ParticleSet:
         ``sph_count`` says, a non-finite value, or malformed metadata;
         names the file.
     """
-    meshio = require("meshio", "reading sph-vtu")
+    meshio = _FORMAT.require("meshio", "reading sph-vtu")
     name = str(path)
     metadata = _metadata(path, name)
     mesh = _mesh(meshio, name)
