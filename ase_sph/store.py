@@ -52,8 +52,6 @@ import os
 import zlib
 import secrets
 import shutil
-import signal
-import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -65,8 +63,8 @@ from .particles.metadata import CELL_KEY, CHUNK_PARTICLES_KEY, COLUMNS_KEY, COMP
 from .particles.metadata import FORMAT_KEY, METADATA_VERSION
 from .errors import EmptyDomainError, FileExistsInputError, FormatError, InputError
 from .errors import validate_positive_int
-from .io.atomic import check_replaceable
 from .extras import require
+from .io.atomic import check_replaceable, signal_guard
 from .generate.plan import DEFAULT_CHUNK_PARTICLES, ChunkTask, check_chunk_particles, plan_from_setup
 from .generate.fill import varying_species
 from .generate.request import fill_request
@@ -101,42 +99,18 @@ def _hidden_beside(target: Path, kind: str) -> Path:
     return target.with_name(f".{target.name}.{secrets.token_hex(4)}.{kind}")
 
 
-class _Interrupted(BaseException):
-    """SIGTERM or SIGHUP arrived while a store was being written."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(f"interrupted by signal {signum}")
-        self.signum = signum
-
-
 @contextlib.contextmanager
 def _signals_as_exceptions() -> Iterator[None]:
     """Turn SIGTERM and SIGHUP into an exception while the block runs (main thread only).
 
-    The clean-up of the temporary store then runs; the signal is delivered
-    again afterwards, so that the process dies of it as it would have.
+    The one guard of :func:`ase_sph.io.atomic.signal_guard`, armed for the
+    whole block: the clean-up of the temporary store runs, and the signal
+    is delivered again afterwards, so that the process dies of it as it
+    would have. A handler someone else chose is left in place.
     """
-    if threading.current_thread() is not threading.main_thread():
+    note = "while writing a store, whose temporary directory was removed"
+    with signal_guard() as guard, guard.interruptible(note):
         yield
-        return
-    names = [n for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n)]
-    numbers = [getattr(signal, n) for n in names]
-
-    def handler(signum, frame):
-        raise _Interrupted(signum)
-
-    previous = {s: signal.signal(s, handler) for s in numbers}
-    try:
-        yield
-    except _Interrupted as exc:
-        for s, old in previous.items():
-            signal.signal(s, old)
-        previous = {}
-        os.kill(os.getpid(), exc.signum)
-        raise
-    finally:
-        for s, old in previous.items():
-            signal.signal(s, old)
 
 
 def _metadata_set(columns_first: Mapping[str, np.ndarray], cell, provenance: Provenance) -> ParticleSet:
@@ -886,35 +860,26 @@ def write_h5part(stored: StoredSet, path: str | os.PathLike, *, force: bool = Fa
     FileExistsInputError
         If ``path`` exists and ``force`` is False.
     """
-    h5py = require("h5py", "write_h5part", extra="scale")
+    require("h5py", "write_h5part", extra="scale")
     from .io.atomic import atomic_write
+    from .io.h5part import Dataset, writer
 
     n = len(stored)
-    widths = {name: (1 if len(array.shape) == 1 else int(array.shape[1]))
-              for name, array in stored.columns.items()}
+    datasets, written = [], []
+    for name, array in stored.columns.items():
+        width = 1 if len(array.shape) == 1 else int(array.shape[1])
+        flat = flat_names(name, width)
+        value = stored.uniform_value(name)
+        if value is not None and width == 1:
+            datasets.append(Dataset(flat[0], array.dtype, fill=value))
+            continue
+        datasets += [Dataset(f, array.dtype) for f in flat]
+        written.append((name, flat))
 
-    def write(temporary: str) -> None:
-        with h5py.File(temporary, "w") as handle:
-            for key, value in stored.metadata().items():
-                handle.attrs[key] = value
-            handle.attrs[COUNT_KEY] = n
-            step = handle.create_group("Step#0")
-            datasets: dict[str, list] = {}
-            for name, array in stored.columns.items():
-                value = stored.uniform_value(name)
-                flat = flat_names(name, widths[name])
-                if value is not None and widths[name] == 1:
-                    step.create_dataset(flat[0], shape=(n,), dtype=array.dtype, fillvalue=value)
-                    continue
-                datasets[name] = [step.create_dataset(f, shape=(n,), dtype=array.dtype)
-                                  for f in flat]
-            ids = step.create_dataset("id", shape=(n,), dtype=np.int64)
-            for start, block in stored.blocks(tuple(datasets)):
-                stop = start + len(next(iter(block.values()))) if block else n
-                for name, targets in datasets.items():
-                    values = block[name]
-                    for k, target in enumerate(targets):
-                        target[start:stop] = values if values.ndim == 1 else values[:, k]
-                ids[start:stop] = np.arange(start, stop, dtype=np.int64)
+    def chunks() -> Iterator[tuple[int, dict[str, np.ndarray]]]:
+        for start, block in stored.blocks(tuple(name for name, _ in written)):
+            yield start, {f: (block[name] if block[name].ndim == 1 else block[name][:, k])
+                          for name, flat in written for k, f in enumerate(flat)}
 
-    return atomic_write(path, write, force=force)
+    attributes = {**stored.metadata(), COUNT_KEY: n}
+    return atomic_write(path, writer(attributes, n, datasets, chunks()), force=force)
