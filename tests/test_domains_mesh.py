@@ -300,6 +300,7 @@ def _keys(ps, origin, half):
 
 
 @pytest.mark.parametrize("subdivisions", [3, 4])
+@pytest.mark.usefixtures("small_mesh_grid")  # the grid is not the subject
 def test_mesh_sphere_fill_matches_analytic_sphere(subdivisions):
     center, radius, spacing = np.array([0.03, -0.02, 0.05]), 1.0, 0.06
     v, f = icosphere(center, radius, subdivisions)
@@ -322,6 +323,7 @@ def test_mesh_sphere_fill_matches_analytic_sphere(subdivisions):
     assert len(b) > 10_000 and len(a ^ b) < 0.1 * len(b)
 
 
+@pytest.mark.usefixtures("small_mesh_grid")  # the grid is not the subject
 def test_mesh_with_holes_fills_the_closed_interior():
     center, radius, spacing = np.array([0.2, 0.1, -0.3]), 1.0, 0.08
     v, f = icosphere(center, radius, 3)
@@ -339,6 +341,7 @@ def test_mesh_with_holes_fills_the_closed_interior():
 
 # The brute-force winding number takes 0.2 ms a sample: 10 000 by default, 40 000 under slow.
 @pytest.mark.parametrize("samples", [10_000, pytest.param(40_000, marks=pytest.mark.slow)])
+@pytest.mark.usefixtures("small_mesh_grid")  # the grid is not the subject
 def test_teapot_with_holes_fills_and_states_its_error(samples):
     teapot = Mesh.from_file(DATA / "teapot.stl", unit_scale=0.01)
     assert not teapot.watertight
@@ -364,6 +367,7 @@ def test_teapot_with_holes_fills_and_states_its_error(samples):
 
 
 @pytest.mark.parametrize("case", ["angle_block.STL", "icosphere", "teapot.stl"])
+@pytest.mark.usefixtures("small_mesh_grid")  # the grid is not the subject
 def test_mass_is_density_times_volume(case):
     if case == "icosphere":
         mesh = Mesh(*icosphere([0, 0, 0], 1.0, 3))
@@ -381,6 +385,7 @@ def test_mass_is_density_times_volume(case):
                                    if case != "icosphere" else true_volume, rtol=1e-12)
 
 
+@pytest.mark.usefixtures("small_mesh_grid")  # the grid is not the subject
 def test_rows_cut_through_vertices_and_edges():
     # Rows along the cube's edges, faces and diagonals: rays through edges
     # and vertices must still give the cube's rows exactly.
@@ -402,6 +407,7 @@ def test_rows_cut_through_vertices_and_edges():
     np.testing.assert_allclose([t_lo[0], t_hi[0]], [10.0, 30.0], atol=1.0)
 
 
+@pytest.mark.usefixtures("small_mesh_grid")  # the grid is not the subject
 def test_pad_reaches_grazing_rows():
     box = trimesh.creation.box(extents=(2.0, 2.0, 2.0))
     mesh = Mesh(box.vertices, box.faces)

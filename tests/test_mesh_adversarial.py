@@ -30,6 +30,8 @@ from ase_sph.domains import Mesh  # noqa: E402
 from ase_sph.generate.plan import plan_fill  # noqa: E402
 from ase_sph.generate.points import LatticePoints  # noqa: E402
 
+pytestmark = pytest.mark.usefixtures("small_mesh_grid")
+
 
 def _keys(ps):
     k = np.column_stack([np.asarray(ps.columns["cell_index"], dtype=np.int64),

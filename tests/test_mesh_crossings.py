@@ -29,6 +29,8 @@ import ase_sph  # noqa: E402
 from ase_sph.domains import Mesh  # noqa: E402
 from ase_sph.domains.mesh.crossings import row_crossings  # noqa: E402
 
+pytestmark = pytest.mark.usefixtures("small_mesh_grid")
+
 
 def _jittered_sphere(seed=0, subdivisions=3):
     sphere = trimesh.creation.icosphere(subdivisions=subdivisions)

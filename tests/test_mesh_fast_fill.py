@@ -39,6 +39,8 @@ from ase_sph.generate.plan import count, plan_fill  # noqa: E402
 from ase_sph.generate.points import LatticePoints  # noqa: E402
 from ase_sph.lattice.shells import DEFAULT_TOL  # noqa: E402
 
+pytestmark = pytest.mark.usefixtures("small_mesh_grid")
+
 DATA = Path(__file__).parent / "data"
 
 
