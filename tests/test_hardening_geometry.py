@@ -26,16 +26,31 @@ pytestmark = pytest.mark.usefixtures("small_mesh_grid")
 
 
 def _box_minus_box_by_coordinates(a_lo, a_hi, b_lo, b_hi, atoms, origin, eps, dim=3):
-    """Lattice points in the closed box a and not strictly inside box b, by coordinates."""
+    """Lattice points of box a less box b, closed as a solid is, by coordinates.
+
+    The difference is the closure of a's interior less closed b: a point of
+    closed a is left out where every point of a's interior near it lies in
+    closed b. Near a point, a's interior and b are boxes, so this holds axis
+    by axis: along an axis where the point is inside a, b must hold a whole
+    step either way (b_lo < x < b_hi); on a's low face, a step up
+    (b_lo <= x < b_hi); on its high face, a step down (b_lo < x <= b_hi).
+    So a face the two boxes share holds no point of the difference (it was
+    kept: 1,007 particles for a unit cube less its half, 726 right), while
+    the rim where b opens a pocket in a's face does.
+    """
     _, points = lattice_candidates(Box(a_lo, a_hi) if dim == 3 else Rectangle(a_lo[:2], a_hi[:2]),
                                    atoms, origin)
     a_lo, a_hi, b_lo, b_hi = (np.asarray(v, float)[:dim] for v in (a_lo, a_hi, b_lo, b_hi))
     xy = points[:, :dim]
     in_a = ((xy >= a_lo - eps) & (xy <= a_hi + eps)).all(axis=1)
-    in_b = ((xy > b_lo + eps) & (xy < b_hi - eps)).all(axis=1)
     if dim == 2:
         in_a &= np.abs(points[:, 2]) <= eps
-    return points[in_a & ~in_b]
+    on_lo, on_hi = np.abs(xy - a_lo) <= eps, np.abs(xy - a_hi) <= eps
+    above_lo, below_hi = xy - b_lo > eps, b_hi - xy > eps
+    step_up = (xy >= b_lo - eps) & below_hi
+    step_down = above_lo & (xy <= b_hi + eps)
+    held = np.where(on_lo, step_up, np.where(on_hi, step_down, above_lo & below_hi))
+    return points[in_a & ~held.all(axis=1)]
 
 
 # Subtrahends whose faces lie on lattice planes of a net at the origins below:
@@ -76,6 +91,39 @@ def test_rectangle_minus_rectangle_fills_the_lattice_points_by_coordinates():
             want = _box_minus_box_by_coordinates([0, 0, 0], [4, 3, 0], [1, -1, 0], [3, 2, 0],
                                                  atoms, np.asarray(origin, float), 1e-6, dim=2)
             assert len(ps) == len(want), (name, origin)
+
+
+@pytest.mark.parametrize("net_name", ["cubic", "fcc", "bcc", "hcp"])
+def test_a_box_less_its_flush_half_holds_the_other_half_only(net_name):
+    """The second audit: 1,007 particles (281 on the faces of the half taken away, up to
+    0.5 from the body) for 726 on the cubic net, origin on the faces; by coordinates."""
+    net = ase_sph.net(net_name, spacing=0.1)
+    ps = ase_sph.fill(Box([0, 0, 0], [1, 1, 1]) - Box([0, 0, 0], [0.5, 1, 1]), net,
+                      density=1.0, origin=[0, 0, 0])
+    _, points = lattice_candidates(Box([0, 0, 0], [1, 1, 1]), net, np.zeros(3))
+    eps = 1e-7
+    want = ((points >= [0.5 - eps, -eps, -eps]) & (points <= 1 + eps)).all(axis=1).sum()
+    assert len(ps) == want
+    assert ps.positions[:, 0].min() >= 0.5 - eps
+
+
+def test_a_pocket_and_a_flush_bore_leave_no_particle_over_their_opening():
+    """The second audit: 9 particles floated over a pocket's opening, 26 stood inside a
+    bore whose ends lie on the box's faces; the rim of each stays."""
+    net = ase_sph.net("cubic", spacing=0.125)
+    pocket = Box([0, 0, 0], [1, 1, 1]) - Box([0.25, 0.25, 0.5], [0.75, 0.75, 1])
+    x = ase_sph.fill(pocket, net, density=1.0, origin=[0, 0, 0]).positions
+    over = (x[:, 2] > 0.5 + 1e-9) & (np.abs(x[:, :2] - 0.5) < 0.25 - 1e-9).all(axis=1)
+    assert not over.any()
+    rim = ((np.abs(x[:, 2] - 1) < 1e-9) & (np.abs(np.abs(x[:, 0] - 0.5) - 0.25) < 1e-9)
+           & (np.abs(x[:, 1] - 0.5) <= 0.25 + 1e-9))
+    assert rim.sum() == 2 * 5  # x = 0.25 and 0.75, y = 0.25 ... 0.75
+    bore = Box([0, 0, 0], [1, 1, 1]) - ase_sph.Cylinder([0.5, 0.5, 0.5], [0, 0, 1], 0.25, 1.0)
+    x = ase_sph.fill(bore, net, density=1.0, origin=[0, 0, 0]).positions
+    assert (np.hypot(x[:, 0] - 0.5, x[:, 1] - 0.5) >= 0.25 - 1e-9).all()
+    # The bore's rim on each face: the lattice points at radius 0.25 exactly (4 a face).
+    on_rim = np.abs(np.hypot(x[:, 0] - 0.5, x[:, 1] - 0.5) - 0.25) < 1e-9
+    assert on_rim.sum() == 4 * 9  # every plane z = 0, 0.125, ..., 1
 
 
 def test_a_difference_removes_the_interior_of_its_subtrahend_only():

@@ -60,6 +60,23 @@ __all__ = [
     "union",
 ]
 
+# A point within this fraction of the minuend's extent of its boundary and of a
+# subtrahend's is on both (Difference decides it by probes): far above the
+# rounding of a lattice point put on a face, below any spacing a fill uses.
+_SHARED_BOUNDARY = 1e-9
+# The probes' steps, as fractions of the minuend's extent: the first decides
+# membership; the others bound the distance of a point that is not a member.
+_PROBE_STEPS = np.array([1e-6, 1e-5, 1e-4, 1e-3, 1e-2])
+
+
+def _unit_directions(dim: int) -> FloatArray:
+    steps = np.array([v for v in itertools.product((-1.0, 0.0, 1.0), repeat=dim) if any(v)])
+    steps = np.hstack([steps, np.zeros((len(steps), 3 - dim))])
+    return steps / np.linalg.norm(steps, axis=1)[:, None]
+
+
+_PROBE_DIRECTIONS = {2: _unit_directions(2), 3: _unit_directions(3)}
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
@@ -520,13 +537,68 @@ class Difference(_Combination):
         inside = _member(self.parts[0], points)
         for part in self.parts[1:]:
             inside &= ~_strictly_inside(part, points)
+        shared, away = self._shared_boundary(points)
+        inside[shared] = ~np.isfinite(away) | (away <= 0.0)
         return inside
 
     def _signed_distance(self, points: np.ndarray) -> np.ndarray:
+        points = np.asarray(points, dtype=np.float64)
         distance = np.asarray(getattr(self.parts[0], "signed_distance")(points), dtype=float)
         for part in self.parts[1:]:
             distance = np.maximum(distance, -np.asarray(getattr(part, "signed_distance")(points)))
+        shared, away = self._shared_boundary(points)
+        distance[shared] = np.where(np.isfinite(away), away, distance[shared])
         return distance
+
+    def _shared_boundary(self, points: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
+        """Points on the boundaries of the minuend and of a subtrahend at once, decided.
+
+        There ``max(d_base, -d_part)`` is 0 whether or not the difference is
+        near: a face the two share (a box less a box flush with its side)
+        holds none of the body, while the rim where a pocket opens belongs to
+        it. The difference is closed as a solid is (the closure of the base's
+        interior less the subtrahends): such a point belongs to it where a
+        probe a short step away, in one of the 26 (8 in the plane) directions,
+        lies inside the base and outside every subtrahend. Probes at growing
+        steps give the others a distance: the step below the first that finds
+        the difference (at least the smallest step, so beyond a fill's
+        tolerance), or the largest step tried.
+
+        Returns the indices of such points and, for each, 0.0 where it
+        belongs, else that distance (length unit).
+        """
+        base = self.parts[0]
+        empty = (np.empty(0, np.intp), np.empty(0))
+        parts = [p for p in self.parts[1:] if isinstance(p, DistanceDomain)]
+        if not isinstance(base, DistanceDomain) or not parts or len(points) == 0:
+            return empty
+        lo, hi = _bounds(base)
+        extent = float(np.max(hi - lo))
+        on = _SHARED_BOUNDARY * extent
+        shared = np.flatnonzero(np.abs(np.asarray(base.signed_distance(points), float)) <= on)
+        if shared.size:
+            near = points[shared]
+            both = np.zeros(len(shared), dtype=bool)
+            for part in parts:
+                both |= np.abs(np.asarray(part.signed_distance(near), float)) <= on
+            shared = shared[both]
+        if shared.size == 0:
+            return empty
+        directions = _PROBE_DIRECTIONS[domain_dim(self)]
+        away = np.full(len(shared), np.inf)
+        found = np.zeros(len(shared), dtype=bool)
+        previous = 0.0
+        for step in _PROBE_STEPS * extent:
+            probes = (points[shared][:, None, :] + step * directions[None, :, :]).reshape(-1, 3)
+            hit = np.asarray(base.signed_distance(probes), float) < 0.0
+            for part in parts:
+                hit &= np.asarray(part.signed_distance(probes), float) > 0.0
+            hit = hit.reshape(len(shared), -1).any(axis=1) & ~found
+            away[hit] = previous
+            found |= hit
+            previous = step
+        away[~found] = previous
+        return shared, away
 
     def _intervals(self, origins: np.ndarray, direction: np.ndarray, pad: float = 0.0):
         # The minuend grown by pad, less the subtrahends' interiors shrunk by
