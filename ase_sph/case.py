@@ -93,6 +93,7 @@ from .domains import DOMAIN_KINDS, csg, from_flat, from_spec
 from .errors import CaseError, InputError, validate_identifier
 from .generate.fill import DEFAULT_MAX_PARTICLES, fill
 from .generate.origin import default_origin
+from .io.inputs import kind_of, regular_input
 from .particles import ParticleSet
 
 __all__ = ["Case", "CaseError", "load_case", "regular_input"]
@@ -174,40 +175,6 @@ def _matrix(key: str, value: Any) -> list[list[float]]:
 
 
 # --- paths: a case file's own folder holds what it reads and writes ---------
-
-
-def _kind_of(mode: int) -> str:
-    if stat.S_ISDIR(mode):
-        return "a directory"
-    if stat.S_ISFIFO(mode):
-        return "a FIFO"
-    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
-        return "a device"
-    if stat.S_ISSOCK(mode):
-        return "a socket"
-    return "not a regular file"
-
-
-def regular_input(path: str | os.PathLike, what: str) -> Path:
-    """``path`` if it is a regular file (a link to one counts), checked before any open.
-
-    A FIFO would block the reader forever and a device such as /dev/zero be
-    read until memory runs out: neither is opened.
-
-    Raises
-    ------
-    InputError
-        If ``path`` is missing, unreadable, or not a regular file; the
-        message names ``what`` and the path.
-    """
-    try:
-        status = os.stat(path)
-    except OSError as exc:
-        raise InputError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
-    if not stat.S_ISREG(status.st_mode):
-        raise InputError(f"{what} {str(path)!r} is {_kind_of(status.st_mode)}; "
-                         "a regular file is needed") from None
-    return Path(path)
 
 
 def _within(folder: Path, name: str, key: str, where: Path) -> Path:
@@ -554,7 +521,7 @@ def load_case(path: str | Path) -> Case:
     """
     path = Path(path)
     if os.path.exists(path) and not os.path.isfile(path):  # a FIFO would block the open
-        raise CaseError(f"case file {str(path)!r} is {_kind_of(os.stat(path).st_mode)}; "
+        raise CaseError(f"case file {str(path)!r} is {kind_of(os.stat(path).st_mode)}; "
                         "a regular file is needed")
     try:
         with open(path, "rb") as handle:

@@ -14,7 +14,8 @@ from typing import Any
 
 from ase import Atoms
 
-from ..case import Case, load_case, regular_input
+from ..case import Case, load_case
+from ..io.inputs import regular_input
 from .usage import UsageError
 from ..domains import from_flat
 from ..errors import InputError, validate_positive

@@ -263,6 +263,9 @@ def unflatten(flat: Mapping[str, np.ndarray], layout: Mapping[str, int], path: s
         shapes = {flat_name: part.shape for flat_name, part in zip(names, parts) if part.ndim != 1}
         if shapes:
             raise FormatError(f"{path!r}: column {name!r} must be flat arrays, got shapes {shapes}")
+        sizes = {flat_name: len(part) for flat_name, part in zip(names, parts)}
+        if len(set(sizes.values())) > 1:
+            raise FormatError(f"{path!r}: column {name!r} has parts of different lengths {sizes}")
         columns[name] = parts[0] if width == 1 else np.column_stack(parts)
     lengths = {name: len(array) for name, array in columns.items()}
     if len(set(lengths.values())) > 1:

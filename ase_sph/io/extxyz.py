@@ -11,6 +11,8 @@ adapter (:mod:`ase_sph.particles.atoms`).
 
 from __future__ import annotations
 
+import os
+
 import base64
 import json
 from typing import Any, Mapping
@@ -153,9 +155,30 @@ def files(ps: ParticleSet, target):
     return {target: write}
 
 
+def _check_claimed_count(path) -> None:
+    """Refuse a first frame that claims more atoms than the file has bytes for.
+
+    ASE reads one line a claimed atom: a 100 kB file claiming 1e12 atoms ran
+    for minutes. Each atom needs a line of at least two bytes.
+    """
+    with open(path, "rb") as handle:
+        first = handle.readline(64).strip()
+    try:
+        claimed = int(first)
+    except ValueError:
+        return  # not a count: ASE's own error names what is wrong
+    size = os.path.getsize(path)
+    if claimed < 0 or 2 * claimed > size:
+        raise FormatError(f"{str(path)!r} claims {claimed} atoms in its first line but holds "
+                          f"{size} bytes, too few for them; the file is truncated or forged")
+
+
 def _read_atoms(path, format: str | None):
     import ase.io
 
+    if format in ("extxyz", "xyz") or (format is None and
+                                       str(path).lower().endswith((".xyz", ".extxyz"))):
+        _check_claimed_count(path)
     try:
         atoms = ase.io.read(path, format=format)
     except Exception as exc:  # ASE raises many types for malformed files

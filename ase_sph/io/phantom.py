@@ -52,6 +52,7 @@ from ..particles.schema import REQUIRED, flat_names
 from ._columns import build_set, check_count, checked_metadata, column_layout, file_metadata
 from .registry import FORMATS
 from ._text import metadata_from_json, metadata_to_json
+from .inputs import read_small_text
 from .swift import _cell_lengths, _periodic_origin, unit_system
 
 # The table's row: the extra a missing package is reported with.
@@ -66,6 +67,8 @@ _MIN_NTYPES = 8
 _TAG_LENGTH = 16
 _EXTRA = "sph."
 _FILE_ID = "FT:Phantom:ase_sph"
+# The metadata beside a dump: a few kB of JSON (a mesh's description included).
+_SIDECAR_BYTES = 1 << 26
 _ITYPES_KEY, _HFACT_KEY = PHANTOM_ITYPES_KEY, PHANTOM_HFACT_KEY
 #: Phantom's arrays for ase_sph's columns.
 _NATIVE = {"positions": ("x", "y", "z"), "h": ("h",), "velocity": ("vx", "vy", "vz"),
@@ -299,12 +302,10 @@ def _read_dump(path: str | os.PathLike, name: str) -> tuple[dict[str, np.ndarray
 
 def _sidecar(path: str | os.PathLike, name: str) -> dict[str, Any]:
     side = metadata_path(path)
-    if not side.exists():
+    if not os.path.lexists(side):
         return {}
-    try:
-        text = side.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise FormatError(f"{str(side)!r}: not UTF-8 text ({exc.reason})") from None
+    # A regular file of metadata, bounded: never a FIFO or a device that the name points at.
+    text = read_small_text(side, "Phantom metadata file", max_bytes=_SIDECAR_BYTES)
     return checked_metadata(metadata_from_json(text, str(side)), str(side))
 
 

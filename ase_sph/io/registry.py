@@ -37,6 +37,7 @@ from types import ModuleType
 from typing import TYPE_CHECKING, Callable
 
 from ..errors import FormatError, InputError
+from .inputs import regular_input
 
 if TYPE_CHECKING:
     from ..particles import ParticleSet
@@ -337,6 +338,8 @@ def read(path: str | os.PathLike, *, format: str | None = None) -> ParticleSet:
     """
     if not Path(path).exists():
         raise FileNotFoundError(f"cannot read {str(path)!r}: no such file")
+    # Before any reader opens it: a FIFO would block it, a device feed it forever.
+    regular_input(path, "particle file")
     ours = _ours(path, format)
     if ours is not None:
         return ours.read(path)
