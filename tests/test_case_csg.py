@@ -17,6 +17,9 @@ from ase_sph.generate.origin import default_origin
 from ase_sph.lattice.orientation import orient
 from ase_sph.particles import ParticleSet
 
+# Meshes here are not about the grid (see conftest.small_mesh_grid).
+pytestmark = pytest.mark.usefixtures("small_mesh_grid")
+
 ROOT = Path(__file__).parent.parent
 EXAMPLE = ROOT / "examples" / "plate.toml"
 DATA = Path(__file__).parent / "data"

@@ -11,6 +11,9 @@ from ase_sph.domains import (Box, CSGOperators, Cylinder, Difference, DistanceDo
 from ase_sph.errors import DomainError
 from test_domains_contract import DomainContract, UserBall, combination_boundary, combined_distance
 
+# Meshes here are not about the grid (see conftest.small_mesh_grid).
+pytestmark = pytest.mark.usefixtures("small_mesh_grid")
+
 
 # --- independent references of the parts ------------------------------------------
 

@@ -11,6 +11,7 @@ installed, runs its contract too.
 from __future__ import annotations
 
 import ast
+import functools
 import sys
 import tomllib
 from pathlib import Path
@@ -37,6 +38,12 @@ def _resolve(name: str, is_package: bool, level: int, target: str | None) -> str
     if level > 1:
         base = base[: len(base) - (level - 1)]
     return ".".join(base + ([target] if target else []))
+
+
+@functools.cache
+def _package_imports() -> dict[str, frozenset[str]]:
+    """The package's graph, walked once for the tests of this module."""
+    return {name: frozenset(targets) for name, targets in _imports(_modules()).items()}
 
 
 def _imports(modules: dict[str, Path]) -> dict[str, set[str]]:
@@ -119,7 +126,7 @@ def _floor_of(module: str, floors: list[list[str]]) -> int | None:
 
 def test_no_import_cycle():
     """No set of modules imports itself round, counting imports in function bodies."""
-    cycles = _cycles(_imports(_modules()))
+    cycles = _cycles(dict(_package_imports()))
     assert cycles == [], "import cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
 
 
@@ -133,7 +140,7 @@ def test_imports_go_down_the_floors():
     """A module imports only from its own floor's module or the floors below."""
     floors = _floors()
     upward = []
-    for module, targets in _imports(_modules()).items():
+    for module, targets in _package_imports().items():
         mine = _floor_of(module, floors)
         if mine is None:
             continue
