@@ -19,10 +19,19 @@ from ase_sph.sph.neighbours import neighbour_counts
 
 
 class Delegating:
-    """A user's shape: every attribute is the wrapped shape's, the class is its own."""
+    """A user's shape: every attribute is the wrapped shape's, the class is its own.
+
+    From Python 3.12 on, a protocol's isinstance looks attributes up
+    statically (``inspect.getattr_static``), never through ``__getattr__``:
+    a delegating class names what it offers, here by taking every public
+    attribute of the shape as its own when it is made.
+    """
 
     def __init__(self, shape: object):
         self._shape = shape
+        for name in dir(shape):
+            if not name.startswith("_"):
+                self.__dict__[name] = getattr(shape, name)
 
     def __getattr__(self, name: str):
         return getattr(self._shape, name)
@@ -100,3 +109,34 @@ def test_a_delegating_shape_gets_the_lattice_statistics(name):
     np.testing.assert_array_equal(lattice, neighbour_counts(ps, method="tree"))
     shipped = fill(SHAPES[name], atoms, density=1.0)
     np.testing.assert_array_equal(lattice, neighbour_counts(shipped, method="lattice"))
+
+
+def test_capabilities_are_seen_without_getattr_as_python_3_12_looks():
+    """From Python 3.12 on, isinstance against a protocol looks attributes up with
+    inspect.getattr_static and never calls __getattr__: combinations offered their
+    capabilities through __getattr__ only, so on 3.12 a Union was no RowDomain (32
+    tests failed there). Checked here the way 3.12 checks, on any Python."""
+    import inspect
+
+    from ase_sph import Union
+    from ase_sph.domains import RowDomain
+
+    hole = Sphere([0.0, 0.0, 0.0], 1.0)
+    nested = (SHAPES["box"] - hole) | Union(SHAPES["cylinder"], SHAPES["sphere"])
+    for domain in (nested, nested.parts[0], Delegating(SHAPES["sphere"])):
+        for name in ("intervals", "signed_distance", "spec", "contains", "bounds", "volume"):
+            inspect.getattr_static(domain, name)  # raises AttributeError where unseen
+    assert isinstance(nested, RowDomain)
+    # A part without a capability still withholds it from the combination.
+    with_user = Union(SHAPES["box"], _Contains(hole))
+    with pytest.raises(AttributeError):
+        inspect.getattr_static(with_user, "intervals")
+    assert not isinstance(with_user, RowDomain)
+
+
+class _Contains:
+    """A user's domain with the four required members only."""
+
+    def __init__(self, shape):
+        self.dim, self.volume, self.bounds = 3, shape.volume, shape.bounds
+        self.contains = shape.contains

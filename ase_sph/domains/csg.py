@@ -225,6 +225,11 @@ def _check_parts(kind: str, parts: tuple[object, ...], least: int) -> tuple[obje
     return parts
 
 
+# What a combination offers when every part does: the method's name and its protocol.
+_CAPABILITIES = {"intervals": RowDomain, "inner_intervals": InteriorRowDomain,
+                 "signed_distance": DistanceDomain, "spec": DescribedDomain}
+
+
 class _Combination(CSGOperators):
     """What the three combinations share: capabilities present when every part has them."""
 
@@ -243,17 +248,38 @@ class _Combination(CSGOperators):
         difference is not taken to be."""
         return False
 
+    def _offer_capabilities(self) -> None:
+        """Offer each capability that every part has, as an attribute of the instance.
+
+        Capabilities are offered only when every part has them, so that
+        isinstance(x, RowDomain) and friends tell the truth. They go into the
+        instance's own attributes, not through ``__getattr__``: from Python
+        3.12 on, a protocol's isinstance looks attributes up statically
+        (``inspect.getattr_static``) and never calls ``__getattr__``.
+        """
+        for name, protocol in _CAPABILITIES.items():
+            if all(isinstance(p, protocol) for p in self.parts):
+                object.__setattr__(self, name, getattr(self, f"_{name}"))
+
     def __getattr__(self, name: str) -> Any:
-        # Capabilities are offered only when every part has them, so that
-        # isinstance(x, RowDomain) and friends tell the truth.
-        needs = {"intervals": RowDomain, "inner_intervals": InteriorRowDomain,
-                 "signed_distance": DistanceDomain, "spec": DescribedDomain}
-        if name in needs and name != "parts" and "parts" in self.__dict__:
-            if all(isinstance(p, needs[name]) for p in self.parts):
-                return getattr(self, f"_{name}")
-            missing = next(type(p).__name__ for p in self.parts if not isinstance(p, needs[name]))
-            raise AttributeError(f"{type(self).__name__} has no {name}(): part {missing} lacks it")
+        # Reached only for what the instance does not offer: say which part lacks it.
+        if name in _CAPABILITIES and "parts" in self.__dict__:
+            protocol = _CAPABILITIES[name]
+            missing = next((type(p).__name__ for p in self.parts if not isinstance(p, protocol)),
+                           None)
+            if missing is not None:
+                raise AttributeError(f"{type(self).__name__} has no {name}(): part {missing} "
+                                     "lacks it")
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The offered capabilities are bound methods: made again on unpickling.
+        return {k: v for k, v in self.__dict__.items() if k not in _CAPABILITIES}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for key, value in state.items():
+            object.__setattr__(self, key, value)
+        self._offer_capabilities()
 
     @property
     def distance_reach(self) -> float:
@@ -316,6 +342,7 @@ class Union(_Combination):
         for part in parts:
             flat.extend(part.parts if isinstance(part, Union) else (part,))
         object.__setattr__(self, "parts", _check_parts("union", tuple(flat), 2))
+        self._offer_capabilities()
 
     @property
     def bounds(self) -> tuple[FloatArray, FloatArray]:
@@ -455,6 +482,7 @@ class Intersection(_Combination):
         for part in parts:
             flat.extend(part.parts if isinstance(part, Intersection) else (part,))
         object.__setattr__(self, "parts", _check_parts("intersection", tuple(flat), 2))
+        self._offer_capabilities()
         if _box_overlap([_bounds(p) for p in self.parts], self.dim) is None:
             raise DomainError(f"the intersection {self!r} is empty: the domains' bounds do not overlap")
 
@@ -527,6 +555,7 @@ class Difference(_Combination):
 
     def __init__(self, base: object, *others: object) -> None:
         object.__setattr__(self, "parts", _check_parts("difference", (base, *others), 2))
+        self._offer_capabilities()
 
     @property
     def bounds(self) -> tuple[FloatArray, FloatArray]:
