@@ -17,8 +17,6 @@ Lengths in the mesh's unit.
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import math
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -26,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import DomainError
+from ...extras import require
 
 FloatArray = NDArray[np.float64]
 
@@ -36,12 +35,8 @@ FLAT_HOLE = 1e-6
 
 
 def _require(module: str) -> Any:
-    """Import ``module`` or raise ImportError naming the ``mesh`` extra."""
-    if importlib.util.find_spec(module) is None:
-        raise ImportError(
-            f'mesh domains need {module}: pip install "ase_sph[mesh]" (trimesh, libigl, embreex)'
-        )
-    return importlib.import_module(module)
+    """Import ``module`` or raise MissingExtraError (an ImportError) naming the ``mesh`` extra."""
+    return require(module, "mesh domains", extra="mesh")
 
 
 def _points(points: object) -> FloatArray:
