@@ -1,3 +1,5 @@
+"""``python -m ase_sph``: the ``ase-sph`` command line."""
+
 import sys
 
 try:
