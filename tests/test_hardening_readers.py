@@ -38,7 +38,7 @@ def test_read_refuses_a_link_to_a_device(tmp_path):
     link = tmp_path / "f.csv"
     link.symlink_to("/dev/zero")
     start = time.perf_counter()
-    with pytest.raises(InputError, match="is a device"):
+    with pytest.raises(InputError, match="is a character device"):
         ase_sph.read(link)
     assert time.perf_counter() - start < 1.0
 
@@ -62,7 +62,7 @@ def test_a_phantom_dump_s_metadata_must_be_a_regular_file(tmp_path, target):
         os.mkfifo(side)
     else:
         side.symlink_to(target)
-    with pytest.raises(InputError, match="Phantom metadata file .* is a (FIFO|device)"):
+    with pytest.raises(InputError, match="Phantom metadata file .* is a (FIFO|character device)"):
         ase_sph.read(path)
 
 

@@ -31,6 +31,7 @@ from types import FrameType
 from typing import Any, Callable, Iterator, Mapping, Union
 
 from ..errors import FileExistsInputError
+from .inputs import special_kind
 
 __all__ = ["FileExistsInputError", "atomic_write", "atomic_write_files", "check_replaceable",
            "signal_guard"]
@@ -67,18 +68,6 @@ def _refuse_existing(target: Path) -> None:
     raise FileExistsInputError(f"{str(target)!r} exists; pass --force (force=True) to replace it")
 
 
-_SPECIAL_KINDS = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
-                  (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
-
-
-def _special_kind(status: os.stat_result) -> str | None:
-    """What a file that is neither regular nor a directory is, in words; else None."""
-    for test, kind in _SPECIAL_KINDS:
-        if test(status.st_mode):
-            return kind
-    return None
-
-
 def check_replaceable(target: str | os.PathLike) -> None:
     """Refuse to replace ``target`` if it is a special file, or a symbolic link to one.
 
@@ -105,7 +94,7 @@ def check_replaceable(target: str | os.PathLike) -> None:
         except OSError:
             return  # a dangling link (or a loop): replacing the link touches nothing else
         via = ", through a symbolic link,"
-    kind = _special_kind(status)
+    kind = special_kind(status.st_mode)
     if kind is not None:
         raise FileExistsInputError(f"{str(path)!r} is{via} {kind}, not a regular file; "
                                    "not replacing it, with force or without")

@@ -14,20 +14,26 @@ from pathlib import Path
 
 from ..errors import FormatError, InputError
 
-__all__ = ["kind_of", "read_small_text", "regular_input"]
+__all__ = ["kind_of", "read_small_text", "regular_input", "special_kind"]
+
+_SPECIAL_KINDS = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+                  (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def special_kind(mode: int) -> str | None:
+    """What a file of ``st_mode`` ``mode`` that is neither regular nor a directory is
+    ("a FIFO", "a character device", ...); None for any other."""
+    for test, kind in _SPECIAL_KINDS:
+        if test(mode):
+            return kind
+    return None
 
 
 def kind_of(mode: int) -> str:
-    """What a file of ``st_mode`` ``mode`` is, in words ("a FIFO", "a device", ...)."""
+    """What a file of ``st_mode`` ``mode`` is, in words ("a directory", "a FIFO", ...)."""
     if stat.S_ISDIR(mode):
         return "a directory"
-    if stat.S_ISFIFO(mode):
-        return "a FIFO"
-    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
-        return "a device"
-    if stat.S_ISSOCK(mode):
-        return "a socket"
-    return "not a regular file"
+    return special_kind(mode) or "not a regular file"
 
 
 def regular_input(path: str | os.PathLike, what: str) -> Path:
