@@ -572,14 +572,16 @@ class Difference(_Combination):
 
     def _signed_distance(self, points: np.ndarray) -> np.ndarray:
         points = np.asarray(points, dtype=np.float64)
-        distance = np.asarray(getattr(self.parts[0], "signed_distance")(points), dtype=float)
+        base_distance = np.asarray(getattr(self.parts[0], "signed_distance")(points), dtype=float)
+        distance = base_distance
         for part in self.parts[1:]:
             distance = np.maximum(distance, -np.asarray(getattr(part, "signed_distance")(points)))
-        shared, away = self._shared_boundary(points)
+        shared, away = self._shared_boundary(points, base_distance)
         distance[shared] = np.where(np.isfinite(away), away, distance[shared])
         return distance
 
-    def _shared_boundary(self, points: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
+    def _shared_boundary(self, points: FloatArray, base_distance: FloatArray | None = None
+                         ) -> tuple[NDArray[np.intp], FloatArray]:
         """Points on the boundaries of the minuend and of a subtrahend at once, decided.
 
         There ``max(d_base, -d_part)`` is 0 whether or not the difference is
@@ -594,7 +596,9 @@ class Difference(_Combination):
         tolerance), or the largest step tried.
 
         Returns the indices of such points and, for each, 0.0 where it
-        belongs, else that distance (length unit).
+        belongs, else that distance (length unit). ``base_distance``, the
+        minuend's signed distance of ``points`` where the caller has it, is
+        not computed again.
         """
         base = self.parts[0]
         empty = (np.empty(0, np.intp), np.empty(0))
@@ -604,7 +608,9 @@ class Difference(_Combination):
         lo, hi = _bounds(base)
         extent = float(np.max(hi - lo))
         on = _SHARED_BOUNDARY * extent
-        shared = np.flatnonzero(np.abs(np.asarray(base.signed_distance(points), float)) <= on)
+        if base_distance is None:
+            base_distance = np.asarray(base.signed_distance(points), dtype=float)
+        shared = np.flatnonzero(np.abs(base_distance) <= on)
         if shared.size:
             near = points[shared]
             both = np.zeros(len(shared), dtype=bool)
